@@ -1,0 +1,1 @@
+"""pipeline: study files, task plans, dask execution, zarr store, classification and reports."""

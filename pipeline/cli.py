@@ -1,0 +1,150 @@
+"""The ``rotorpipe`` command line: plan, run, report, cell."""
+
+from __future__ import annotations
+
+import signal
+import sys
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .errors import UserError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers.")
+err = Console(stderr=True, highlight=False)
+out = Console(highlight=False)
+
+#: Exit code of every refusal of bad input or an unusable environment.
+EXIT_USAGE = 2
+#: Exit code after Ctrl-C / SIGTERM (128 + SIGINT, the shell convention).
+EXIT_INTERRUPTED = 130
+
+StudyArg = Annotated[Path, typer.Argument(help="study file (YAML), e.g. jobs/paper.yaml", show_default=False)]
+ForceOpt = Annotated[bool, typer.Option("--force", help="accept a study larger than the sanity limit")]
+
+
+def _fail(message: str) -> NoReturn:
+    err.print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    raise typer.Exit(EXIT_USAGE)
+
+
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def _guard(fn):
+    """Run a command body: user errors -> one line + exit 2; interrupts -> resume hint."""
+    try:
+        return fn()
+    except UserError as exc:
+        _fail(str(exc))
+
+
+def _load(study: Path, force: bool = False):
+    from .study import load_study
+
+    return load_study(study, force=force)
+
+
+@app.command("plan")
+def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(min=1, help="workers to estimate for")] = None,
+             force: ForceOpt = False) -> None:
+    """Show cells, segments, tasks, RK4 steps and a wall-time estimate; writes nothing."""
+
+    def body():
+        import os
+
+        from .plan import plan
+        from .run import calibrate_ns_per_step
+
+        s = _load(study, force)
+        p = plan(s)
+        n_workers = workers or s.execution.workers or os.cpu_count() or 1
+        ns = calibrate_ns_per_step(s)
+        t = Table(title=f"study {s.name}", show_header=False)
+        for k, v in (("cells (zeta0 x p)", f"{len(p.cells)} = {len(s.zeta0)} x {len(s.p)}"),
+                     ("s-points per cell", f"{len(s.s)} ({s.s[0]:g} ... {s.s[-1]:g})"),
+                     ("segments per cell", f"{len(p.segments)} of <= {s.segment_points} points"),
+                     ("tasks", str(len(p.tasks))),
+                     ("RK4 steps", f"{p.total_steps:.4g} ({s.numerics.steps_per_point} per point)"),
+                     ("kernel speed here", f"{ns:.0f} ns per step"),
+                     ("estimated wall time", f"{p.total_steps * ns * 1e-9 / n_workers:.0f} s on {n_workers} workers"),
+                     ("output", str(s.output))):
+            t.add_row(k, v)
+        out.print(t)
+
+    _guard(body)
+
+
+@app.command("run")
+def run_cmd(
+    study: StudyArg,
+    out_dir: Annotated[Path | None, typer.Option("--out", help="output directory (default: the study's output)")] = None,
+    workers: Annotated[int | None, typer.Option(min=1, help="worker processes of the local cluster")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="address of a running dask scheduler")] = None,
+    scheduler_file: Annotated[str | None, typer.Option(help="scheduler file of a running dask cluster")] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace a store made for another study")] = False,
+    force: ForceOpt = False,
+) -> None:
+    """Compute the study (resuming a partial store), classify, and write Table 1 and the figures."""
+    signal.signal(signal.SIGTERM, _terminate)
+
+    def body():
+        from .run import RunOptions, run_study
+
+        s = _load(study, force)
+        target = out_dir or s.output
+        try:
+            summary = run_study(s, RunOptions(target, workers, scheduler, scheduler_file, overwrite), err)
+        except KeyboardInterrupt:
+            err.print(f"[yellow]interrupted[/]: every finished segment is stored in {target}; "
+                      f"run the same command again to resume")
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        st = summary.stats
+        if st is None:
+            out.print(f"all {summary.skipped} segments were already stored; report rewritten")
+        else:
+            out.print(f"computed {summary.computed} segments ({summary.skipped} already stored) on "
+                      f"{st.workers} workers in {st.wall_seconds:.1f} s: {st.steps_per_second:.3g} RK4 steps/s, "
+                      f"efficiency {st.efficiency:.2f}")
+        if summary.diverged:
+            out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
+        out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")
+
+    _guard(body)
+
+
+@app.command("report")
+def report_cmd(
+    output: Annotated[Path, typer.Argument(help="output directory of a run (holds store.zarr)")],
+    study: Annotated[Path | None, typer.Option(help="study file with new classify/report settings "
+                                                    "(must describe the same computation)")] = None,
+) -> None:
+    """Redo classification, Table 1 and every figure from an existing store, without integrating."""
+
+    def body():
+        from .report import write_report
+        from .store import open_store, store_path, stored_study
+        from .study import study_from_canonical
+
+        group = open_store(store_path(output), mode="r+")
+        s = _load(study) if study else study_from_canonical(stored_study(group), output)
+        if s.identity_hash() != group.attrs["rotorpipe"]["identity_hash"]:
+            raise UserError(f"{study} describes a different computation than the store in {output}")
+        manifest = write_report(group, s, output)
+        out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
+
+    _guard(body)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        sys.exit(EXIT_INTERRUPTED)

@@ -1,0 +1,125 @@
+"""``rotorpipe run``: prepare the store, execute the pending chains, then detail and report stages."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rotorkernel import sweep
+
+from .detail import compute_details
+from .errors import UserError
+from .execute import Connection, RunStats, connect, execute
+from .lock import output_lock
+from .plan import Plan, SegmentTask, plan
+from .progress import SweepProgress
+from .report import write_report
+from .store import SegmentStart, done_mask, open_store, prepare_store, segment_start, store_path
+from .study import Study
+
+#: Revolutions of the calibration run that times the kernel for the plan's estimate.
+CALIBRATION_REVS = 20
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Command-line choices of ``run`` (none of them changes a computed number)."""
+
+    out: Path
+    workers: int | None = None
+    scheduler: str | None = None
+    scheduler_file: str | None = None
+    overwrite: bool = False
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a run did: segments computed and skipped, execution statistics, where things are."""
+
+    store: Path
+    manifest: Path
+    computed: int
+    skipped: int
+    stats: RunStats | None
+    total_seconds: float
+    diverged: int
+
+
+def check_output(out: Path) -> None:
+    """Refuse an output that cannot be written, before any work is done."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"output {str(out)!r} is a file: it must be a directory (choose another --out)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
+            pass
+    except OSError as exc:
+        raise UserError(f"output {str(out)!r} cannot be written ({exc.strerror or exc}); choose another --out") from None
+
+
+def calibrate_ns_per_step(study: Study) -> float:
+    """Time the kernel (compiling it first, in this process) on a short run; ns per RK4 step."""
+    n = study.numerics.steps_per_rev
+    u0 = np.array(study.initial_state)
+    s = study.s[len(study.s) // 2]
+    times = []
+    for p in study.p:
+        sweep(u0, [s], study.zeta0[0], p, study.model, steps_per_rev=n, transient_revs=1, record_revs=1)
+        t0 = time.perf_counter()
+        sweep(u0, [s], study.zeta0[0], p, study.model, steps_per_rev=n, transient_revs=CALIBRATION_REVS,
+              record_revs=1, lyapunov=False)
+        times.append((time.perf_counter() - t0) / ((CALIBRATION_REVS + 1) * n) * 1e9)
+    return float(np.median(times))
+
+
+def pending_chains(group, the_plan: Plan) -> list[tuple[tuple[SegmentTask, ...], SegmentStart]]:
+    """For each cell, the tasks from its first segment not done, and where that segment starts."""
+    done = done_mask(group)
+    out = []
+    for chain in the_plan.chains:
+        cell = chain[0].cell
+        todo = [k for k, t in enumerate(chain) if not done[cell.iz, cell.ip, t.segment.index]]
+        if todo:
+            first = todo[0]
+            out.append((chain[first:], segment_start(group, chain[first])))
+    return out
+
+
+def run_study(study: Study, opts: RunOptions, console=None) -> RunSummary:
+    """Compute whatever the store lacks, then write the detail trajectories and the report."""
+    t_start = time.perf_counter()
+    out = Path(opts.out)
+    check_output(out)
+    with output_lock(out):
+        the_plan = plan(study)
+        path = store_path(out)
+        prepare_store(path, study, the_plan, overwrite=opts.overwrite)
+        group = open_store(path, mode="r+")
+        chains = pending_chains(group, the_plan)
+        n_pending = sum(len(tasks) for tasks, _ in chains)
+        n_total = len(the_plan.tasks)
+        stats = None
+        if chains:
+            ns = calibrate_ns_per_step(study)
+            with connect(study, workers=opts.workers, scheduler=opts.scheduler,
+                         scheduler_file=opts.scheduler_file) as conn:
+                stats = _execute_with_progress(conn, path, chains, n_pending, n_total, ns, console)
+        group = open_store(path, mode="r+")
+        compute_details(group, study)
+        manifest = write_report(group, study, out)
+        diverged = int(np.sum(np.asarray(group["status"][...]) == 1))
+    return RunSummary(path, manifest, n_pending, n_total - n_pending, stats,
+                      time.perf_counter() - t_start, diverged)
+
+
+def _execute_with_progress(conn: Connection, path: Path, chains, n_pending: int, n_total: int,
+                           ns_per_step: float, console) -> RunStats:
+    steps = sum(t.steps for tasks, _ in chains for t in tasks)
+    eta = steps * ns_per_step * 1e-9 / max(conn.workers, 1)
+    with SweepProgress(console, n_pending, n_total, conn, eta) as progress:
+        return execute(conn, path, chains, progress.advance)
+
