@@ -34,6 +34,7 @@ LABEL_ARRAYS = {
     "period": (np.int16, 0, "period in revolutions (0 = not periodic)"),
     "creeping": (np.bool_, False, "periodic, still creeping towards its cycle"),
     "spread": (np.float64, np.nan, "attractor size used for the recurrence tolerance"),
+    "recurrence": (np.float64, np.nan, "max k-step distance over the record / spread"),
 }
 FIGURES_DIR = "figures"
 
@@ -46,6 +47,7 @@ class Labels:
     period: np.ndarray
     creeping: np.ndarray
     spread: np.ndarray
+    recurrence: np.ndarray
 
     def text(self, iz: int, ip: int, i_s: int) -> str:
         """Label of one point, e.g. ``period-2`` (``+creep`` when still creeping)."""
@@ -65,6 +67,7 @@ def classify_store(group: zarr.Group, study: Study) -> Labels:
             cell = classify_cell(section[iz, ip], lyap[iz, ip], status[iz, ip], study.classify)
             out["label"][iz, ip], out["period"][iz, ip] = cell.code, cell.period
             out["creeping"][iz, ip], out["spread"][iz, ip] = cell.creeping, cell.spread
+            out["recurrence"][iz, ip] = cell.recurrence
     for name, (dt, fill, meaning) in LABEL_ARRAYS.items():
         attrs = {"long_name": meaning}
         if name == "label":
@@ -75,7 +78,7 @@ def classify_store(group: zarr.Group, study: Study) -> Labels:
         a = group.create_array(name, shape=(nz, np_, ns), chunks=(1, 1, ns), dtype=dt, fill_value=fill,
                                dimension_names=["zeta0", "p", "s"], attributes=attrs)
         a[...] = out[name]
-    return Labels(out["label"], out["period"], out["creeping"], out["spread"])
+    return Labels(out["label"], out["period"], out["creeping"], out["spread"], out["recurrence"])
 
 
 def _sha256(path: Path) -> str:

@@ -105,9 +105,13 @@ class ClassifySettings:
     k_max : largest period tested (revolutions). 8 covers the period-2/4 cascades and
         low-order locked tori seen in rotor-bearing systems; higher k on a few hundred
         revolutions is hard to tell from a torus.
-    rtol : recurrence tolerance relative to the attractor size. 1e-4 sits far above the
-        integrator noise of the section (~1e-8) and below the k-step drift of a torus
-        unless its rotation number is within ~3e-5/k of a resonance p/k.
+    rtol : recurrence tolerance relative to the attractor size. 1e-3: the motion returns
+        within 0.1 % of the attractor's size after k revolutions, at every revolution of
+        the record, far above the section's integration noise (~1e-8). In the published
+        study's 2T regions (weakly damped for large p) the 2-step distance stays at
+        2e-5..5e-4 of the size, unchanged through 100 recorded revolutions; over such a
+        record that cannot be told from a torus within ~1e-4 of the 1/2 resonance, and
+        it is reported as period-2 (the stored ``recurrence`` says how tight it was).
     atol : absolute tolerance floor (clearance units). 1e-6: two orders of magnitude
         above the integration error, so a converged fixed point (spread = noise) recurs.
     size_floor : smallest attractor size (clearance units) used as the scale for ``rtol``
@@ -126,19 +130,21 @@ class ClassifySettings:
         the attractor size, for a creeping record to count as period-k. 0.05: visually
         a k-point set in a bifurcation diagram.
     lyapunov_zero_tol : ``|lam|`` (per revolution) below which the largest Lyapunov
-        exponent counts as zero. 5e-3: finite-time estimates over ~1e3 revolutions of a
-        neutral direction carry a bias ~ln(C)/N of a few 1e-3.
+        exponent counts as zero. 0.03 suits 100 recorded revolutions: on the published
+        study's non-recurrent points the finite-time estimate scatters from -0.025 to
+        +0.003 (5th-95th percentile), the O(1/N) error of averaging a quasi-periodic
+        local stretching rate; scale it down for longer records.
     """
 
     k_max: int = 8
-    rtol: float = 1e-4
+    rtol: float = 1e-3
     atol: float = 1e-6
     size_floor: float = 1e-2
     creep_blocks: int = 4
     creep_min_block: int = 8
     creep_ratio: float = 0.95
     creep_rtol: float = 0.05
-    lyapunov_zero_tol: float = 5e-3
+    lyapunov_zero_tol: float = 0.03
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -207,6 +213,7 @@ class CellLabels(NamedTuple):
     period: np.ndarray  # int16
     creeping: np.ndarray  # bool
     spread: np.ndarray  # float64
+    recurrence: np.ndarray  # float64: max k-step distance / spread (see Classification)
 
 
 # --------------------------------------------------------------------------- features
@@ -341,7 +348,7 @@ def classify_cell(
 
     Returns
     -------
-    CellLabels(code int8, period int16, creeping bool, spread float64).
+    CellLabels(code int8, period int16, creeping bool, spread float64, recurrence float64).
     """
     sections = np.asarray(sections, dtype=np.float64)
     lyapunov = np.asarray(lyapunov, dtype=np.float64)
@@ -360,8 +367,10 @@ def classify_cell(
         period=np.zeros(n_s, dtype=np.int16),
         creeping=np.zeros(n_s, dtype=bool),
         spread=np.full(n_s, np.nan),
+        recurrence=np.full(n_s, np.nan),
     )
     for i in np.flatnonzero(status != STATUS_NOT_COMPUTED):
         c = classify_section(sections[i], lyapunov[i], settings, diverged=status[i] == STATUS_DIVERGED)
-        out.code[i], out.period[i], out.creeping[i], out.spread[i] = c.code, c.period, c.creeping, c.spread
+        out.code[i], out.period[i], out.creeping[i] = c.code, c.period, c.creeping
+        out.spread[i], out.recurrence[i] = c.spread, c.recurrence
     return out

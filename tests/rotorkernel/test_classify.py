@@ -78,7 +78,7 @@ def test_recurrent_but_clearly_positive_lyapunov_is_undetermined():
 def test_geometric_creep_to_two_cycle_is_creeping_period_two():
     q = 0.97
     n = np.arange(R)
-    amplitude = 1e-3 / (1.0 - q**2)  # so that d_2(n) = 1e-3 q^n
+    amplitude = 1e-2 / (1.0 - q**2)  # so that d_2(n) = 1e-2 q^n, 10x the tolerance at the start
     z = cycle(2) + amplitude * q**n[:, None] * np.array([1.0, -0.5, 0.3, 0.2])
     c = C.classify_features(z, math.nan, S)
     assert (c.code, c.period, c.creeping) == (C.PERIODIC, 2, True)
@@ -86,10 +86,10 @@ def test_geometric_creep_to_two_cycle_is_creeping_period_two():
 
 
 def test_slow_creep_still_above_tolerance_at_end_is_creeping():
-    q = 0.99
-    n = np.arange(400)
-    amplitude = 1e-2 / (1.0 - q**2)
-    z = cycle(2, n=400) + amplitude * q**n[:, None] * np.array([0.0, 1.0, 0.0, 0.0])
+    q = 0.98
+    n = np.arange(200)
+    amplitude = 8e-2 / (1.0 - q**2)  # d_2 ends at 1.5e-3, above the tolerance
+    z = cycle(2, n=200) + amplitude * q**n[:, None] * np.array([0.0, 1.0, 0.0, 0.0])
     d_end = np.abs(z[-1] - z[-3]).max()
     assert d_end > S.tolerance(1.0)  # not converged within the record
     c = C.classify_features(z, math.nan, S)
