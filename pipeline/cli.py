@@ -15,8 +15,10 @@ from .errors import UserError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers.")
-err = Console(stderr=True, highlight=False)
-out = Console(highlight=False)
+#: Width for output that goes to a file or pipe (rich would use 80 and cut table cells).
+PIPE_WIDTH = 160
+err = Console(stderr=True, highlight=False, width=None if sys.stderr.isatty() else PIPE_WIDTH)
+out = Console(highlight=False, width=None if sys.stdout.isatty() else PIPE_WIDTH)
 
 #: Exit code of every refusal of bad input or an unusable environment.
 EXIT_USAGE = 2
@@ -137,6 +139,58 @@ def report_cmd(
             raise UserError(f"{study} describes a different computation than the store in {output}")
         manifest = write_report(group, s, output)
         out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
+
+    _guard(body)
+
+
+@app.command("cell")
+def cell_cmd(
+    study: StudyArg,
+    zeta0: Annotated[float, typer.Option("--zeta0", help="suspension damping coefficient (on the grid)")],
+    p: Annotated[float, typer.Option("--p", help="damping exponent (on the grid)")],
+    s: Annotated[float | None, typer.Option("--s", help="one s-point (on the grid)")] = None,
+    s_range: Annotated[tuple[float, float] | None, typer.Option("--s-range", help="first and last s (on the grid)")] = None,
+    store: Annotated[Path | None, typer.Option(help="output directory (or store.zarr) of a run: start each "
+                                                    "point from the state the sweep used and compare")] = None,
+    plot: Annotated[Path | None, typer.Option(help="write the detail and force figures of each point here")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+    transient_revs: Annotated[int | None, typer.Option(min=0, help="override the study (experiment)")] = None,
+    record_revs: Annotated[int | None, typer.Option(min=1, help="override the study (experiment)")] = None,
+) -> None:
+    """Rerun one cell, or some of its points, in-process (no cluster), and show them closely."""
+
+    def body():
+        import json
+
+        from .cell import run_cell, write_plots
+
+        st = _load(study)
+        changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs)) if v is not None}
+        if changes:
+            st = st.with_numerics(**changes)
+            note = ", ".join(f"{k} = {v}" for k, v in changes.items())
+            err.print(f"[yellow]note:[/] {note} overrides the study: the results no longer match "
+                      f"{'the store' if store else 'a run of the study'}", soft_wrap=True)
+        run = run_cell(st, zeta0, p, s=s, s_range=s_range, store=store, overridden=bool(changes))
+        if as_json:
+            out.print_json(json.dumps([pt.as_json() for pt in run.points]))
+        else:
+            t = Table(title=f"cell zeta0 = {zeta0:g}, p = {p:g}")
+            for col in ("s", "status", "label", "period", "lambda", "spread", "eps range", "bitwise"):
+                t.add_column(col, justify="right")
+
+            def f(x, fmt):
+                return "-" if x is None else format(x, fmt)
+
+            for pt in run.points:
+                t.add_row(f"{pt.s:g}", pt.status, pt.label + (" (creeping)" if pt.creeping else ""),
+                          str(pt.period), f(pt.lyapunov, "+.4f"), f(pt.spread, ".3g"),
+                          "-" if pt.eps_min is None else f"{pt.eps_min:.4f}-{pt.eps_max:.4f}",
+                          "-" if pt.bitwise is None else ("yes" if pt.bitwise else "NO"))
+            out.print(t)
+        if plot:
+            paths = write_plots(st, run, plot)
+            err.print(f"{len(paths)} figure files written to {plot}")
 
     _guard(body)
 

@@ -1,0 +1,173 @@
+"""``rotorpipe cell``: rerun one cell, or some of its points, in-process, for debugging.
+
+With a store, each point starts from the state the sweep used for it (its
+stored ``start_state``, i.e. the previous grid point's final state), so the rerun
+reproduces the stored section bit for bit, and says whether it did. Without a
+store, the cell's sweep runs by continuation from the study's initial state up
+to the last requested point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES, SweepResult, sweep, trajectory
+from rotorkernel.classify import classify_section, section_features
+
+from . import figures as fg
+from .errors import StoreError, UserError
+from .store import open_store, store_path
+from .study import Study
+
+#: Feature columns (of rotorkernel.classify.section_features) that are positions.
+POSITION_FEATURES = slice(0, 4)
+#: Column of eps in the raw state.
+EPS = 8
+
+
+@dataclass(frozen=True)
+class PointReport:
+    """What ``cell`` reports for one s-point.
+
+    spread : largest peak-to-peak of x0, y0, x2, y2 over the section (clearance units).
+    eps_min, eps_max : range of the eccentricity ratio over the section.
+    bitwise : the rerun equals the stored point bit for bit (None without a store,
+        or when numerics were overridden).
+    """
+
+    zeta0: float
+    p: float
+    s: float
+    status: str
+    label: str
+    period: int
+    creeping: bool
+    lyapunov: float | None
+    spread: float | None
+    eps_min: float | None
+    eps_max: float | None
+    bitwise: bool | None
+
+    def as_json(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def on_grid(name: str, value: float, grid: tuple[float, ...]) -> int:
+    """Index of ``value`` in ``grid``; :class:`UserError` naming the nearest values otherwise."""
+    for i, g in enumerate(grid):
+        if math.isclose(g, value, rel_tol=1e-12, abs_tol=1e-12):
+            return i
+    nearest = sorted(sorted(grid, key=lambda g: abs(g - value))[:3])
+    raise UserError(f"--{name} {value:g} is not on the study grid; nearest: {', '.join(f'{g:g}' for g in nearest)}")
+
+
+def requested_indices(study: Study, s: float | None, s_range: tuple[float, float] | None) -> list[int]:
+    """Indices of the requested s-points (all of the cell when neither is given)."""
+    if s is not None and s_range is not None:
+        raise UserError("--s and --s-range were both given: choose one")
+    if s is not None:
+        return [on_grid("s", s, study.s)]
+    if s_range is not None:
+        a, b = s_range
+        if b < a:
+            raise UserError(f"--s-range {a:g} {b:g}: the first value must be <= the second")
+        ia, ib = on_grid("s-range", a, study.s), on_grid("s-range", b, study.s)
+        return list(range(ia, ib + 1))
+    return list(range(len(study.s)))
+
+
+def _sweep(study: Study, u0, s_values, zeta0: float, p: float, restarted: bool) -> SweepResult:
+    n = study.numerics
+    return sweep(np.asarray(u0), s_values, zeta0, p, study.model, steps_per_rev=n.steps_per_rev,
+                 transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
+                 restart_state=np.array(study.initial_state), restarted=restarted)
+
+
+def _report(study: Study, zeta0: float, p: float, s: float, section, status: int, lyap: float,
+            bitwise: bool | None) -> PointReport:
+    c = classify_section(section, lyap, study.classify, diverged=status == DIVERGED)
+    finite = status != DIVERGED and bool(np.all(np.isfinite(section)))
+    feats = section_features(section) if finite else None
+    return PointReport(
+        zeta0, p, s, STATUS_NAMES[status], c.label, int(c.period), bool(c.creeping),
+        float(lyap) if np.isfinite(lyap) else None,
+        float(np.max(np.ptp(feats[:, POSITION_FEATURES], axis=0))) if finite else None,
+        float(np.min(section[:, EPS])) if finite else None,
+        float(np.max(section[:, EPS])) if finite else None,
+        bitwise,
+    )
+
+
+@dataclass(frozen=True)
+class CellRun:
+    """The reports of the requested points and their final states (for plots)."""
+
+    points: tuple[PointReport, ...]
+    final_states: tuple[np.ndarray, ...]
+
+
+def _from_store(study: Study, store: Path, iz: int, ip: int, idx: list[int], compare: bool) -> CellRun:
+    path = store if (store / "zarr.json").is_file() else store_path(store)
+    g = open_store(path)
+    if g.attrs["rotorpipe"]["identity_hash"] != study.identity_hash() and compare:
+        raise StoreError(f"the store {path} was made for a different study than this one; "
+                         "pass the study file the store was made with")
+    status = np.asarray(g["status"][iz, ip])
+    reports, finals = [], []
+    for i in idx:
+        if int(status[i]) == NOT_RUN:
+            raise StoreError(f"s = {study.s[i]:g} is not computed in the store {path} yet; "
+                             "run `rotorpipe run` to compute it, or leave out --store")
+        start = np.asarray(g["start_state"][iz, ip, i])
+        r = _sweep(study, start, [study.s[i]], study.zeta0[iz], study.p[ip], int(status[i]) == RESTARTED)
+        bitwise = None
+        if compare:
+            bitwise = bool(
+                np.array_equal(r.section[0], np.asarray(g["section"][iz, ip, i]), equal_nan=True)
+                and np.array_equal(r.final_state[0], np.asarray(g["final_state"][iz, ip, i]), equal_nan=True)
+                and int(r.status[0]) == int(status[i])
+                and np.array_equal(r.lyapunov[:1], np.asarray(g["lyapunov"][iz, ip, i:i + 1]), equal_nan=True)
+            )
+        reports.append(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r.section[0],
+                               int(r.status[0]), float(r.lyapunov[0]), bitwise))
+        finals.append(r.final_state[0])
+    return CellRun(tuple(reports), tuple(finals))
+
+
+def _from_initial_state(study: Study, iz: int, ip: int, idx: list[int]) -> CellRun:
+    r = _sweep(study, study.initial_state, study.s[:max(idx) + 1], study.zeta0[iz], study.p[ip], False)
+    reports = tuple(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r.section[i], int(r.status[i]),
+                            float(r.lyapunov[i]), None) for i in idx)
+    return CellRun(reports, tuple(r.final_state[i] for i in idx))
+
+
+def run_cell(study: Study, zeta0: float, p: float, *, s: float | None = None,
+             s_range: tuple[float, float] | None = None, store: Path | None = None,
+             overridden: bool = False) -> CellRun:
+    """Rerun the requested points of cell (zeta0, p); see the module docstring."""
+    iz = on_grid("zeta0", zeta0, study.zeta0)
+    ip = on_grid("p", p, study.p)
+    idx = requested_indices(study, s, s_range)
+    if store is not None:
+        return _from_store(study, Path(store), iz, ip, idx, compare=not overridden)
+    return _from_initial_state(study, iz, ip, idx)
+
+
+def write_plots(study: Study, run: CellRun, plot_dir: Path) -> list[Path]:
+    """Six-panel detail figure and force figure of each point, from the state the rerun reached."""
+    paths: list[Path] = []
+    n = study.numerics.steps_per_rev
+    for pt, u in zip(run.points, run.final_states):
+        stem = f"cell_z{pt.zeta0:g}_p{pt.p:g}_s{pt.s:g}"
+        title = f"{fg.param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {pt.label}"
+        if np.all(np.isfinite(u)):
+            traj = trajectory(u, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=study.figures.detail_revs)
+        else:
+            traj = np.full((study.figures.detail_revs * n + 1, len(u)), np.nan)
+        paths += fg.save_figure(fg.detail_figure(traj, n, title), Path(plot_dir) / f"{stem}_detail")
+        paths += fg.save_figure(fg.force_figure(traj, title), Path(plot_dir) / f"{stem}_forces")
+    return paths
