@@ -1,4 +1,8 @@
-"""A rich progress display for a sweep: segments done/total, s-points per second, ETA."""
+"""Progress of a sweep: segments done/total, s-points per second, ETA.
+
+On a terminal a rich progress bar; in a log (not a terminal) one line every
+``LOG_EVERY_S`` seconds and at the end, so batch-job logs show progress too.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from .store import SegmentResult
 
+#: Seconds between progress lines when the output is not a terminal.
+LOG_EVERY_S = 15.0
+
 
 class SweepProgress:
     """Context manager; :meth:`advance` is called with each finished segment."""
@@ -16,20 +23,23 @@ class SweepProgress:
     def __init__(self, console: Console | None, n_pending: int, n_total: int, conn, eta_seconds: float):
         self.console = console or Console(stderr=True)
         self.n_pending = n_pending
+        self.n_total = n_total
+        self.done = n_total - n_pending
         self.points = 0
         self.t0 = time.perf_counter()
+        self.last_log = self.t0
+        self.live = self.console.is_terminal
+        self.console.print(
+            f"{conn.description}; dashboard: {conn.dashboard or 'not available'}\n"
+            f"{n_pending} of {n_total} segments to compute ({self.done} already stored); "
+            f"estimated {eta_seconds:.0f} s"
+        )
         self.progress = Progress(
             TextColumn("[bold]segments"), BarColumn(), MofNCompleteColumn(),
             TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
-            console=self.console, transient=False,
+            console=self.console, transient=False, disable=not self.live,
         )
-        done = n_total - n_pending
-        self.console.print(
-            f"{conn.description}; dashboard: {conn.dashboard or 'not available'}\n"
-            f"{n_pending} of {n_total} segments to compute ({done} already stored); "
-            f"estimated {eta_seconds:.0f} s"
-        )
-        self.task = self.progress.add_task("sweep", total=n_total, completed=done, rate="")
+        self.task = self.progress.add_task("sweep", total=n_total, completed=self.done, rate="")
 
     def __enter__(self) -> SweepProgress:
         self.progress.start()
@@ -41,5 +51,13 @@ class SweepProgress:
     def advance(self, result: SegmentResult) -> None:
         """Record one finished segment."""
         self.points += result.n_points
-        rate = self.points / max(time.perf_counter() - self.t0, 1e-9)
+        self.done += 1
+        now = time.perf_counter()
+        rate = self.points / max(now - self.t0, 1e-9)
         self.progress.update(self.task, advance=1, rate=f"{rate:.2f} s-points/s")
+        if not self.live and (now - self.last_log >= LOG_EVERY_S or self.done == self.n_total):
+            self.last_log = now
+            computed = self.done - (self.n_total - self.n_pending)
+            left = (self.n_pending - computed) * (now - self.t0) / max(computed, 1)
+            self.console.print(f"segments {self.done}/{self.n_total}, {rate:.2f} s-points/s, "
+                               f"about {left:.0f} s left")

@@ -1,0 +1,116 @@
+"""Report stage: determinism, manifest checksums, `rotorpipe report` == `run`, diverged points shown."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+import yaml
+
+from pipeline.report import verify_manifest
+from pipeline.run import RunOptions, run_study
+from pipeline.study import load_study, study_from_data
+
+ROOT = Path(__file__).resolve().parents[2]
+SMOKE = ROOT / "jobs" / "smoke.yaml"
+ROTORPIPE = str(Path(sys.executable).parent / "rotorpipe")
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("report") / "smoke"
+    run_study(load_study(SMOKE), RunOptions(out, workers=2))
+    return out
+
+
+def _artefacts(out: Path) -> dict[str, bytes]:
+    return {p.relative_to(out).as_posix(): p.read_bytes()
+            for p in sorted(out.rglob("*")) if p.is_file() and "store.zarr" not in p.parts and p.name[0] != "."}
+
+
+def test_manifest_lists_every_artefact_and_verifies(smoke_run):
+    manifest = json.loads((smoke_run / "manifest.json").read_text())
+    files = set(_artefacts(smoke_run)) - {"manifest.json"}
+    assert set(manifest["artefacts"]) == files
+    assert {"table1.md", "table1.csv", "table1.tex", "table1.json", "index.html", "figures/fig03.png",
+            "figures/fig03.svg"} <= files
+    assert verify_manifest(smoke_run) == []
+    assert manifest["identity_hash"] == load_study(SMOKE).identity_hash()
+    assert {"rotorpipe", "numpy", "numba", "dask", "zarr", "matplotlib"} <= set(manifest["versions"])
+
+
+def test_manifest_detects_a_changed_artefact(smoke_run, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(smoke_run, copy, ignore=shutil.ignore_patterns("store.zarr"))
+    (copy / "table1.csv").write_text("tampered\n")
+    assert verify_manifest(copy) == ["table1.csv"]
+
+
+def test_report_command_reproduces_run_artefacts_byte_for_byte(smoke_run, tmp_path):
+    copy = tmp_path / "again"
+    shutil.copytree(smoke_run, copy)
+    before = _artefacts(copy)
+    for f in before:
+        (copy / f).unlink()
+    res = subprocess.run([ROTORPIPE, "report", str(copy)], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert _artefacts(copy) == before
+
+
+def test_figure_set_follows_the_study(smoke_run):
+    study = load_study(SMOKE)
+    n_detail = len(study.figures.detail[2])
+    expected = 1 + n_detail + len(study.zeta0) + len(study.p)
+    pngs = sorted((smoke_run / "figures").glob("fig*.png"))
+    assert [p.stem for p in pngs] == [f"fig{k:02d}" for k in range(3, 3 + expected)]
+    index = (smoke_run / "index.html").read_text()
+    for p in pngs:
+        assert f'src="figures/{p.name}"' in index
+    assert "http://" not in index and "https://" not in index  # readable offline
+
+
+def test_table1_json_matches_labels(smoke_run):
+    tab = json.loads((smoke_run / "table1.json").read_text())
+    study = load_study(SMOKE)
+    assert tab["s_window"] == list(study.s_window)
+    assert [(r["zeta0"], r["p"]) for r in tab["rows"]] == [(z, p) for z in study.zeta0 for p in study.p]
+    ds = xr.open_zarr(smoke_run / "store.zarr", consolidated=False)
+    lo, hi = study.s_window
+    for row in tab["rows"]:
+        periodic = ds.label.sel(zeta0=row["zeta0"], p=row["p"]).values == 1
+        s = ds.s.values
+        inside = [(a, b) for a, b in row["intervals"]]
+        covered = np.zeros(s.size, bool)
+        for a, b in inside:
+            covered |= (s >= a - 1e-9) & (s <= b + 1e-9)
+        window = (s >= lo - 1e-9) & (s <= hi + 1e-9)
+        assert np.array_equal(covered, periodic & window)
+
+
+def test_diverged_points_are_recorded_shown_and_the_study_goes_on(tmp_path):
+    data = yaml.safe_load(SMOKE.read_text())
+    data.update(name="diverging", model={"b": 1e5}, segment_points=2,
+                grid={"zeta0": [0.05], "p": [1], "s": [0.05, 0.1, 1.0, 1.1, 1.2]},
+                numerics={"steps_per_rev": 600, "transient_revs": 5, "record_revs": 4},
+                report={"s_window": [0.05, 1.2]},
+                figures={"bifurcation": {"zeta0": 0.05, "p": 1}, "detail": {"zeta0": 0.05, "p": 1, "s": [1.0]},
+                         "forces": {"zeta0": 0.05, "s": 0.1}, "detail_revs": 1})
+    study = study_from_data(data)
+    out = tmp_path / "div"
+    summary = run_study(study, RunOptions(out, workers=1))
+    assert summary.diverged >= 1
+    ds = xr.open_zarr(out / "store.zarr", consolidated=False)
+    status = ds.status.values[0, 0]
+    assert status[0] == 0 and 1 in status
+    assert np.all(np.isnan(ds.section.values[0, 0][status == 1]))
+    rows = list(csv.DictReader((out / "labels.csv").open()))
+    assert [r["label"] for r in rows if r["status"] == "diverged"] == ["diverged"] * int(np.sum(status == 1))
+    assert "diverged" in (out / "figures" / "fig03.svg").read_text()
+    assert "diverged" in (out / "figures" / "fig04.svg").read_text()  # the detail point diverged
