@@ -9,6 +9,7 @@ from typing import Annotated, NoReturn
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .errors import UserError
@@ -30,8 +31,14 @@ ForceOpt = Annotated[bool, typer.Option("--force", help="accept a study larger t
 
 
 def _fail(message: str) -> NoReturn:
-    err.print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    err.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
     raise typer.Exit(EXIT_USAGE)
+
+
+def _positive(name: str, value: int | None, low: int = 1) -> None:
+    """Refuse an out-of-range integer option with the project's one-line message."""
+    if value is not None and value < low:
+        raise UserError(f"{name} = {value}: must be >= {low}")
 
 
 def _terminate(signum, frame) -> None:
@@ -53,7 +60,7 @@ def _load(study: Path, force: bool = False):
 
 
 @app.command("plan")
-def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(min=1, help="workers to estimate for")] = None,
+def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(help="workers to estimate for")] = None,
              force: ForceOpt = False) -> None:
     """Show cells, segments, tasks, RK4 steps and a wall-time estimate; writes nothing."""
 
@@ -63,6 +70,7 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(min=1,
         from .plan import plan
         from .run import calibrate_ns_per_step
 
+        _positive("--workers", workers)
         s = _load(study, force)
         p = plan(s)
         n_workers = workers or s.execution.workers or os.cpu_count() or 1
@@ -86,7 +94,7 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(min=1,
 def run_cmd(
     study: StudyArg,
     out_dir: Annotated[Path | None, typer.Option("--out", help="output directory (default: the study's output)")] = None,
-    workers: Annotated[int | None, typer.Option(min=1, help="worker processes of the local cluster")] = None,
+    workers: Annotated[int | None, typer.Option(help="worker processes of the local cluster")] = None,
     scheduler: Annotated[str | None, typer.Option(help="address of a running dask scheduler")] = None,
     scheduler_file: Annotated[str | None, typer.Option(help="scheduler file of a running dask cluster")] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="replace a store made for another study")] = False,
@@ -94,18 +102,17 @@ def run_cmd(
 ) -> None:
     """Compute the study (resuming a partial store), classify, and write Table 1 and the figures."""
     signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # even where the parent ignored it
+
+    target: list[Path] = []
 
     def body():
         from .run import RunOptions, run_study
 
+        _positive("--workers", workers)
         s = _load(study, force)
-        target = out_dir or s.output
-        try:
-            summary = run_study(s, RunOptions(target, workers, scheduler, scheduler_file, overwrite), err)
-        except KeyboardInterrupt:
-            err.print(f"[yellow]interrupted[/]: every finished segment is stored in {target}; "
-                      f"run the same command again to resume")
-            raise typer.Exit(EXIT_INTERRUPTED) from None
+        target.append(out_dir or s.output)
+        summary = run_study(s, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), err)
         st = summary.stats
         if st is None:
             out.print(f"all {summary.skipped} segments were already stored; report rewritten")
@@ -117,7 +124,12 @@ def run_cmd(
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")
 
-    _guard(body)
+    try:
+        _guard(body)
+    except KeyboardInterrupt:
+        where = f"every finished segment is stored in {target[0]}; " if target else ""
+        err.print(f"[yellow]interrupted[/]: {escape(where)}run the same command again to resume", soft_wrap=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
 
 
 @app.command("report")
@@ -154,8 +166,8 @@ def cell_cmd(
                                                     "point from the state the sweep used and compare")] = None,
     plot: Annotated[Path | None, typer.Option(help="write the detail and force figures of each point here")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
-    transient_revs: Annotated[int | None, typer.Option(min=0, help="override the study (experiment)")] = None,
-    record_revs: Annotated[int | None, typer.Option(min=1, help="override the study (experiment)")] = None,
+    transient_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
+    record_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
 ) -> None:
     """Rerun one cell, or some of its points, in-process (no cluster), and show them closely."""
 
@@ -164,6 +176,8 @@ def cell_cmd(
 
         from .cell import run_cell, write_plots
 
+        _positive("--transient-revs", transient_revs, 0)
+        _positive("--record-revs", record_revs, 1)
         st = _load(study)
         changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs)) if v is not None}
         if changes:

@@ -14,6 +14,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -32,6 +34,10 @@ CONNECT_TIMEOUT_S = 10.0
 WORKER_TIMEOUT_S = 120.0
 #: Retries of a task whose worker died (tasks are idempotent, so this is safe).
 TASK_RETRIES = 3
+#: Log level of the embedded cluster's processes. Task errors reach the client
+#: through their futures and are reported there; below CRITICAL, an interrupted
+#: run's shutdown races (heartbeats to a closing scheduler) print tracebacks.
+WORKER_LOG_LEVEL = logging.CRITICAL
 #: dask-jobqueue cluster classes by study ``execution.cluster.kind``.
 JOBQUEUE_CLASSES = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
                     "lsf": "LSFCluster", "htcondor": "HTCondorCluster", "moab": "MoabCluster",
@@ -69,8 +75,16 @@ def connect(study: Study, *, workers: int | None = None, scheduler: str | None =
                             timeout=f"{CONNECT_TIMEOUT_S}s")
         except (OSError, TimeoutError) as exc:
             raise UserError(f"no dask scheduler answered at {where} within {CONNECT_TIMEOUT_S:g} s ({exc})") from None
+        except (ValueError, KeyError) as exc:  # a malformed address or scheduler file
+            what = f"--scheduler {scheduler!r}" if scheduler else f"--scheduler-file {scheduler_file!r}"
+            raise UserError(f"{what} is not usable ({exc}); expected an address like tcp://HOST:8786 "
+                            "or a scheduler file written by `dask scheduler --scheduler-file`") from None
         try:
-            client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+            try:
+                client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+            except TimeoutError:
+                raise UserError(f"the dask scheduler at {where} has no workers after {WORKER_TIMEOUT_S:g} s; "
+                                "start some (dask worker ADDRESS) and run again") from None
             yield Connection(client, _worker_count(client), client.dashboard_link, f"scheduler {client.scheduler.address}")
         finally:
             client.close()
@@ -81,14 +95,48 @@ def connect(study: Study, *, workers: int | None = None, scheduler: str | None =
             yield conn
         return
     n = workers or study.execution.workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
-    client = Client(cluster)
+    with DeferredInterrupts() as starting:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=WORKER_LOG_LEVEL)
+        client = Client(cluster)
     try:
+        starting.raise_if_received()
         yield Connection(client, n, client.dashboard_link, f"local cluster, {n} worker processes")
     finally:
-        client.close()
-        cluster.close()
+        with DeferredInterrupts():
+            client.close()
+            cluster.close()
+
+
+class DeferredInterrupts:
+    """Hold SIGINT and SIGTERM while a cluster starts or stops, so it is never cut in half.
+
+    A signal received inside the block is re-raised as KeyboardInterrupt when
+    the block ends (or at :meth:`raise_if_received`). Outside the main thread,
+    where handlers cannot be set, it does nothing.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self.previous: dict[int, object] = {}
+
+    def __enter__(self) -> DeferredInterrupts:
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {s: signal.signal(s, lambda signum, frame: self.received.append(signum))
+                             for s in self.SIGNALS}
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        for s, handler in self.previous.items():
+            signal.signal(s, handler)
+        self.previous = {}
+
+    def raise_if_received(self) -> None:
+        """Raise the KeyboardInterrupt held back during the block, if any."""
+        if self.received:
+            raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -110,7 +158,11 @@ def _jobqueue(study: Study) -> Iterator[Connection]:
     cluster.scale(jobs=spec.jobs)
     client = Client(cluster)
     try:
-        client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+        try:
+            client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+        except TimeoutError:
+            raise UserError(f"execution.cluster.kind = {spec.kind!r}: no batch job started a worker within "
+                            f"{WORKER_TIMEOUT_S:g} s; check the queue and execution.cluster.options") from None
         yield Connection(client, _worker_count(client), client.dashboard_link,
                          f"{spec.kind} cluster, {spec.jobs} jobs")
     finally:

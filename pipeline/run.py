@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 from dataclasses import dataclass
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rotorkernel import sweep
+from rotorkernel import DIVERGED, sweep
 
 from .detail import compute_details
 from .errors import UserError
@@ -53,11 +54,15 @@ def check_output(out: Path) -> None:
     """Refuse an output that cannot be written, before any work is done."""
     if out.exists() and not out.is_dir():
         raise UserError(f"output {str(out)!r} is a file: it must be a directory (choose another --out)")
+    created = [d for d in (out, *out.parents) if not d.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
             pass
     except OSError as exc:
+        for d in created:  # leave nothing behind for a refused run (innermost first)
+            with contextlib.suppress(OSError):
+                d.rmdir()
         raise UserError(f"output {str(out)!r} cannot be written ({exc.strerror or exc}); choose another --out") from None
 
 
@@ -90,28 +95,52 @@ def pending_chains(group, the_plan: Plan) -> list[tuple[tuple[SegmentTask, ...],
 
 
 def run_study(study: Study, opts: RunOptions, console=None) -> RunSummary:
-    """Compute whatever the store lacks, then write the detail trajectories and the report."""
+    """Compute whatever the store lacks, then write the detail trajectories and the report.
+
+    A new store is created only once the cluster answers, so a refused run (a
+    scheduler that does not answer, say) leaves nothing behind.
+    """
     t_start = time.perf_counter()
-    out = Path(opts.out)
+    # absolute: the store path is sent to workers, whose working directory may differ from ours
+    out = Path(opts.out).absolute()
+    made_out = not out.exists()
     check_output(out)
-    with output_lock(out):
-        the_plan = plan(study)
-        path = store_path(out)
-        prepare_store(path, study, the_plan, overwrite=opts.overwrite)
-        group = open_store(path, mode="r+")
-        chains = pending_chains(group, the_plan)
-        n_pending = sum(len(tasks) for tasks, _ in chains)
-        n_total = len(the_plan.tasks)
-        stats = None
-        if chains:
-            ns = calibrate_ns_per_step(study)
-            with connect(study, workers=opts.workers, scheduler=opts.scheduler,
-                         scheduler_file=opts.scheduler_file) as conn:
-                stats = _execute_with_progress(conn, path, chains, n_pending, n_total, ns, console)
-        group = open_store(path, mode="r+")
-        compute_details(group, study)
-        manifest = write_report(group, study, out)
-        diverged = int(np.sum(np.asarray(group["status"][...]) == 1))
+    try:
+        with output_lock(out):
+            return _run_locked(study, opts, out, console, t_start)
+    except UserError:
+        if made_out:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # only if the refused run left it empty
+        raise
+
+
+def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: float) -> RunSummary:
+    the_plan = plan(study)
+    path = store_path(out)
+    fresh = opts.overwrite or not path.exists()
+    chains = None
+    if not fresh:
+        prepare_store(path, study, the_plan)  # refuses a store made for another study
+        chains = pending_chains(open_store(path, mode="r"), the_plan)
+    n_total = len(the_plan.tasks)
+    n_pending = n_total
+    stats = None
+    if chains is None or chains:
+        ns = calibrate_ns_per_step(study)
+        with connect(study, workers=opts.workers, scheduler=opts.scheduler,
+                     scheduler_file=opts.scheduler_file) as conn:
+            if fresh:
+                prepare_store(path, study, the_plan, overwrite=opts.overwrite)
+                chains = pending_chains(open_store(path, mode="r"), the_plan)
+            n_pending = sum(len(tasks) for tasks, _ in chains)
+            stats = _execute_with_progress(conn, path, chains, n_pending, n_total, ns, console)
+    else:
+        n_pending = 0
+    group = open_store(path, mode="r+")
+    compute_details(group, study)
+    manifest = write_report(group, study, out)
+    diverged = int(np.sum(np.asarray(group["status"][...]) == DIVERGED))
     return RunSummary(path, manifest, n_pending, n_total - n_pending, stats,
                       time.perf_counter() - t_start, diverged)
 

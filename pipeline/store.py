@@ -21,6 +21,7 @@ versions of the software that created the store.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -183,10 +184,16 @@ def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool
                 f"{'; ...' if len(diff) > 3 else ''}); use another --out or pass --overwrite to replace it"
             )
         return False
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # build the empty store beside its final place and rename it in one step, so an
+    # interruption never leaves a half-made store that a later run would refuse
+    tmp = path.with_name(f"{path.name}.partial-{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    _create(tmp, study, plan)
     if path.exists():
         shutil.rmtree(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    _create(path, study, plan)
+    os.rename(tmp, path)
     return True
 
 

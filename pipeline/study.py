@@ -268,9 +268,17 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 def _construct_mapping(loader, node, deep=False):
     seen = set()
     for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
+        if key_node.tag == "tag:yaml.org,2002:merge":  # '<<: *anchor', merged by SafeLoader below
+            continue
+        key = loader.construct_object(key_node, deep=True)  # keys are small; deep shows a bad one whole
+        mark = key_node.start_mark
+        try:
+            hash(key)
+        except TypeError:
+            raise StudyError(
+                f"key {key!r} at line {mark.line + 1}: keys must be plain names, not lists or mappings"
+            ) from None
         if key in seen:
-            mark = key_node.start_mark
             raise StudyError(f"duplicate key {key!r} at line {mark.line + 1}: each key may appear once")
         seen.add(key)
     return yaml.SafeLoader.construct_mapping(loader, node, deep)
@@ -279,33 +287,135 @@ def _construct_mapping(loader, node, deep=False):
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
+def _is_branch(part: Any) -> bool:
+    """Whether a pydantic location part names a union branch (``SRangeIn``, ``list[float]``, ...)."""
+    return isinstance(part, str) and (part.endswith("In") and part[:1].isupper() or "[" in part or part == "str")
+
+
 def _loc(loc: tuple) -> str:
     out = ""
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("SRangeIn", "list[float]", "str", "list[constrained-float]") or "[" in str(part):
+        elif _is_branch(part):
             continue
         else:
             out += f".{part}" if out else str(part)
     return out or "(top level)"
 
 
+def _short_repr(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+#: What a value of each union field may be, for a value that fits none of its branches.
+_UNION_ALLOWED = {
+    "grid.s": "must be {start, stop, step} or a list of numbers",
+    "initial_state": f"must be 'static' or a list of {N_STATE} numbers (x0, vx0, y0, vy0, x2, vx2, y2, vy2, eps, phi)",
+}
+
+
+def _pick_error(errors: list[dict]) -> dict:
+    """The error to report: the first one, unless it only says a union branch did not fit.
+
+    A value of a union field (``grid.s``, ``initial_state``) that is the right
+    kind for one branch should be judged by that branch (e.g. ``grid.s: [0.5, x]``
+    by the list branch, not by "not a mapping").
+    """
+    first = errors[0]
+    loc = first["loc"]
+    if not (loc and _is_branch(loc[-1])):
+        return first
+    base = tuple(p for p in loc if not _is_branch(p))
+    for e in errors:
+        eloc = e["loc"]
+        if tuple(p for p in eloc[: len(loc)] if not _is_branch(p)) != base:
+            continue
+        if not _is_branch(eloc[-1]):  # an error inside the branch that fits the value's kind
+            return e
+    return {**first, "type": "union_mismatch"}
+
+
+def _number_hint(text: str) -> str:
+    """A hint for a number that YAML read as text (quoted, or 1e-3, which YAML 1.1 takes for a string)."""
+    t = text.strip().lower()
+    try:
+        float(t)
+    except ValueError:
+        return ""
+    if "nan" in t or "inf" in t:
+        return ""
+    try:
+        plain = yaml.safe_load(text)
+    except yaml.YAMLError:
+        plain = None
+    if "e" in t and not isinstance(plain, (int, float)):
+        m, _, e = t.partition("e")
+        fixed = f"{m if '.' in m else m + '.0'}e{e if e[:1] in '+-' else '+' + e}"
+        return f" (YAML reads {text} as text; write {fixed})"
+    return " (it is text in the file: remove the quotes)"
+
+
+def _allowed_phrase(kind: str, ctx: dict, where: str, value: Any, allowed_keys: dict[str, list[str]]) -> str:
+    bound = next((ctx[k] for k in ("gt", "ge", "lt", "le") if k in ctx), None)
+    if isinstance(bound, float) and bound.is_integer():
+        bound = int(bound)
+    if kind == "union_mismatch":
+        return _UNION_ALLOWED.get(where, "has the wrong type")
+    if kind in ("int_type", "int_from_float", "int_parsing"):
+        return "must be an integer" + (_number_hint(value) if isinstance(value, str) else "")
+    if kind in ("float_type", "float_parsing"):
+        return "must be a number" + (_number_hint(value) if isinstance(value, str) else "")
+    if kind == "finite_number":
+        return "must be a finite number (not .nan or .inf)"
+    if kind == "bool_type":
+        return "must be true or false"
+    if kind == "string_type":
+        return "must be a string"
+    if kind == "list_type":
+        return "must be a list of numbers, e.g. [0.05, 0.1]"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        keys = allowed_keys.get(where)
+        return "must be a mapping of keys" + (f"; allowed keys: {', '.join(keys)}" if keys else "")
+    if kind == "greater_than":
+        return f"must be > {bound}"
+    if kind == "greater_than_equal":
+        return f"must be >= {bound}"
+    if kind == "less_than":
+        return f"must be < {bound}"
+    if kind == "less_than_equal":
+        return f"must be <= {bound}"
+    if kind in ("too_short", "too_long"):
+        lo, hi = ctx.get("min_length"), ctx.get("max_length")
+        if where == "report.s_window":
+            return "must be a list of two numbers, low then high"
+        if kind == "too_short":
+            return f"must have at least {lo} value{'s' if lo != 1 else ''}"
+        return f"must have at most {hi} value{'s' if hi != 1 else ''}"
+    if kind == "literal_error":
+        return f"must be {ctx.get('expected', 'one of the allowed values')}"
+    return "invalid: " + (ctx.get("error") and str(ctx["error"]) or kind.replace("_", " "))
+
+
 def _pydantic_message(err: ValidationError, allowed_keys: dict[str, list[str]]) -> str:
-    e = err.errors()[0]
-    where = _loc(e["loc"])
+    e = _pick_error(err.errors())
+    loc = e["loc"]
+    where = _loc(loc)
     kind = e["type"]
     if kind == "extra_forbidden":
-        parent = where.rsplit(".", 1)[0] if "." in where else ""
+        parent = _loc(loc[:-1]) if len(loc) > 1 else ""
+        key = loc[-1]
         keys = allowed_keys.get(parent, [])
-        return f"{where}: unknown key; allowed here: {', '.join(keys)}"
+        name = f"{parent}.{key}" if parent else (key if isinstance(key, str) else repr(key))
+        return f"{name}: unknown key; allowed here: {', '.join(keys)}"
     if kind == "missing":
         return f"{where}: required key is missing"
     value = e.get("input")
-    msg = e["msg"]
-    if kind == "literal_error" or (where == "initial_state"):
-        msg = "must be 'static' or a list of 10 numbers in STATE_VARS order"
-    return f"{where} = {value!r}: {msg[0].lower() + msg[1:]}"
+    allowed = _allowed_phrase(kind, e.get("ctx") or {}, where, value, allowed_keys)
+    if where == "initial_state" and kind != "finite_number":
+        allowed = _UNION_ALLOWED["initial_state"]
+    return f"{where} = {_short_repr(value)}: {allowed}"
 
 
 def _allowed_keys() -> dict[str, list[str]]:
@@ -368,7 +478,7 @@ def _initial_state(value: str | list[float]) -> tuple[float, ...]:
             "(x0, vx0, y0, vy0, x2, vx2, y2, vy2, eps, phi)"
         )
     if not 0.0 < value[8] < 1.0:
-        raise StudyError(f"initial_state eps = {value[8]!r}: must lie in (0, 1), the oil-film model's domain")
+        raise StudyError(f"initial_state[8] (eps) = {value[8]!r}: must lie in (0, 1), the oil-film model's domain")
     return tuple(float(x) for x in value)
 
 
@@ -394,25 +504,36 @@ def _on_grid(name: str, value: float, grid: tuple[float, ...], axis: str) -> flo
     for g in grid:
         if math.isclose(g, value, rel_tol=1e-12, abs_tol=1e-12):
             return g
-    nearest = sorted(grid, key=lambda g: abs(g - value))[:3]
+    nearest = sorted(sorted(grid, key=lambda g: abs(g - value))[:3])
     raise StudyError(
         f"{name} = {value!r}: not on the grid's {axis} values; nearest: {', '.join(f'{g:g}' for g in nearest)}"
     )
 
 
 def _figures(f: FiguresIn, zeta0, p, s) -> Figures:
-    bz = _on_grid("figures.bifurcation.zeta0", f.bifurcation.zeta0, zeta0, "zeta0")
-    bp = _on_grid("figures.bifurcation.p", f.bifurcation.p, p, "p")
-    dz = _on_grid("figures.detail.zeta0", f.detail.zeta0, zeta0, "zeta0")
-    dp = _on_grid("figures.detail.p", f.detail.p, p, "p")
-    ds = tuple(_on_grid(f"figures.detail.s[{i}]", v, s, "s") for i, v in enumerate(f.detail.s))
-    fz = _on_grid("figures.forces.zeta0", f.forces.zeta0, zeta0, "zeta0")
-    fs = _on_grid("figures.forces.s", f.forces.s, s, "s")
+    def on_grid(section: str, key: str, value: float, grid: tuple[float, ...], axis: str) -> float:
+        try:
+            return _on_grid(f"figures.{section}.{key}", value, grid, axis)
+        except StudyError as exc:
+            if section in f.model_fields_set:
+                raise
+            # the study did not write this section: say so, or the user hunts for a key they never wrote
+            raise StudyError(f"{exc} (this is the default; set figures.{section} to points of your grid)") from None
+
+    bz = on_grid("bifurcation", "zeta0", f.bifurcation.zeta0, zeta0, "zeta0")
+    bp = on_grid("bifurcation", "p", f.bifurcation.p, p, "p")
+    dz = on_grid("detail", "zeta0", f.detail.zeta0, zeta0, "zeta0")
+    dp = on_grid("detail", "p", f.detail.p, p, "p")
+    ds = tuple(on_grid("detail", f"s[{i}]", v, s, "s") for i, v in enumerate(f.detail.s))
+    fz = on_grid("forces", "zeta0", f.forces.zeta0, zeta0, "zeta0")
+    fs = on_grid("forces", "s", f.forces.s, s, "s")
     return Figures((bz, bp), (dz, dp, ds), (fz, fs), f.detail_revs)
 
 
 def study_from_data(data: Any, *, force: bool = False) -> Study:
     """Validate parsed YAML data and build the frozen :class:`Study`."""
+    if data is None:
+        raise StudyError("the study is empty: it must be a YAML mapping of keys (name, grid, ...)")
     if not isinstance(data, dict):
         raise StudyError(f"the study must be a YAML mapping of keys (name, grid, ...), got {type(data).__name__}")
     try:

@@ -1,0 +1,237 @@
+"""Shared helpers and session-scoped runs for the pipeline's end-to-end tests.
+
+Everything here is real: study YAML files on disk, zarr stores in temporary
+directories, dask LocalClusters / scheduler and worker processes, and the
+``rotorpipe`` console script run in subprocesses.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+import zarr
+
+from pipeline.execute import execute
+from pipeline.plan import plan
+from pipeline.run import RunOptions, pending_chains, run_study
+from pipeline.store import open_store, prepare_store, store_path
+from pipeline.study import Study, load_study
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+ROTORPIPE = BIN / "rotorpipe"
+DASK = BIN / "dask"
+SMOKE = REPO / "jobs" / "smoke.yaml"
+
+#: The arrays the sweep computes; equal studies must give them bit for bit.
+RESULT_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov")
+#: ... plus the bookkeeping array that must agree once a run is complete.
+COMPARED_ARRAYS = RESULT_ARRAYS + ("done",)
+#: Wall-clock bound of one CLI subprocess (a hang fails the test instead of the session).
+CLI_TIMEOUT_S = 240
+
+#: A tiny study: 2 cells x 9 s-points, seconds to run. The huge unbalance b makes
+#: some points diverge and the next ones restart (p = 1: s = 0.8 diverges at the
+#: end of segment 1 when segment_points is 3, so segment 2 starts RESTARTED; p = 3:
+#: s = 1.0 and 1.2 diverge inside segment 2), so continuation across segment
+#: boundaries is exercised on every status, not only on OK.
+TINY: dict[str, Any] = {
+    "name": "tiny",
+    "model": {"b": 3000.0},
+    "grid": {"zeta0": [0.05], "p": [1, 3], "s": [0.05, 0.1, 0.2, 0.3, 0.5, 0.8, 1.0, 1.2, 1.5]},
+    "numerics": {"steps_per_rev": 200, "transient_revs": 20, "record_revs": 10, "lyapunov": True},
+    "segment_points": 3,
+    "report": {"s_window": [0.5, 1.5]},
+    "figures": {
+        "bifurcation": {"zeta0": 0.05, "p": 3},
+        "detail": {"zeta0": 0.05, "p": 3, "s": [1.5]},
+        "forces": {"zeta0": 0.05, "s": 1.5},
+        "detail_revs": 2,
+    },
+}
+
+
+def study_data(base: dict[str, Any] = TINY, **changes: Any) -> dict[str, Any]:
+    """A deep copy of ``base`` with top-level keys replaced (``numerics`` entries are merged)."""
+    data = copy.deepcopy(base)
+    for key, value in changes.items():
+        if key == "numerics":
+            data["numerics"] = {**data["numerics"], **value}
+        else:
+            data[key] = value
+    return data
+
+
+def write_study(path: Path, data: dict[str, Any]) -> Path:
+    """Write ``data`` as a study YAML file at ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def cli_env() -> dict[str, str]:
+    """Environment of CLI subprocesses: wide, colourless output that is easy to match."""
+    return {**os.environ, "COLUMNS": "250", "NO_COLOR": "1", "TERM": "dumb"}
+
+
+def run_cli(*args: str | Path, cwd: Path | None = None, timeout: float = CLI_TIMEOUT_S) -> subprocess.CompletedProcess:
+    """Run ``rotorpipe ARGS`` to completion; returns the completed process (text output)."""
+    return subprocess.run([str(ROTORPIPE), *map(str, args)], cwd=cwd or REPO, env=cli_env(),
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def flat(text: str) -> str:
+    """``text`` with every run of whitespace collapsed to one space (rich wraps long lines)."""
+    return " ".join(text.split())
+
+
+def describe(proc: subprocess.CompletedProcess) -> str:
+    """Exit code and output of a finished subprocess, for assertion messages."""
+    return f"exit {proc.returncode}\n--- stdout\n{proc.stdout}\n--- stderr\n{proc.stderr}"
+
+
+def read_arrays(store: Path, names=COMPARED_ARRAYS) -> dict[str, np.ndarray]:
+    """The named arrays of a store, read through zarr."""
+    g = zarr.open_group(str(store), mode="r", zarr_format=3)
+    return {name: np.asarray(g[name][...]) for name in names}
+
+
+def assert_same_arrays(got: dict[str, np.ndarray], want: dict[str, np.ndarray], what: str = "") -> None:
+    """Bitwise equality of every array (NaN at the same places counts as equal), and of dtypes."""
+    assert got.keys() == want.keys()
+    for name in want:
+        a, b = got[name], want[name]
+        assert a.dtype == b.dtype and a.shape == b.shape, f"{what}{name}: {a.dtype}{a.shape} != {b.dtype}{b.shape}"
+        floats = a.dtype.kind == "f"
+        if not np.array_equal(a, b, equal_nan=floats):
+            same = (a == b) | (np.isnan(a) & np.isnan(b)) if floats else a == b
+            bad = np.argwhere(~same)
+            raise AssertionError(f"{what}{name} differs at {len(bad)} places, first {bad[0].tolist()}")
+        assert a.tobytes() == b.tobytes(), f"{what}{name}: equal values but different bits (signed zero or NaN payload)"
+
+
+def tree_digest(root: Path) -> dict[str, str]:
+    """SHA-256 of every file under ``root`` by relative path (a bitwise fingerprint of a store)."""
+    return {p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def sweep_only(study: Study, out: Path, conn) -> Path:
+    """The sweep stage of ``run_study`` on an open connection: prepare the store, run the pending chains.
+
+    No detail trajectories or report, so several variants can share one cluster.
+    Returns the store's path.
+    """
+    the_plan = plan(study)
+    path = store_path(out)
+    prepare_store(path, study, the_plan)
+    chains = pending_chains(open_store(path, mode="r"), the_plan)
+    execute(conn, path, chains, lambda result: None)
+    return path
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A completed run of a study: its file, Study, output directory and arrays."""
+
+    yaml: Path
+    study: Study
+    out: Path
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def store(self) -> Path:
+        return store_path(self.out)
+
+
+@pytest.fixture(scope="session")
+def tiny_reference(tmp_path_factory) -> Reference:
+    """The tiny study run once through ``run_study`` (embedded LocalCluster, 2 workers)."""
+    root = tmp_path_factory.mktemp("tiny-reference")
+    yml = write_study(root / "tiny.yaml", TINY)
+    study = load_study(yml)
+    out = root / "out"
+    summary = run_study(study, RunOptions(out, workers=2))
+    assert summary.computed == 6 and summary.skipped == 0, summary
+    return Reference(yml, study, out, read_arrays(store_path(out)))
+
+
+#: Bound on waiting for the scheduler file and the workers.
+START_TIMEOUT_S = 60.0
+
+
+def _spawn(args: list[str], cwd: Path, log: Path) -> subprocess.Popen:
+    with open(log, "wb") as f:
+        return subprocess.Popen([str(DASK), *args], cwd=cwd, env=cli_env(), stdout=f,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """SIGTERM, then SIGKILL the process group of one process this module started."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            pass
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)  # its own session: the nanny's worker process too
+    except ProcessLookupError:
+        pass
+    proc.wait(timeout=10)
+
+
+def _logs(logs: list[Path]) -> str:
+    return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}" for p in logs if p.exists())
+
+
+@contextlib.contextmanager
+def dask_processes(root: Path, n_workers: int = 2):
+    """A real scheduler (random port, no dashboard) and ``n_workers`` single-threaded worker processes.
+
+    Yields (scheduler file, processes, logs). The workers run from their own
+    directory, as on a real cluster; every process group is killed on exit.
+    """
+    cwd = root / "workers-cwd"
+    cwd.mkdir()
+    sched_file = root / "scheduler.json"
+    procs: list[subprocess.Popen] = []
+    logs = [root / "scheduler.log"] + [root / f"worker-{k}.log" for k in range(1, n_workers + 1)]
+    try:
+        procs.append(_spawn(["scheduler", "--scheduler-file", str(sched_file), "--port", "0", "--no-dashboard"],
+                            cwd, logs[0]))
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while not (sched_file.is_file() and sched_file.stat().st_size > 0):
+            assert procs[0].poll() is None, "the scheduler exited\n" + _logs(logs)
+            assert time.monotonic() < deadline, "no scheduler file\n" + _logs(logs)
+            time.sleep(0.1)
+        for k in range(1, n_workers + 1):
+            procs.append(_spawn(["worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
+                                 "--nworkers", "1", "--no-dashboard", "--name", f"w{k}"], cwd, logs[k]))
+        from distributed import Client
+
+        with Client(scheduler_file=str(sched_file), timeout="30s") as client:
+            try:
+                client.wait_for_workers(n_workers, timeout=START_TIMEOUT_S)
+            except TimeoutError:
+                pytest.fail(f"{n_workers} workers did not connect\n" + _logs(logs))
+            assert len(client.scheduler_info()["workers"]) == n_workers
+        assert json.loads(sched_file.read_text())["address"].startswith("tcp://")
+        yield sched_file, procs, logs
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)

@@ -1,0 +1,216 @@
+"""Faults with real processes: a worker killed mid-task, the client interrupted or killed at
+random moments, two runs on one store, stale locks. Each ends with a store equal to a clean run."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zarr
+
+from conftest import (ROTORPIPE, TINY, assert_same_arrays, cli_env, dask_processes, describe, flat,
+                      read_arrays, run_cli, study_data, sweep_only, write_study)
+from pipeline.errors import StoreError
+from pipeline.execute import connect
+from pipeline.lock import LOCK_NAME, output_lock
+from pipeline.study import load_study
+
+#: 2 cells x 16 s-points in 2-point segments: 16 tasks of ~0.6 s, about 5 s on 2 workers,
+#: long enough for faults to land mid-run. The tiny study's huge unbalance makes some points diverge.
+FAULTS = study_data(
+    TINY,
+    name="faults",
+    grid={"zeta0": [0.05], "p": [1, 3],
+          "s": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5]},
+    numerics={"steps_per_rev": 400, "transient_revs": 6000, "record_revs": 10},
+    segment_points=2,
+)
+N_TASKS = 16
+#: Seed of the random fault times (reproducible test).
+SEED = 20261214
+#: Bound on any wait for a run to reach a given state.
+WAIT_S = 120.0
+RESUME_HINT = "run the same command again to resume"
+
+
+@pytest.fixture(scope="module")
+def faults_setup(tmp_path_factory):
+    """The study file and an uninterrupted reference store."""
+    root = tmp_path_factory.mktemp("faults")
+    yml = write_study(root / "faults.yaml", FAULTS)
+    study = load_study(yml)
+    with connect(study, workers=2) as conn:
+        arrays = read_arrays(sweep_only(study, root / "reference", conn))
+    assert np.all(arrays["done"] == 1) and arrays["done"].size == N_TASKS
+    return yml, arrays
+
+
+def _done(store: Path) -> int | None:
+    try:
+        return int(np.asarray(zarr.open_group(str(store), mode="r", zarr_format=3)["done"][...]).sum())
+    except Exception:  # not created yet, or a chunk being written right now
+        return None
+
+
+def _wait(pred, proc: subprocess.Popen | None, what: str, log: Path | None = None):
+    deadline = time.monotonic() + WAIT_S
+    while True:
+        value = pred()
+        if value:
+            return value
+        if proc is not None:
+            assert proc.poll() is None, f"the run ended before {what}\n{log.read_text() if log else ''}"
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def _start(yml: Path, out: Path, log: Path, *extra: str) -> subprocess.Popen:
+    with open(log, "wb") as f:
+        return subprocess.Popen([str(ROTORPIPE), "run", str(yml), "--out", str(out), *extra], env=cli_env(),
+                                stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _group_gone(pgid: int, timeout: float = 20.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+
+
+def test_worker_killed_mid_task_run_completes_and_equals_clean_run(faults_setup, tmp_path):
+    """SIGKILL one worker process twice while tasks run; the nanny restarts it, dask retries the task."""
+    from distributed import Client
+
+    yml, reference = faults_setup
+    out, log = tmp_path / "out", tmp_path / "run.log"
+    (tmp_path / "dask").mkdir()
+    with dask_processes(tmp_path / "dask", n_workers=2) as (sched_file, _, logs):
+        proc = _start(yml, out, log, "--scheduler-file", str(sched_file))
+        try:
+            kills = 0
+            with Client(scheduler_file=str(sched_file), timeout="30s") as client:
+                for threshold in (2, 8):
+                    _wait(lambda t=threshold: (_done(out / "store.zarr") or 0) >= t, proc, f"{threshold} done", log)
+                    pids = client.run(os.getpid)  # {worker address: pid of the worker process}
+                    victim = sorted(pids.values())[kills % len(pids)]
+                    os.kill(victim, signal.SIGKILL)
+                    kills += 1
+            proc.wait(timeout=WAIT_S)
+        finally:
+            _kill_group(proc)
+        assert proc.returncode == 0, log.read_text()
+    assert kills == 2
+    assert_same_arrays(read_arrays(out / "store.zarr"), reference, "after killed workers: ")
+
+
+def test_client_interrupted_or_killed_at_random_moments_then_resumed(faults_setup, tmp_path):
+    yml, reference = faults_setup
+    out = tmp_path / "out"
+    rng = np.random.default_rng(SEED)
+    interrupted = 0
+    for k, sig in enumerate((signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGINT)):
+        log = tmp_path / f"run{k}.log"
+        proc = _start(yml, out, log, "--workers", "2")
+        try:
+            # past start-up (imports, compile, cluster start), then a random moment of the sweep
+            _wait(lambda: "segments to compute" in log.read_text() or proc.poll() is not None, None,
+                  "the sweep started")
+            time.sleep(float(rng.uniform(0.0, 2.5)))
+            if sig == signal.SIGKILL:
+                os.killpg(proc.pid, sig)  # the client and its local cluster's workers
+            else:
+                proc.send_signal(sig)  # only the client: it must shut its cluster down itself
+            proc.wait(timeout=WAIT_S)
+        finally:
+            _kill_group(proc)
+        text = log.read_text()
+        assert _group_gone(proc.pid), f"processes outlived {sig.name}\n{text}"
+        assert "Traceback" not in text, text
+        if proc.returncode == 0:
+            continue  # the signal came after the run had finished: nothing to interrupt
+        interrupted += 1
+        if sig == signal.SIGKILL:
+            assert proc.returncode == -signal.SIGKILL
+        else:
+            assert proc.returncode == 130, text
+            assert RESUME_HINT in flat(text), text
+            assert not (out / LOCK_NAME).exists(), "a clean interruption must release the lock"
+    assert interrupted >= 3, "the random moments missed the runs: make the study longer"
+    final = run_cli("run", yml, "--out", out, "--workers", "2")
+    assert final.returncode == 0, describe(final)
+    assert_same_arrays(read_arrays(out / "store.zarr"), reference, "after interruptions: ")
+
+
+def test_second_run_is_refused_naming_the_holder_then_takes_over_a_dead_lock(faults_setup, tmp_path):
+    yml, reference = faults_setup
+    out, log = tmp_path / "out", tmp_path / "first.log"
+    first = _start(yml, out, log, "--workers", "1")
+    try:
+        _wait(lambda: (out / LOCK_NAME).is_file() and _done(out / "store.zarr") is not None, first, "the lock", log)
+        second = run_cli("run", yml, "--out", out, "--workers", "1")
+        assert second.returncode == 2, describe(second)
+        message = flat(second.stderr)
+        assert f"host {socket.gethostname()}, pid {first.pid}" in message, message
+        assert "Traceback" not in second.stderr and len(second.stderr.strip().splitlines()) == 1
+        assert first.poll() is None, "the refused run must not disturb the running one"
+        os.killpg(first.pid, signal.SIGKILL)
+        first.wait(timeout=30)
+    finally:
+        _kill_group(first)
+    assert json.loads((out / LOCK_NAME).read_text())["pid"] == first.pid  # left behind by SIGKILL
+    third = run_cli("run", yml, "--out", out, "--workers", "2")
+    assert third.returncode == 0, describe(third)
+    assert_same_arrays(read_arrays(out / "store.zarr"), reference, "after a stale lock: ")
+
+
+def _dead_pid() -> int:
+    p = subprocess.Popen(["true"])
+    p.wait()
+    return p.pid
+
+
+@pytest.mark.parametrize(
+    ("holder", "taken_over"),
+    [
+        ({"host": socket.gethostname(), "pid": "dead", "started": None}, True),
+        ({"host": socket.gethostname(), "pid": os.getpid(), "started": "1"}, True),  # pid reused by another process
+        ({"host": socket.gethostname(), "pid": os.getpid(), "started": None}, False),  # a live holder
+        ({"host": "elsewhere.example", "pid": 1, "started": None}, False),  # cannot be checked from here
+        (None, True),  # unreadable lock file
+    ],
+    ids=["dead-pid", "recycled-pid", "live-holder", "other-host", "garbage"],
+)
+def test_lock_takeover_rules(tmp_path, holder, taken_over):
+    lock = tmp_path / LOCK_NAME
+    if holder is None:
+        lock.write_text("{not json")
+    else:
+        if holder["pid"] == "dead":
+            holder = {**holder, "pid": _dead_pid()}
+        lock.write_text(json.dumps(holder))
+    if taken_over:
+        with output_lock(tmp_path):
+            assert json.loads(lock.read_text())["pid"] == os.getpid()
+        assert not lock.exists() and not list(tmp_path.glob(f"{LOCK_NAME}*"))
+    else:
+        with pytest.raises(StoreError, match=f"host {holder['host']}, pid {holder['pid']}"):
+            with output_lock(tmp_path):
+                pass
+        assert json.loads(lock.read_text()) == holder  # untouched

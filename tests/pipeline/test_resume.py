@@ -1,0 +1,137 @@
+"""Resume: a run killed with SIGKILL (client and workers) completes on the next run, bit for bit."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import zarr
+
+from conftest import (COMPARED_ARRAYS, ROTORPIPE, TINY, assert_same_arrays, cli_env, describe, flat,
+                      read_arrays, run_cli, study_data, sweep_only, write_study)
+from pipeline.execute import connect
+from pipeline.lock import LOCK_NAME
+from pipeline.study import load_study
+from rotorkernel import DIVERGED, NOT_RUN
+
+#: 2 cells x 16 s-points in segments of 2: 16 tasks of ~0.3 s each, a few seconds on 2 workers.
+#: With the tiny study's huge unbalance, p = 3 diverges at s = 1.0, 1.1, 1.2 (indices 11-13)
+#: and restarts at s = 1.35: segment 5 ends on a diverged point.
+RESUME = study_data(
+    TINY,
+    name="resume",
+    grid={"zeta0": [0.05], "p": [1, 3],
+          "s": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5]},
+    numerics={"steps_per_rev": 400, "transient_revs": 3000, "record_revs": 10},
+    segment_points=2,
+)
+N_TASKS = 16
+#: Bound on the killed run reaching a partial store.
+PARTIAL_TIMEOUT_S = 120.0
+
+
+@pytest.fixture(scope="module")
+def resume_setup(tmp_path_factory):
+    """The resume study's file, an uninterrupted reference store, and a 2-worker connection."""
+    root = tmp_path_factory.mktemp("resume")
+    yml = write_study(root / "resume.yaml", RESUME)
+    study = load_study(yml)
+    with connect(study, workers=2) as conn:
+        store = sweep_only(study, root / "reference", conn)
+        arrays = read_arrays(store)
+        assert np.all(arrays["done"] == 1) and arrays["done"].size == N_TASKS
+        yield yml, study, store, arrays, conn
+
+
+def _done_count(store) -> int | None:
+    """Segments marked done, or None while the store is missing or mid-write."""
+    try:
+        return int(np.asarray(zarr.open_group(str(store), mode="r", zarr_format=3)["done"][...]).sum())
+    except Exception:  # not created yet, or a chunk being written right now
+        return None
+
+
+def _group_gone(pgid: int, timeout: float = 15.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_resume_after_sigkill(resume_setup, tmp_path):
+    yml, study, _, reference, _ = resume_setup
+    out = tmp_path / "out"
+    store = out / "store.zarr"
+    log = tmp_path / "killed.log"
+    with open(log, "wb") as f:
+        proc = subprocess.Popen([str(ROTORPIPE), "run", str(yml), "--out", str(out), "--workers", "2"],
+                                env=cli_env(), stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + PARTIAL_TIMEOUT_S
+        while True:
+            n = _done_count(store)
+            if n is not None and 0 < n < N_TASKS:
+                break
+            assert proc.poll() is None, f"the run ended before it could be killed (done {n})\n{log.read_text()}"
+            assert time.monotonic() < deadline, f"no partial store within {PARTIAL_TIMEOUT_S} s\n{log.read_text()}"
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGKILL)  # the client and its local cluster's workers
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+    assert _group_gone(proc.pid), "worker processes outlived SIGKILL of their process group"
+    assert proc.returncode == -signal.SIGKILL
+
+    partial = read_arrays(store)
+    k = int(partial["done"].sum())
+    assert 0 < k < N_TASKS, f"{k} of {N_TASKS} segments done after the kill"
+    assert np.any(partial["status"] == NOT_RUN)
+    lock = out / LOCK_NAME
+    assert lock.is_file(), "SIGKILL cannot release the lock: it must still be there"
+    assert json.loads(lock.read_text())["pid"] == proc.pid
+
+    # run again, without any cleanup: the stale lock is taken over and only the rest is computed
+    again = run_cli("run", yml, "--out", out, "--workers", "2")
+    assert again.returncode == 0, describe(again)
+    assert f"computed {N_TASKS - k} segments ({k} already stored)" in flat(again.stdout), describe(again)
+    assert_same_arrays(read_arrays(store), reference, "resumed run vs uninterrupted run: ")
+    assert not list(out.glob(f"{LOCK_NAME}*")), "lock files left behind"
+    assert (out / "manifest.json").is_file()
+
+
+def test_resume_continues_from_stored_states(resume_setup, tmp_path):
+    """Forget the tail of each cell in a finished store: recomputing it from the stored states gives the same bits.
+
+    Cell p = 1 resumes after an OK point; cell p = 3 after a diverged one, so the resumed
+    segment must restart from the initial state with status RESTARTED, as the uninterrupted
+    chain did.
+    """
+    _, study, ref_store, reference, conn = resume_setup
+    first_lost = {0: 3, 1: 6}  # cell ip -> first segment whose data are dropped
+    sp = study.segment_points
+    assert reference["status"][0, 1, first_lost[1] * sp - 1] == DIVERGED, reference["status"]
+    out = tmp_path / "out"
+    shutil.copytree(ref_store, out / "store.zarr")
+    g = zarr.open_group(str(out / "store.zarr"), mode="r+", zarr_format=3)
+    for ip, seg in first_lost.items():
+        a = seg * sp
+        g["done"][0, ip, seg:] = 0
+        g["status"][0, ip, a:] = NOT_RUN
+        for name in ("section", "final_state", "start_state", "lyapunov"):
+            g[name][0, ip, a:] = np.nan
+    assert int(np.asarray(g["done"][...]).sum()) == N_TASKS - (8 - 3) - (8 - 6)
+
+    store = sweep_only(study, out, conn)
+    assert_same_arrays(read_arrays(store, COMPARED_ARRAYS), reference, "resumed from stored states: ")
