@@ -31,6 +31,7 @@ from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from rotorkernel import DIVERGED, NOT_RUN, OK, RESTARTED, bearing_force, journal_position
 from rotorkernel.params import STATE_VARS
 
 __all__ = [
@@ -50,10 +51,10 @@ __all__ = [
     "force_figure",
 ]
 
-STATUS_OK = 0
-STATUS_DIVERGED = 1
-STATUS_RESTARTED = 2
-STATUS_NOT_COMPUTED = -1
+STATUS_OK = OK
+STATUS_DIVERGED = DIVERGED
+STATUS_RESTARTED = RESTARTED
+STATUS_NOT_COMPUTED = NOT_RUN
 
 #: Resolution of the PNG files (and of the rasterized layers inside the SVG files).
 PNG_DPI = 130
@@ -165,26 +166,6 @@ def _as_states(traj, name: str = "traj") -> np.ndarray:
     if a.shape[0] == 0:
         raise ValueError(f"{name} is empty")
     return a
-
-
-def journal_position(states) -> np.ndarray:
-    """Journal centre ``(x1, y1)`` of each state, shape ``(n, 2)`` (units of the clearance)."""
-    u = np.atleast_2d(np.asarray(states, dtype=np.float64))
-    eps = u[:, _IDX["eps"]]
-    phi = u[:, _IDX["phi"]]
-    x1 = u[:, _IDX["x0"]] + eps * np.sin(phi)
-    y1 = u[:, _IDX["y0"]] - eps * np.cos(phi)
-    return np.stack([x1, y1], axis=1)
-
-
-def bearing_force(states) -> np.ndarray:
-    """Oil-film force on one journal, ``((x1 - x2)/2, (y1 - y2)/2)``, shape ``(n, 2)``.
-
-    In units of ``k2 delta``; at rest it carries half the rotor weight (``f_y = P_r / 2``).
-    """
-    u = np.atleast_2d(np.asarray(states, dtype=np.float64))
-    j = journal_position(u)
-    return 0.5 * (j - u[:, [_IDX["x2"], _IDX["y2"]]])
 
 
 def _finite_prefix(traj: np.ndarray) -> int:

@@ -36,7 +36,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rotorkernel.params import IEPS, IPHI, IX0, IX2, IY0, IY2, N_STATE
+from . import status as status_codes
+from .params import IEPS, IPHI, IX0, IX2, IY0, IY2, N_STATE
 
 # ----------------------------------------------------------------------------- labels
 #: Label codes (stored as int8, CF ``flag_values``).
@@ -71,12 +72,12 @@ _LABEL_TEXT = {
     DIVERGED: "diverged",
 }
 
-#: Sweep status codes of a point (must match the sweep's status array).
-STATUS_NOT_COMPUTED = -1
-STATUS_OK = 0
-STATUS_DIVERGED = 1
-STATUS_RESTARTED = 2  # OK, restarted from the initial state after its predecessor diverged
-STATUS_CODES = (STATUS_NOT_COMPUTED, STATUS_OK, STATUS_DIVERGED, STATUS_RESTARTED)
+#: Sweep status codes of a point (the sweep's own, from rotorkernel.status).
+STATUS_NOT_COMPUTED = status_codes.NOT_RUN
+STATUS_OK = status_codes.OK
+STATUS_DIVERGED = status_codes.DIVERGED
+STATUS_RESTARTED = status_codes.RESTARTED  # OK, restarted from the initial state after its predecessor diverged
+STATUS_CODES = tuple(status_codes.STATUS_NAMES)
 
 #: Names of the columns of :func:`section_features`.
 FEATURE_NAMES = ("x0", "y0", "x2", "y2", "eps", "cos_phi", "sin_phi")

@@ -76,6 +76,48 @@ def study_data(base: dict[str, Any] = TINY, **changes: Any) -> dict[str, Any]:
     return data
 
 
+#: 2 cells x 16 s-points in segments of 2: 16 tasks of ~0.3 s each, a few seconds on 2 workers,
+#: long enough for faults to land mid-run. With the tiny study's huge unbalance, p = 3 diverges
+#: at s = 1.0, 1.1, 1.2 (indices 11-13) and restarts at s = 1.35: segment 5 ends on a diverged point.
+LONG: dict[str, Any] = study_data(
+    TINY,
+    name="long",
+    grid={"zeta0": [0.05], "p": [1, 3],
+          "s": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5]},
+    numerics={"steps_per_rev": 400, "transient_revs": 3000, "record_revs": 10},
+    segment_points=2,
+)
+LONG_TASKS = 16
+
+
+def done_count(store: Path) -> int | None:
+    """Segments marked done, or None while the store is missing or mid-write."""
+    try:
+        return int(np.asarray(zarr.open_group(str(store), mode="r", zarr_format=3)["done"][...]).sum())
+    except Exception:  # not created yet, or a chunk being written right now
+        return None
+
+
+def group_gone(pgid: int, timeout: float = 20.0) -> bool:
+    """True once no process of group ``pgid`` is left (within ``timeout`` seconds)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory) -> Path:
+    """jobs/smoke.yaml run once in-process (2 workers); the output directory, shared by read-only tests."""
+    out = tmp_path_factory.mktemp("smoke") / "smoke"
+    run_study(load_study(SMOKE), RunOptions(out, workers=2))
+    return out
+
+
 def write_study(path: Path, data: dict[str, Any]) -> Path:
     """Write ``data`` as a study YAML file at ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -195,7 +237,7 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait(timeout=10)
 
 
-def _logs(logs: list[Path]) -> str:
+def cluster_logs(logs: list[Path]) -> str:
     return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}" for p in logs if p.exists())
 
 
@@ -216,8 +258,8 @@ def dask_processes(root: Path, n_workers: int = 2):
                             cwd, logs[0]))
         deadline = time.monotonic() + START_TIMEOUT_S
         while not (sched_file.is_file() and sched_file.stat().st_size > 0):
-            assert procs[0].poll() is None, "the scheduler exited\n" + _logs(logs)
-            assert time.monotonic() < deadline, "no scheduler file\n" + _logs(logs)
+            assert procs[0].poll() is None, "the scheduler exited\n" + cluster_logs(logs)
+            assert time.monotonic() < deadline, "no scheduler file\n" + cluster_logs(logs)
             time.sleep(0.1)
         for k in range(1, n_workers + 1):
             procs.append(_spawn(["worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
@@ -228,7 +270,7 @@ def dask_processes(root: Path, n_workers: int = 2):
             try:
                 client.wait_for_workers(n_workers, timeout=START_TIMEOUT_S)
             except TimeoutError:
-                pytest.fail(f"{n_workers} workers did not connect\n" + _logs(logs))
+                pytest.fail(f"{n_workers} workers did not connect\n" + cluster_logs(logs))
             assert len(client.scheduler_info()["workers"]) == n_workers
         assert json.loads(sched_file.read_text())["address"].startswith("tcp://")
         yield sched_file, procs, logs

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import zarr
 
-from pipeline.run import RunOptions, run_study
 from pipeline.study import load_study
 from rotorkernel.classify import label_text
 
@@ -20,22 +19,15 @@ SMOKE = ROOT / "jobs" / "smoke.yaml"
 ROTORPIPE = str(Path(sys.executable).parent / "rotorpipe")
 
 
-@pytest.fixture(scope="module")
-def smoke_out(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("cell") / "smoke"
-    run_study(load_study(SMOKE), RunOptions(out, workers=2))
-    return out
-
-
 def cell(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([ROTORPIPE, "cell", str(SMOKE), *args], capture_output=True, text=True, timeout=300)
 
 
-def test_rerun_from_store_is_bitwise_and_agrees_with_store(smoke_out):
-    res = cell("--zeta0", "0.05", "--p", "3", "--store", str(smoke_out), "--json")
+def test_rerun_from_store_is_bitwise_and_agrees_with_store(smoke_run):
+    res = cell("--zeta0", "0.05", "--p", "3", "--store", str(smoke_run), "--json")
     assert res.returncode == 0, res.stderr
     points = json.loads(res.stdout)
-    g = zarr.open_group(str(smoke_out / "store.zarr"), mode="r")
+    g = zarr.open_group(str(smoke_run / "store.zarr"), mode="r")
     study = load_study(SMOKE)
     assert [pt["s"] for pt in points] == list(study.s)
     ip = study.p.index(3.0)
@@ -48,11 +40,11 @@ def test_rerun_from_store_is_bitwise_and_agrees_with_store(smoke_out):
         assert pt["eps_min"] == float(np.min(sec[:, 8])) and pt["eps_max"] == float(np.max(sec[:, 8]))
 
 
-def test_without_store_continuation_reproduces_the_distributed_run(smoke_out):
+def test_without_store_continuation_reproduces_the_distributed_run(smoke_run):
     res = cell("--zeta0", "0.05", "--p", "1", "--s-range", "2.0", "2.6", "--json")
     assert res.returncode == 0, res.stderr
     points = json.loads(res.stdout)
-    g = zarr.open_group(str(smoke_out / "store.zarr"), mode="r")
+    g = zarr.open_group(str(smoke_run / "store.zarr"), mode="r")
     s = list(g["s"][:])
     for pt in points:
         assert pt["bitwise"] is None
@@ -60,11 +52,11 @@ def test_without_store_continuation_reproduces_the_distributed_run(smoke_out):
         assert pt["lyapunov"] == float(g["lyapunov"][0, 0, i])
 
 
-def test_tampered_store_is_not_reported_bitwise(smoke_out, tmp_path):
+def test_tampered_store_is_not_reported_bitwise(smoke_run, tmp_path):
     import shutil
 
     copy = tmp_path / "copy"
-    shutil.copytree(smoke_out, copy)
+    shutil.copytree(smoke_run, copy)
     g = zarr.open_group(str(copy / "store.zarr"), mode="r+")
     sec = g["section"][0, 0, 3]
     sec[5, 4] = np.nextafter(sec[5, 4], np.inf)  # one ULP in one number
@@ -92,8 +84,8 @@ def test_off_grid_values_exit_2_with_nearest(args, field, nearest):
     assert len(res.stderr.strip().splitlines()) == 1
 
 
-def test_plot_writes_detail_and_force_figures(tmp_path, smoke_out):
-    res = cell("--zeta0", "0.05", "--p", "3", "--s", "2.3", "--store", str(smoke_out), "--plot", str(tmp_path))
+def test_plot_writes_detail_and_force_figures(tmp_path, smoke_run):
+    res = cell("--zeta0", "0.05", "--p", "3", "--s", "2.3", "--store", str(smoke_run), "--plot", str(tmp_path))
     assert res.returncode == 0, res.stderr
     files = sorted(p.name for p in tmp_path.iterdir())
     assert files == [f"cell_z0.05_p3_s2.3_{k}.{e}" for k in ("detail", "forces") for e in ("png", "svg")]
@@ -102,8 +94,8 @@ def test_plot_writes_detail_and_force_figures(tmp_path, smoke_out):
     assert (tmp_path / "cell_z0.05_p3_s2.3_detail.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_override_says_it_no_longer_matches_the_store(smoke_out):
-    res = cell("--zeta0", "0.05", "--p", "3", "--s", "2.3", "--store", str(smoke_out), "--transient-revs", "5", "--json")
+def test_override_says_it_no_longer_matches_the_store(smoke_run):
+    res = cell("--zeta0", "0.05", "--p", "3", "--s", "2.3", "--store", str(smoke_run), "--transient-revs", "5", "--json")
     assert res.returncode == 0, res.stderr
     assert "no longer match the store" in res.stderr
     assert json.loads(res.stdout)[0]["bitwise"] is None

@@ -13,26 +13,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import zarr
 
-from conftest import (ROTORPIPE, TINY, assert_same_arrays, cli_env, dask_processes, describe, flat,
-                      read_arrays, run_cli, study_data, sweep_only, write_study)
+from conftest import (LONG, LONG_TASKS, ROTORPIPE, assert_same_arrays, cli_env, dask_processes, describe,
+                      done_count, flat, group_gone, read_arrays, run_cli, study_data, sweep_only, write_study)
 from pipeline.errors import StoreError
 from pipeline.execute import connect
 from pipeline.lock import LOCK_NAME, output_lock
 from pipeline.study import load_study
 
-#: 2 cells x 16 s-points in 2-point segments: 16 tasks of ~0.6 s, about 5 s on 2 workers,
-#: long enough for faults to land mid-run. The tiny study's huge unbalance makes some points diverge.
-FAULTS = study_data(
-    TINY,
-    name="faults",
-    grid={"zeta0": [0.05], "p": [1, 3],
-          "s": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5]},
-    numerics={"steps_per_rev": 400, "transient_revs": 6000, "record_revs": 10},
-    segment_points=2,
-)
-N_TASKS = 16
+#: The long study with twice the transient: about 5 s on 2 workers, so faults land mid-run.
+FAULTS = study_data(LONG, name="faults", numerics={"transient_revs": 6000})
+N_TASKS = LONG_TASKS
 #: Seed of the random fault times (reproducible test).
 SEED = 20261214
 #: Bound on any wait for a run to reach a given state.
@@ -52,13 +43,6 @@ def faults_setup(tmp_path_factory):
     return yml, arrays
 
 
-def _done(store: Path) -> int | None:
-    try:
-        return int(np.asarray(zarr.open_group(str(store), mode="r", zarr_format=3)["done"][...]).sum())
-    except Exception:  # not created yet, or a chunk being written right now
-        return None
-
-
 def _wait(pred, proc: subprocess.Popen | None, what: str, log: Path | None = None):
     deadline = time.monotonic() + WAIT_S
     while True:
@@ -75,17 +59,6 @@ def _start(yml: Path, out: Path, log: Path, *extra: str) -> subprocess.Popen:
     with open(log, "wb") as f:
         return subprocess.Popen([str(ROTORPIPE), "run", str(yml), "--out", str(out), *extra], env=cli_env(),
                                 stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def _group_gone(pgid: int, timeout: float = 20.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            os.killpg(pgid, 0)
-        except ProcessLookupError:
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def _kill_group(proc: subprocess.Popen) -> None:
@@ -107,7 +80,7 @@ def test_worker_killed_mid_task_run_completes_and_equals_clean_run(faults_setup,
             kills = 0
             with Client(scheduler_file=str(sched_file), timeout="30s") as client:
                 for threshold in (2, 8):
-                    _wait(lambda t=threshold: (_done(out / "store.zarr") or 0) >= t, proc, f"{threshold} done", log)
+                    _wait(lambda t=threshold: (done_count(out / "store.zarr") or 0) >= t, proc, f"{threshold} done", log)
                     pids = client.run(os.getpid)  # {worker address: pid of the worker process}
                     victim = sorted(pids.values())[kills % len(pids)]
                     os.kill(victim, signal.SIGKILL)
@@ -141,7 +114,7 @@ def test_client_interrupted_or_killed_at_random_moments_then_resumed(faults_setu
         finally:
             _kill_group(proc)
         text = log.read_text()
-        assert _group_gone(proc.pid), f"processes outlived {sig.name}\n{text}"
+        assert group_gone(proc.pid), f"processes outlived {sig.name}\n{text}"
         assert "Traceback" not in text, text
         if proc.returncode == 0:
             continue  # the signal came after the run had finished: nothing to interrupt
@@ -163,7 +136,7 @@ def test_second_run_is_refused_naming_the_holder_then_takes_over_a_dead_lock(fau
     out, log = tmp_path / "out", tmp_path / "first.log"
     first = _start(yml, out, log, "--workers", "1")
     try:
-        _wait(lambda: (out / LOCK_NAME).is_file() and _done(out / "store.zarr") is not None, first, "the lock", log)
+        _wait(lambda: (out / LOCK_NAME).is_file() and done_count(out / "store.zarr") is not None, first, "the lock", log)
         second = run_cli("run", yml, "--out", out, "--workers", "1")
         assert second.returncode == 2, describe(second)
         message = flat(second.stderr)

@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 import xarray as xr
 import yaml
 
@@ -21,13 +20,6 @@ from pipeline.study import load_study, study_from_data
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "jobs" / "smoke.yaml"
 ROTORPIPE = str(Path(sys.executable).parent / "rotorpipe")
-
-
-@pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("report") / "smoke"
-    run_study(load_study(SMOKE), RunOptions(out, workers=2))
-    return out
 
 
 def _artefacts(out: Path) -> dict[str, bytes]:

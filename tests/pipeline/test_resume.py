@@ -13,25 +13,15 @@ import numpy as np
 import pytest
 import zarr
 
-from conftest import (COMPARED_ARRAYS, ROTORPIPE, TINY, assert_same_arrays, cli_env, describe, flat,
+from conftest import (COMPARED_ARRAYS, LONG, LONG_TASKS, ROTORPIPE, done_count, group_gone, assert_same_arrays, cli_env, describe, flat,
                       read_arrays, run_cli, study_data, sweep_only, write_study)
 from pipeline.execute import connect
 from pipeline.lock import LOCK_NAME
 from pipeline.study import load_study
 from rotorkernel import DIVERGED, NOT_RUN
 
-#: 2 cells x 16 s-points in segments of 2: 16 tasks of ~0.3 s each, a few seconds on 2 workers.
-#: With the tiny study's huge unbalance, p = 3 diverges at s = 1.0, 1.1, 1.2 (indices 11-13)
-#: and restarts at s = 1.35: segment 5 ends on a diverged point.
-RESUME = study_data(
-    TINY,
-    name="resume",
-    grid={"zeta0": [0.05], "p": [1, 3],
-          "s": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5]},
-    numerics={"steps_per_rev": 400, "transient_revs": 3000, "record_revs": 10},
-    segment_points=2,
-)
-N_TASKS = 16
+RESUME = study_data(LONG, name="resume")
+N_TASKS = LONG_TASKS
 #: Bound on the killed run reaching a partial store.
 PARTIAL_TIMEOUT_S = 120.0
 
@@ -49,25 +39,6 @@ def resume_setup(tmp_path_factory):
         yield yml, study, store, arrays, conn
 
 
-def _done_count(store) -> int | None:
-    """Segments marked done, or None while the store is missing or mid-write."""
-    try:
-        return int(np.asarray(zarr.open_group(str(store), mode="r", zarr_format=3)["done"][...]).sum())
-    except Exception:  # not created yet, or a chunk being written right now
-        return None
-
-
-def _group_gone(pgid: int, timeout: float = 15.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            os.killpg(pgid, 0)
-        except ProcessLookupError:
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def test_resume_after_sigkill(resume_setup, tmp_path):
     yml, study, _, reference, _ = resume_setup
     out = tmp_path / "out"
@@ -79,7 +50,7 @@ def test_resume_after_sigkill(resume_setup, tmp_path):
     try:
         deadline = time.monotonic() + PARTIAL_TIMEOUT_S
         while True:
-            n = _done_count(store)
+            n = done_count(store)
             if n is not None and 0 < n < N_TASKS:
                 break
             assert proc.poll() is None, f"the run ended before it could be killed (done {n})\n{log.read_text()}"
@@ -91,7 +62,7 @@ def test_resume_after_sigkill(resume_setup, tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=30)
-    assert _group_gone(proc.pid), "worker processes outlived SIGKILL of their process group"
+    assert group_gone(proc.pid), "worker processes outlived SIGKILL of their process group"
     assert proc.returncode == -signal.SIGKILL
 
     partial = read_arrays(store)
