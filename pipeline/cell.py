@@ -17,6 +17,7 @@ import numpy as np
 
 from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES, SweepResult, sweep, trajectory
 from rotorkernel.classify import classify_section, section_features
+from rotorkernel.params import IEPS
 
 from . import figures as fg
 from .errors import StoreError, UserError
@@ -25,8 +26,6 @@ from .study import Study
 
 #: Feature columns (of rotorkernel.classify.section_features) that are positions.
 POSITION_FEATURES = slice(0, 4)
-#: Column of eps in the raw state.
-EPS = 8
 
 
 @dataclass(frozen=True)
@@ -96,8 +95,8 @@ def _report(study: Study, zeta0: float, p: float, s: float, section, status: int
         zeta0, p, s, STATUS_NAMES[status], c.label, int(c.period), bool(c.creeping),
         float(lyap) if np.isfinite(lyap) else None,
         float(np.max(np.ptp(feats[:, POSITION_FEATURES], axis=0))) if finite else None,
-        float(np.min(section[:, EPS])) if finite else None,
-        float(np.max(section[:, EPS])) if finite else None,
+        float(np.min(section[:, IEPS])) if finite else None,
+        float(np.max(section[:, IEPS])) if finite else None,
         bitwise,
     )
 

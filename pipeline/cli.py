@@ -68,7 +68,7 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(help="
         import os
 
         from .plan import plan
-        from .run import calibrate_ns_per_step
+        from .run import calibrate_ns_per_step, estimated_seconds
 
         _positive("--workers", workers)
         s = _load(study, force)
@@ -82,7 +82,8 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(help="
                      ("tasks", str(len(p.tasks))),
                      ("RK4 steps", f"{p.total_steps:.4g} ({s.numerics.steps_per_point} per point)"),
                      ("kernel speed here", f"{ns:.0f} ns per step"),
-                     ("estimated wall time", f"{p.total_steps * ns * 1e-9 / n_workers:.0f} s on {n_workers} workers"),
+                     ("estimated wall time",
+                      f"{estimated_seconds(s, p.total_steps, ns, n_workers):.0f} s on {n_workers} workers"),
                      ("output", str(s.output))):
             t.add_row(k, v)
         out.print(t)
@@ -97,7 +98,7 @@ def run_cmd(
     workers: Annotated[int | None, typer.Option(help="worker processes of the local cluster")] = None,
     scheduler: Annotated[str | None, typer.Option(help="address of a running dask scheduler")] = None,
     scheduler_file: Annotated[str | None, typer.Option(help="scheduler file of a running dask cluster")] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace a store made for another study")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="delete the existing store and compute everything again")] = False,
     force: ForceOpt = False,
 ) -> None:
     """Compute the study (resuming a partial store), classify, and write Table 1 and the figures."""
@@ -110,7 +111,13 @@ def run_cmd(
         from .run import RunOptions, run_study
 
         _positive("--workers", workers)
+        if workers is not None and (scheduler or scheduler_file):
+            raise UserError("--workers sizes the embedded local cluster: it cannot be used with "
+                            "--scheduler or --scheduler-file (size that cluster where it is started)")
         s = _load(study, force)
+        if workers is not None and s.execution.cluster.kind != "local":
+            raise UserError(f"--workers sizes the embedded local cluster; this study runs on a "
+                            f"{s.execution.cluster.kind} cluster (set execution.cluster.jobs instead)")
         target.append(out_dir or s.output)
         summary = run_study(s, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), err)
         st = summary.stats
@@ -142,13 +149,14 @@ def report_cmd(
 
     def body():
         from .report import write_report
-        from .store import open_store, store_path, stored_study
+        from .store import open_store, record_study, store_path, stored_study
         from .study import study_from_canonical
 
         group = open_store(store_path(output), mode="r+")
         s = _load(study) if study else study_from_canonical(stored_study(group), output)
         if s.identity_hash() != group.attrs["rotorpipe"]["identity_hash"]:
             raise UserError(f"{study} describes a different computation than the store in {output}")
+        record_study(group, s)
         manifest = write_report(group, s, output)
         out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
 
@@ -185,6 +193,10 @@ def cell_cmd(
             note = ", ".join(f"{k} = {v}" for k, v in changes.items())
             err.print(f"[yellow]note:[/] {note} overrides the study: the results no longer match "
                       f"{'the store' if store else 'a run of the study'}", soft_wrap=True)
+        if plot:
+            from .run import check_output
+
+            check_output(plot, "--plot")
         run = run_cell(st, zeta0, p, s=s, s_range=s_range, store=store, overridden=bool(changes))
         if as_json:
             out.print_json(json.dumps([pt.as_json() for pt in run.points]))

@@ -44,7 +44,8 @@ class SegmentTask:
     """Everything a worker needs to compute one segment of one cell.
 
     ``restart_state`` is the study's initial state: a point restarts from it
-    after its predecessor diverged. ``first`` marks segment 0 of the cell.
+    after its predecessor diverged. ``identity_hash`` names the computation, so
+    a task never writes into a store made for another one.
     """
 
     cell: Cell
@@ -53,6 +54,7 @@ class SegmentTask:
     model: ModelParams
     numerics: Numerics
     restart_state: tuple[float, ...]
+    identity_hash: str
 
     @property
     def name(self) -> str:
@@ -102,7 +104,7 @@ def plan(study: Study) -> Plan:
     chains = tuple(
         tuple(
             SegmentTask(cell, seg, study.s[seg.start:seg.stop], study.model, study.numerics,
-                        study.initial_state)
+                        study.initial_state, study.identity_hash())
             for seg in segs
         )
         for cell in cells(study)

@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from rotorkernel import STATE_VARS, STATUS_NAMES
+from rotorkernel import DIVERGED, STATE_VARS, STATUS_NAMES
 from rotorkernel.classify import FLAG_MEANINGS, FLAG_VALUES, PERIODIC, classify_cell, label_text
 
 from . import figures as fg
 from .detail import detail_points, stored_detail
 from .study import Study
-from .table import table1, table1_csv, table1_json, table1_latex, table1_markdown
+from .table import grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown
 from .versions import versions
 
 #: Arrays the classification stage writes back to the store, with their meaning.
@@ -95,15 +95,31 @@ def _labels_csv(study: Study, status: np.ndarray, lyap: np.ndarray, labels: Labe
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["zeta0", "p", "s", "status", "label", "period", "creeping", "lyapunov"])
+    d = grid_decimals(np.array(study.s))
     for iz, z in enumerate(study.zeta0):
         for ip, p in enumerate(study.p):
             for i, s in enumerate(study.s):
                 lam = lyap[iz, ip, i]
-                w.writerow([f"{z:g}", f"{p:g}", f"{s:g}", STATUS_NAMES[int(status[iz, ip, i])],
+                w.writerow([f"{z:g}", f"{p:g}", f"{s:.{d}f}", STATUS_NAMES[int(status[iz, ip, i])],
                             label_text(int(labels.code[iz, ip, i]), int(labels.period[iz, ip, i])),
                             int(labels.period[iz, ip, i]), int(labels.creeping[iz, ip, i]),
                             "" if not np.isfinite(lam) else f"{lam:.6g}"])
     return buf.getvalue()
+
+
+def diverged_note(study: Study, status: np.ndarray) -> str:
+    """One line per cell listing its diverged s-points ("" if none): they break Table 1's intervals."""
+    d = grid_decimals(np.array(study.s))
+    lines = []
+    for iz, z in enumerate(study.zeta0):
+        for ip, p in enumerate(study.p):
+            bad = [f"{study.s[i]:.{d}f}" for i in np.flatnonzero(status[iz, ip] == DIVERGED)]
+            if bad:
+                lines.append(f"zeta0 = {z:g}, p = {p:g}: s = {', '.join(bad)}")
+    if not lines:
+        return ""
+    return ("Diverged points (eps left (0, 1), the oil-film model's domain; not periodic, so they end "
+            "intervals):\n" + "\n".join(f"- {line}" for line in lines) + "\n")
 
 
 @dataclass(frozen=True)
@@ -118,6 +134,9 @@ class FigureEntry:
 def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) -> list[FigureEntry]:
     """Draw every figure (numbering as in the published study); returns them in order."""
     fdir = out / FIGURES_DIR
+    for stale in sorted(fdir.glob("fig*.*")):  # a previous report may have had more figures
+        if stale.suffix in (".png", ".svg"):
+            stale.unlink()
     s = np.array(study.s)
     section = np.asarray(group["section"][...])
     status = np.asarray(group["status"][...])
@@ -160,7 +179,7 @@ def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) ->
     return entries
 
 
-def _index_html(study: Study, table_md: str, tab, entries: list[FigureEntry]) -> str:
+def _index_html(study: Study, note: str, tab, entries: list[FigureEntry]) -> str:
     rows = "".join(
         "<tr><th>{}</th>{}</tr>".format(
             html.escape(f"{z:g}"), "".join(f"<td>{html.escape(tab.cell(i, j))}</td>" for j in range(len(study.p))))
@@ -185,7 +204,8 @@ def _index_html(study: Study, table_md: str, tab, entries: list[FigureEntry]) ->
         "<a href=\"labels.csv\">labels.csv</a>, <a href=\"manifest.json\">manifest.json</a>.</p>\n"
         f"<h2>Table 1: periodic ranges of s in [{lo:g}, {hi:g}]</h2>\n"
         f"<table><thead><tr><th>zeta0</th>{head}</tr></thead><tbody>{rows}</tbody></table>\n"
-        f"<h2>Figures</h2>\n{figs}</body></html>\n"
+        + (f"<pre>{html.escape(note)}</pre>\n" if note else "")
+        + f"<h2>Figures</h2>\n{figs}</body></html>\n"
     )
 
 
@@ -197,8 +217,9 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     lyap = np.asarray(group["lyapunov"][...])
     tab = table1(np.array(study.s), np.array(study.zeta0), np.array(study.p),
                  labels.code == PERIODIC, study.s_window)
+    note = diverged_note(study, status)
     paths = [
-        _write(out / "table1.md", table1_markdown(tab)),
+        _write(out / "table1.md", table1_markdown(tab) + (f"\n{note}" if note else "")),
         _write(out / "table1.csv", table1_csv(tab)),
         _write(out / "table1.tex", table1_latex(tab)),
         _write(out / "table1.json", table1_json(tab) + "\n"),
@@ -207,7 +228,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     entries = write_figures(group, study, labels, out)
     for e in entries:
         paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]
-    paths.append(_write(out / "index.html", _index_html(study, table1_markdown(tab), tab, entries)))
+    paths.append(_write(out / "index.html", _index_html(study, note, tab, entries)))
     manifest = {
         "study": study.name,
         "identity_hash": study.identity_hash(),

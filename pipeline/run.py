@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from rotorkernel import DIVERGED, sweep
+from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 
 from .detail import compute_details
 from .errors import UserError
-from .execute import Connection, RunStats, connect, execute
+from .execute import Connection, DeferredInterrupts, RunStats, connect, execute
 from .lock import output_lock
 from .plan import Plan, SegmentTask, plan
 from .progress import SweepProgress
@@ -50,10 +51,11 @@ class RunSummary:
     diverged: int
 
 
-def check_output(out: Path) -> None:
-    """Refuse an output that cannot be written, before any work is done."""
+def check_output(out: Path, flag: str = "--out") -> None:
+    """Refuse an output directory that cannot be written, before any work is done."""
+    out = Path(out)
     if out.exists() and not out.is_dir():
-        raise UserError(f"output {str(out)!r} is a file: it must be a directory (choose another --out)")
+        raise UserError(f"output {str(out)!r} is a file: it must be a directory (choose another {flag})")
     created = [d for d in (out, *out.parents) if not d.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -63,7 +65,8 @@ def check_output(out: Path) -> None:
         for d in created:  # leave nothing behind for a refused run (innermost first)
             with contextlib.suppress(OSError):
                 d.rmdir()
-        raise UserError(f"output {str(out)!r} cannot be written ({exc.strerror or exc}); choose another --out") from None
+        raise UserError(f"output {str(out)!r} cannot be written ({exc.strerror or exc}); "
+                        f"choose another {flag}") from None
 
 
 def calibrate_ns_per_step(study: Study) -> float:
@@ -79,6 +82,14 @@ def calibrate_ns_per_step(study: Study) -> float:
               record_revs=1, lyapunov=False)
         times.append((time.perf_counter() - t0) / ((CALIBRATION_REVS + 1) * n) * 1e9)
     return float(np.median(times))
+
+
+def estimated_seconds(study: Study, steps: int, ns_per_step: float, workers: int) -> float:
+    """Wall-time estimate of ``steps`` sweep steps: the Lyapunov companion included, perfect scaling."""
+    n = study.numerics
+    companion = (n.record_revs + min(LYAPUNOV_WARMUP_REVS, n.transient_revs)) if n.lyapunov else 0
+    factor = 1.0 + companion / (n.transient_revs + n.record_revs)
+    return steps * factor * ns_per_step * 1e-9 / max(workers, 1)
 
 
 def pending_chains(group, the_plan: Plan) -> list[tuple[tuple[SegmentTask, ...], SegmentStart]]:
@@ -131,10 +142,12 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
         with connect(study, workers=opts.workers, scheduler=opts.scheduler,
                      scheduler_file=opts.scheduler_file) as conn:
             if fresh:
-                prepare_store(path, study, the_plan, overwrite=opts.overwrite)
+                with DeferredInterrupts() as creating:  # never leave a half-replaced store
+                    prepare_store(path, study, the_plan, overwrite=opts.overwrite)
+                creating.raise_if_received()
                 chains = pending_chains(open_store(path, mode="r"), the_plan)
             n_pending = sum(len(tasks) for tasks, _ in chains)
-            stats = _execute_with_progress(conn, path, chains, n_pending, n_total, ns, console)
+            stats = _execute_with_progress(study, conn, path, chains, n_pending, n_total, ns, console)
     else:
         n_pending = 0
     group = open_store(path, mode="r+")
@@ -145,10 +158,10 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
                       time.perf_counter() - t_start, diverged)
 
 
-def _execute_with_progress(conn: Connection, path: Path, chains, n_pending: int, n_total: int,
-                           ns_per_step: float, console) -> RunStats:
+def _execute_with_progress(study: Study, conn: Connection, path: Path, chains, n_pending: int,
+                           n_total: int, ns_per_step: float, console) -> RunStats:
     steps = sum(t.steps for tasks, _ in chains for t in tasks)
-    eta = steps * ns_per_step * 1e-9 / max(conn.workers, 1)
+    eta = estimated_seconds(study, steps, ns_per_step, conn.workers)
     with SweepProgress(console, n_pending, n_total, conn, eta) as progress:
         return execute(conn, path, chains, progress.advance)
 

@@ -168,6 +168,15 @@ def stored_study(group: zarr.Group) -> dict[str, Any]:
     return group.attrs[ATTR]["study"]
 
 
+def record_study(group: zarr.Group, study: Study) -> None:
+    """Record ``study``'s settings (same identity: classify, report, figures may differ) in the store."""
+    meta = dict(group.attrs[ATTR])
+    if meta["identity_hash"] != study.identity_hash():
+        raise StoreError("the store was made for a different computation; its study cannot be replaced")
+    meta["study"] = study.canonical()
+    group.attrs[ATTR] = meta
+
+
 def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool = False) -> bool:
     """Create the store, or check that an existing one was made for ``study``.
 
@@ -183,6 +192,7 @@ def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool
                 f"{path} was made for a different study ({'; '.join(diff[:3])}"
                 f"{'; ...' if len(diff) > 3 else ''}); use another --out or pass --overwrite to replace it"
             )
+        record_study(open_store(path, mode="r+"), study)
         return False
     path.parent.mkdir(parents=True, exist_ok=True)
     # build the empty store beside its final place and rename it in one step, so an
@@ -200,6 +210,9 @@ def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool
 def write_segment(path: Path | str, task: SegmentTask, result: SweepResult, kernel_seconds: float) -> None:
     """Write one segment's arrays, then its done flag (so a crash never leaves a false done)."""
     g = zarr.open_group(str(path), mode="r+", zarr_format=3)
+    if g.attrs[ATTR]["identity_hash"] != task.identity_hash:
+        # a task left running by a dead client must not write into a store replaced since
+        raise StoreError(f"{path} now belongs to another study; segment {task.name} not written")
     iz, ip = task.cell.iz, task.cell.ip
     a, b = task.segment.start, task.segment.stop
     g["section"][iz, ip, a:b] = result.section

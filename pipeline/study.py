@@ -35,6 +35,10 @@ RK4_STABILITY_LIMIT = 2.7
 MAX_STEPS_WITHOUT_FORCE = 1e11
 #: Refuse s-grids with more points than this outright (memory of the plan).
 MAX_GRID_POINTS = 1_000_000
+#: Upper bound of steps_per_rev: 100x the published 600 is far past any accuracy need.
+MAX_STEPS_PER_REV = 100_000
+#: Upper bound of detail_revs x steps_per_rev: rows of one detail trajectory (2e6 rows = 160 MB).
+MAX_DETAIL_ROWS = 2_000_000
 #: Cluster kinds: the embedded local cluster, and the dask-jobqueue batch systems.
 CLUSTER_KINDS = ("local", "slurm", "pbs", "sge", "lsf", "htcondor", "moab", "oar")
 #: Names become directory names: keep them portable.
@@ -71,7 +75,7 @@ class GridIn(_In):
 
 
 class NumericsIn(_In):
-    steps_per_rev: int = Field(600, ge=4)
+    steps_per_rev: int = Field(600, ge=4, le=MAX_STEPS_PER_REV)
     transient_revs: int = Field(1000, ge=0)
     record_revs: int = Field(100, ge=1)
     lyapunov: bool = True
@@ -571,6 +575,12 @@ def study_from_data(data: Any, *, force: bool = False) -> Study:
     kind = raw.execution.cluster.kind
     if kind not in CLUSTER_KINDS:
         raise StudyError(f"execution.cluster.kind = {kind!r}: must be one of {', '.join(CLUSTER_KINDS)}")
+    rows = raw.figures.detail_revs * numerics.steps_per_rev
+    if rows > MAX_DETAIL_ROWS:
+        raise StudyError(
+            f"figures.detail_revs = {raw.figures.detail_revs}: with {numerics.steps_per_rev} steps per revolution "
+            f"that is {rows} stored states per trajectory; at most {MAX_DETAIL_ROWS} are allowed"
+        )
     study = Study(
         name=raw.name,
         model=model,

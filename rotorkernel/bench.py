@@ -32,7 +32,8 @@ BENCH_P = (0.5, 1.0, 2.0, 3.0, 1.7)
 #: Speed ratio and suspension damping of the timed runs (a quasi-periodic region).
 BENCH_S = 2.0
 BENCH_ZETA0 = 0.05
-#: scipy settings the issue asks for: RK45 at rtol 1e-8.
+#: The comparison: scipy's default explicit method at rtol 1e-8 (a typical "accurate" setting);
+#: atol 1e-10 is below every state component's size, so rtol governs the step.
 SCIPY_METHOD, SCIPY_RTOL, SCIPY_ATOL = "RK45", 1e-8, 1e-10
 
 

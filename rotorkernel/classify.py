@@ -21,7 +21,7 @@ period-k with ``creeping=True``; an irrational rotation (constant ``d_k``) or ch
 
 *No recurrence.* The largest Lyapunov exponent ``lam`` of the stroboscopic map (per
 revolution, computed elsewhere) decides: ``lam > tol`` chaotic, ``|lam| <= tol``
-quasi-periodic, ``lam`` NaN non-periodic, ``lam < -tol`` undetermined (a contracting
+quasi-periodic, ``lam`` NaN nonperiodic, ``lam < -tol`` undetermined (a contracting
 orbit should have recurred).
 
 *Disagreement.* A recurrent record with ``lam > tol`` is undetermined, not periodic.
@@ -68,7 +68,7 @@ _LABEL_TEXT = {
     UNDETERMINED: "undetermined",
     QUASI_PERIODIC: "quasi-periodic",
     CHAOTIC: "chaotic",
-    NONPERIODIC: "non-periodic",
+    NONPERIODIC: "nonperiodic",
     DIVERGED: "diverged",
 }
 

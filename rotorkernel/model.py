@@ -5,8 +5,11 @@ Kernel contract (holds for every numba function in :mod:`rotorkernel`)
 * ``@njit(cache=True, nogil=True, error_model="numpy")``: compiled once per
   machine and cached on disk; the GIL is released so threads can share a
   process; floating-point errors give inf/NaN instead of raising.
-* Arguments are float64 arrays, float64 scalars and int64 scalars only, never
-  Python objects. Thin typed wrappers (:mod:`rotorkernel.integrate`) turn frozen
+* Arguments are numpy arrays (float64; int8 for status buffers) and float64,
+  int64 or bool scalars, never Python objects. The one exception is
+  :func:`rotorkernel.lyapunov.map_lyapunov`, whose kernel takes the map itself
+  as a compiled numba function (and returns NaN, not a status, when the
+  estimate fails). Thin typed wrappers (:mod:`rotorkernel.integrate`) turn frozen
   parameter objects into arrays, allocate every output and check inputs.
 * Kernels fill caller-allocated buffers and return an integer status code
   (:mod:`rotorkernel.status`); they never raise for a numerical failure.

@@ -99,3 +99,13 @@ def test_override_says_it_no_longer_matches_the_store(smoke_run):
     assert res.returncode == 0, res.stderr
     assert "no longer match the store" in res.stderr
     assert json.loads(res.stdout)[0]["bitwise"] is None
+
+
+def test_table_output_lists_every_requested_point(smoke_run):
+    res = cell("--zeta0", "0.05", "--p", "3", "--s-range", "2.3", "2.9", "--store", str(smoke_run))
+    assert res.returncode == 0, res.stderr
+    text = res.stdout
+    for column in ("status", "label", "period", "lambda", "spread", "eps range", "bitwise"):
+        assert column in text
+    rows = [line for line in text.splitlines() if line.strip("│ ").startswith(("2.3 ", "2.6 ", "2.9 "))]
+    assert len(rows) == 3 and all("yes" in r for r in rows), text

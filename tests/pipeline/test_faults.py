@@ -8,6 +8,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -153,37 +154,36 @@ def test_second_run_is_refused_naming_the_holder_then_takes_over_a_dead_lock(fau
     assert_same_arrays(read_arrays(out / "store.zarr"), reference, "after a stale lock: ")
 
 
-def _dead_pid() -> int:
-    p = subprocess.Popen(["true"])
-    p.wait()
-    return p.pid
-
-
 @pytest.mark.parametrize(
-    ("holder", "taken_over"),
-    [
-        ({"host": socket.gethostname(), "pid": "dead", "started": None}, True),
-        ({"host": socket.gethostname(), "pid": os.getpid(), "started": "1"}, True),  # pid reused by another process
-        ({"host": socket.gethostname(), "pid": os.getpid(), "started": None}, False),  # a live holder
-        ({"host": "elsewhere.example", "pid": 1, "started": None}, False),  # cannot be checked from here
-        (None, True),  # unreadable lock file
-    ],
-    ids=["dead-pid", "recycled-pid", "live-holder", "other-host", "garbage"],
+    "content",
+    [json.dumps({"host": socket.gethostname(), "pid": 999999}), json.dumps({"host": "elsewhere", "pid": 1}),
+     "{not json", ""],
+    ids=["dead-local-pid", "other-host", "garbage", "empty"],
 )
-def test_lock_takeover_rules(tmp_path, holder, taken_over):
+def test_a_lock_file_nobody_holds_is_taken_whatever_it_says(tmp_path, content):
     lock = tmp_path / LOCK_NAME
-    if holder is None:
-        lock.write_text("{not json")
-    else:
-        if holder["pid"] == "dead":
-            holder = {**holder, "pid": _dead_pid()}
-        lock.write_text(json.dumps(holder))
-    if taken_over:
-        with output_lock(tmp_path):
-            assert json.loads(lock.read_text())["pid"] == os.getpid()
-        assert not lock.exists() and not list(tmp_path.glob(f"{LOCK_NAME}*"))
-    else:
-        with pytest.raises(StoreError, match=f"host {holder['host']}, pid {holder['pid']}"):
+    lock.write_text(content)
+    with output_lock(tmp_path):
+        assert json.loads(lock.read_text()) == {"host": socket.gethostname(), "pid": os.getpid()}
+    assert not lock.exists()
+
+
+def test_a_held_lock_is_refused_naming_the_holder_and_released_when_it_dies(tmp_path):
+    holder = subprocess.Popen(
+        [sys.executable, "-c",
+         "import sys, time; from pathlib import Path; from pipeline.lock import output_lock\n"
+         "with output_lock(Path(sys.argv[1])):\n    print('held', flush=True); time.sleep(60)", str(tmp_path)],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(StoreError, match=f"host {socket.gethostname()}, pid {holder.pid}"):
             with output_lock(tmp_path):
                 pass
-        assert json.loads(lock.read_text()) == holder  # untouched
+        assert json.loads((tmp_path / LOCK_NAME).read_text())["pid"] == holder.pid  # untouched
+        holder.kill()
+        holder.wait(timeout=30)
+        with output_lock(tmp_path):  # the kernel released the dead holder's lock
+            pass
+    finally:
+        holder.kill()
+        holder.wait(timeout=30)

@@ -106,3 +106,38 @@ def test_diverged_points_are_recorded_shown_and_the_study_goes_on(tmp_path):
     assert [r["label"] for r in rows if r["status"] == "diverged"] == ["diverged"] * int(np.sum(status == 1))
     assert "diverged" in (out / "figures" / "fig03.svg").read_text()
     assert "diverged" in (out / "figures" / "fig04.svg").read_text()  # the detail point diverged
+
+
+def test_lyapunov_switched_off_gives_nonperiodic_not_quasi_or_chaotic(tmp_path):
+    data = yaml.safe_load(SMOKE.read_text())
+    data.update(name="nolyap", grid={"zeta0": [0.05], "p": [3], "s": [0.5, 1.4, 1.7, 2.0]},
+                numerics={"steps_per_rev": 600, "transient_revs": 30, "record_revs": 24, "lyapunov": False},
+                report={"s_window": [0.5, 2.0]},
+                figures={"bifurcation": {"zeta0": 0.05, "p": 3}, "detail": {"zeta0": 0.05, "p": 3, "s": [2.0]},
+                         "forces": {"zeta0": 0.05, "s": 2.0}, "detail_revs": 1})
+    out = tmp_path / "nolyap"
+    run_study(study_from_data(data), RunOptions(out, workers=1))
+    ds = xr.open_zarr(out / "store.zarr", consolidated=False)
+    assert np.all(np.isnan(ds.lyapunov.values))
+    labels = [r["label"] for r in csv.DictReader((out / "labels.csv").open())]
+    assert "nonperiodic" in labels
+    assert not {"quasi-periodic", "chaotic", "undetermined"} & set(labels)
+
+
+def test_rerun_with_other_figure_settings_updates_the_report(smoke_run, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(smoke_run, copy)
+    data = yaml.safe_load(SMOKE.read_text())
+    data["figures"]["detail"]["s"] = [0.5]  # one detail figure fewer: the numbering shifts by one
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(data))
+    res = subprocess.run([ROTORPIPE, "run", str(changed), "--out", str(copy)], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "already stored" in res.stdout
+    n_before = len(list((smoke_run / "figures").glob("fig*.png")))
+    assert len(list((copy / "figures").glob("fig*.png"))) == n_before - 1  # no stale figure left
+    assert verify_manifest(copy) == []
+    again = subprocess.run([ROTORPIPE, "report", str(copy)], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr  # the store records the settings it was last run with
+    assert len(list((copy / "figures").glob("fig*.png"))) == n_before - 1

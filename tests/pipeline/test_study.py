@@ -1,0 +1,66 @@
+"""Study files: the s-grid without float drift, the shipped jobs, `rotorpipe plan`, batch clusters."""
+
+from __future__ import annotations
+
+import importlib.util
+from decimal import Decimal
+
+import pytest
+
+from conftest import REPO, describe, flat, run_cli, study_data, write_study
+from pipeline.study import load_study, s_grid
+
+
+@pytest.mark.parametrize(
+    ("start", "stop", "step", "n", "decimals"),
+    [(0.05, 6.0, 0.05, 120, 2), (0.1, 0.3, 0.1, 3, 1), (0.5, 4.7, 0.3, 15, 1), (1.0, 1.0, 0.5, 1, 0),
+     (0.001, 0.01, 0.001, 10, 3), (0.05, 6.04, 0.05, 120, 2)],
+    ids=["paper", "tenths", "smoke", "single", "thousandths", "stop-between-points"],
+)
+def test_s_grid_is_exactly_the_decimal_grid(start, stop, step, n, decimals):
+    s = s_grid(start, stop, step)
+    assert len(s) == n
+    for k, v in enumerate(s):
+        exact = Decimal(repr(start)) + k * Decimal(repr(step))
+        assert v == float(exact)  # the nearest double to the decimal value: no accumulated drift
+        assert Decimal(repr(v)).as_tuple().exponent >= -decimals or v == round(v, decimals)
+
+
+def test_naive_accumulation_would_drift_but_the_grid_does_not():
+    naive, x = [], 0.05
+    for _ in range(120):
+        naive.append(x)
+        x += 0.05
+    s = s_grid(0.05, 6.0, 0.05)
+    assert naive[-1] != 6.0 and s[-1] == 6.0
+    assert s[46] == 2.35 and s.index(2.35) == 46
+
+
+def test_shipped_studies_load():
+    paper = load_study(REPO / "jobs" / "paper.yaml")
+    assert (paper.zeta0, paper.p) == ((0.01, 0.02, 0.05, 0.1, 0.2), (0.5, 1.0, 2.0, 3.0))
+    assert len(paper.s) == 120 and paper.total_steps == 20 * 120 * 1100 * 600
+    slurm = load_study(REPO / "jobs" / "paper-slurm.yaml")
+    assert slurm.identity() == paper.identity()  # the same computation, elsewhere
+    assert slurm.execution.cluster.kind == "slurm" and slurm.execution.cluster.jobs == 20
+    assert dict(slurm.execution.cluster.options)["cores"] == 1
+
+
+def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
+    res = run_cli("plan", REPO / "jobs" / "paper.yaml", "--workers", "4", cwd=tmp_path)
+    assert res.returncode == 0, describe(res)
+    text = flat(res.stdout)
+    for expected in ("20 = 5 x 4", "120 (0.05 ... 6)", "12 of <= 10 points", "tasks │ 240", "1.584e+09",
+                     "ns per step", "on 4 workers"):
+        assert expected in text, text
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(importlib.util.find_spec("dask_jobqueue") is not None,
+                    reason="dask-jobqueue is installed here; this checks the message for when it is not")
+def test_batch_cluster_without_dask_jobqueue_is_a_clear_error(tmp_path):
+    data = study_data(name="batch", execution={"cluster": {"kind": "slurm", "jobs": 2, "options": {"cores": 1}}})
+    res = run_cli("run", write_study(tmp_path / "batch.yaml", data), "--out", tmp_path / "out")
+    assert res.returncode == 2, describe(res)
+    assert "execution.cluster.kind = 'slurm' needs dask-jobqueue" in flat(res.stderr)
+    assert "Traceback" not in res.stderr and not (tmp_path / "out").exists()
