@@ -138,9 +138,11 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
     n_pending = n_total
     stats = None
     if chains is None or chains:
-        ns = calibrate_ns_per_step(study)
         with connect(study, workers=opts.workers, scheduler=opts.scheduler,
                      scheduler_file=opts.scheduler_file) as conn:
+            # compiles the kernels here (filling numba's cache) before any task reaches a worker,
+            # and only once the cluster answers, so a refusal never waits for a compilation
+            ns = calibrate_ns_per_step(study)
             if fresh:
                 with DeferredInterrupts() as creating:  # never leave a half-replaced store
                     prepare_store(path, study, the_plan, overwrite=opts.overwrite)
