@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import sys
 from pathlib import Path
+from collections.abc import Callable
 from typing import Annotated, NoReturn
 
 import typer
@@ -45,12 +46,20 @@ def _terminate(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
-def _guard(fn):
-    """Run a command body: user errors -> one line + exit 2; interrupts -> resume hint."""
+def _guard(fn, interrupted: Callable[[], str] = lambda: "") -> None:
+    """Run a command body: user errors -> one line + exit 2; Ctrl-C or SIGTERM -> a line + exit 130.
+
+    ``interrupted`` gives what to add to the interruption message (e.g. how to resume).
+    """
+    signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # even where the parent ignored it
     try:
-        return fn()
+        fn()
     except UserError as exc:
         _fail(str(exc))
+    except KeyboardInterrupt:
+        err.print(f"[yellow]interrupted[/]{escape(interrupted())}", soft_wrap=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
 
 
 def _load(study: Path, force: bool = False):
@@ -102,8 +111,6 @@ def run_cmd(
     force: ForceOpt = False,
 ) -> None:
     """Compute the study (resuming a partial store), classify, and write Table 1 and the figures."""
-    signal.signal(signal.SIGTERM, _terminate)
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # even where the parent ignored it
 
     target: list[Path] = []
 
@@ -131,12 +138,11 @@ def run_cmd(
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")
 
-    try:
-        _guard(body)
-    except KeyboardInterrupt:
+    def resume_hint() -> str:
         where = f"every finished segment is stored in {target[0]}; " if target else ""
-        err.print(f"[yellow]interrupted[/]: {escape(where)}run the same command again to resume", soft_wrap=True)
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+        return f": {where}run the same command again to resume"
+
+    _guard(body, resume_hint)
 
 
 @app.command("report")
@@ -148,19 +154,24 @@ def report_cmd(
     """Redo classification, Table 1 and every figure from an existing store, without integrating."""
 
     def body():
+        from .lock import output_lock
         from .report import write_report
-        from .store import open_store, record_study, store_path, stored_study
+        from .store import identity_differences, open_store, record_study, store_path, stored_study
         from .study import study_from_canonical
 
-        group = open_store(store_path(output), mode="r+")
+        group = open_store(store_path(output), mode="r")
         s = _load(study) if study else study_from_canonical(stored_study(group), output)
         if s.identity_hash() != group.attrs["rotorpipe"]["identity_hash"]:
-            raise UserError(f"{study} describes a different computation than the store in {output}")
-        record_study(group, s)
-        manifest = write_report(group, s, output)
+            diff = identity_differences(stored_study(group), s)
+            raise UserError(f"{study} describes a different computation than the store in {output} "
+                            f"({'; '.join(diff[:3])}{'; ...' if len(diff) > 3 else ''})")
+        with output_lock(output):
+            group = open_store(store_path(output), mode="r+")
+            manifest = write_report(group, s, output)
+            record_study(group, s)  # only once the report is complete
         out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
 
-    _guard(body)
+    _guard(body, lambda: ": the previous artefacts may be incomplete; run the same command again")
 
 
 @app.command("cell")
@@ -193,11 +204,14 @@ def cell_cmd(
             note = ", ".join(f"{k} = {v}" for k, v in changes.items())
             err.print(f"[yellow]note:[/] {note} overrides the study: the results no longer match "
                       f"{'the store' if store else 'a run of the study'}", soft_wrap=True)
-        if plot:
-            from .run import check_output
+        from .run import check_output, remove_empty
 
-            check_output(plot, "--plot")
-        run = run_cell(st, zeta0, p, s=s, s_range=s_range, store=store, overridden=bool(changes))
+        created = check_output(plot, "--plot") if plot else []
+        try:
+            run = run_cell(st, zeta0, p, s=s, s_range=s_range, store=store, overridden=bool(changes))
+        except (UserError, KeyboardInterrupt):
+            remove_empty(created)  # a refused request leaves no empty --plot directory behind
+            raise
         if as_json:
             out.print_json(json.dumps([pt.as_json() for pt in run.points]))
         else:

@@ -82,19 +82,31 @@ def compute_details(group: zarr.Group, study: Study) -> int:
     return len(pts)
 
 
-def stored_detail(group: zarr.Group, study: Study, point: DetailPoint) -> np.ndarray:
-    """The stored trajectory of ``point``; :class:`StoreError` if the run did not compute it."""
+def _stored_index(group: zarr.Group, study: Study, point: DetailPoint) -> int:
+    """Row of ``point`` in the store's detail group; :class:`StoreError` if the run did not compute it."""
     if DETAIL_GROUP not in group:
         raise StoreError("the store has no detail trajectories; run `rotorpipe run` on the study first")
     d = group[DETAIL_GROUP]
     meta = d.attrs.get("rotorpipe", {})
     want = {"steps_per_rev": study.numerics.steps_per_rev, "revs": study.figures.detail_revs}
     kinds = list(np.asarray(d["kind"][:]))
-    keys = list(zip(kinds, d["point_zeta0"][:], d["point_p"][:], d["point_s"][:]))
+    keys = list(zip(kinds, d["point_zeta0"][:], d["point_p"][:], d["point_s"][:], strict=True))
     key = (point.kind, point.zeta0, point.p, point.s)
     if meta != want or key not in keys:
         raise StoreError(
             f"the store's detail trajectories do not match the study's figures settings ({point.kind} "
-            f"zeta0={point.zeta0:g} p={point.p:g} s={point.s:g}); run `rotorpipe run` again to recompute them"
+            f"zeta0={point.zeta0:g} p={point.p:g} s={point.s:g}); run `rotorpipe run` with this study to "
+            "compute them"
         )
-    return np.asarray(d["trajectory"][keys.index(key)])
+    return keys.index(key)
+
+
+def check_details(group: zarr.Group, study: Study) -> None:
+    """Refuse (before anything is written) a study whose detail figures the store cannot draw."""
+    for point in detail_points(study):
+        _stored_index(group, study, point)
+
+
+def stored_detail(group: zarr.Group, study: Study, point: DetailPoint) -> np.ndarray:
+    """The stored trajectory of ``point``; :class:`StoreError` if the run did not compute it."""
+    return np.asarray(group[DETAIL_GROUP]["trajectory"][_stored_index(group, study, point)])

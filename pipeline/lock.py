@@ -39,13 +39,21 @@ def output_lock(out: Path) -> Iterator[Path]:
     """
     path = Path(out) / LOCK_NAME
     while True:
-        fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o644)
+        except OSError as exc:
+            raise StoreError(f"the lock file {path} cannot be opened ({exc.strerror or exc}); "
+                             "check the output directory's permissions") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
             raise StoreError(f"{out} is in use by another rotorpipe run ({_holder(path)}); "
                              "wait for it to finish") from None
+        except OSError as exc:
+            os.close(fd)
+            raise StoreError(f"the file system of {out} does not support locking ({exc.strerror or exc}); "
+                             "choose an output on a file system that supports flock") from None
         # the previous holder may have removed the file between our open and our lock:
         # then we hold a lock on a deleted file and must start again on the current one
         try:

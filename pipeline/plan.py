@@ -101,10 +101,11 @@ def cells(study: Study) -> tuple[Cell, ...]:
 def plan(study: Study) -> Plan:
     """The chains of segment tasks that compute ``study``."""
     segs = segments(len(study.s), study.segment_points)
+    identity = study.identity_hash()
     chains = tuple(
         tuple(
             SegmentTask(cell, seg, study.s[seg.start:seg.stop], study.model, study.numerics,
-                        study.initial_state, study.identity_hash())
+                        study.initial_state, identity)
             for seg in segs
         )
         for cell in cells(study)

@@ -23,7 +23,7 @@ from rotorkernel import DIVERGED, STATE_VARS, STATUS_NAMES
 from rotorkernel.classify import FLAG_MEANINGS, FLAG_VALUES, PERIODIC, classify_cell, label_text
 
 from . import figures as fg
-from .detail import detail_points, stored_detail
+from .detail import check_details, detail_points, stored_detail
 from .study import Study
 from .table import grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown
 from .versions import versions
@@ -134,9 +134,6 @@ class FigureEntry:
 def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) -> list[FigureEntry]:
     """Draw every figure (numbering as in the published study); returns them in order."""
     fdir = out / FIGURES_DIR
-    for stale in sorted(fdir.glob("fig*.*")):  # a previous report may have had more figures
-        if stale.suffix in (".png", ".svg"):
-            stale.unlink()
     s = np.array(study.s)
     section = np.asarray(group["section"][...])
     status = np.asarray(group["status"][...])
@@ -176,6 +173,11 @@ def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) ->
                              f"{fg.param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {label}"),
              f"Bearing transmitted force, journal orbit and rotor orbit; zeta0 = {pt.zeta0:g}, p = {pt.p:g}, "
              f"s = {pt.s:g} ({label}).")
+    # a previous report may have had more figures: remove those (only once the new set is written)
+    keep = {f"{e.stem}{ext}" for e in entries for ext in (".png", ".svg")}
+    for stale in sorted(fdir.glob("fig*.*")):
+        if stale.suffix in (".png", ".svg") and stale.name not in keep:
+            stale.unlink()
     return entries
 
 
@@ -212,6 +214,7 @@ def _index_html(study: Study, note: str, tab, entries: list[FigureEntry]) -> str
 def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     """Classify, then write every artefact into ``out``; returns the manifest's path."""
     out = Path(out)
+    check_details(group, study)  # refuse before anything is rewritten
     labels = classify_store(group, study)
     status = np.asarray(group["status"][...])
     lyap = np.asarray(group["lyapunov"][...])

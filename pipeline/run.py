@@ -20,7 +20,7 @@ from .lock import output_lock
 from .plan import Plan, SegmentTask, plan
 from .progress import SweepProgress
 from .report import write_report
-from .store import SegmentStart, done_mask, open_store, prepare_store, segment_start, store_path
+from .store import SegmentStart, done_mask, open_store, prepare_store, record_study, segment_start, store_path
 from .study import Study
 
 #: Revolutions of the calibration run that times the kernel for the plan's estimate.
@@ -51,8 +51,12 @@ class RunSummary:
     diverged: int
 
 
-def check_output(out: Path, flag: str = "--out") -> None:
-    """Refuse an output directory that cannot be written, before any work is done."""
+def check_output(out: Path, flag: str = "--out") -> list[Path]:
+    """Refuse an output directory that cannot be written, before any work is done.
+
+    Returns the directories it had to create (innermost first), so a run refused
+    later can remove them again.
+    """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise UserError(f"output {str(out)!r} is a file: it must be a directory (choose another {flag})")
@@ -62,11 +66,17 @@ def check_output(out: Path, flag: str = "--out") -> None:
         with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
             pass
     except OSError as exc:
-        for d in created:  # leave nothing behind for a refused run (innermost first)
-            with contextlib.suppress(OSError):
-                d.rmdir()
+        remove_empty(created)
         raise UserError(f"output {str(out)!r} cannot be written ({exc.strerror or exc}); "
                         f"choose another {flag}") from None
+    return created
+
+
+def remove_empty(dirs: list[Path]) -> None:
+    """Remove each directory of ``dirs`` (innermost first) that is empty; leave the rest."""
+    for d in dirs:
+        with contextlib.suppress(OSError):
+            d.rmdir()
 
 
 def calibrate_ns_per_step(study: Study) -> float:
@@ -114,15 +124,12 @@ def run_study(study: Study, opts: RunOptions, console=None) -> RunSummary:
     t_start = time.perf_counter()
     # absolute: the store path is sent to workers, whose working directory may differ from ours
     out = Path(opts.out).absolute()
-    made_out = not out.exists()
-    check_output(out)
+    created = check_output(out)
     try:
         with output_lock(out):
             return _run_locked(study, opts, out, console, t_start)
-    except UserError:
-        if made_out:
-            with contextlib.suppress(OSError):
-                out.rmdir()  # only if the refused run left it empty
+    except (UserError, KeyboardInterrupt):
+        remove_empty(created)  # only what a refused or interrupted run left empty
         raise
 
 
@@ -155,6 +162,7 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
     group = open_store(path, mode="r+")
     compute_details(group, study)
     manifest = write_report(group, study, out)
+    record_study(group, study)  # the settings of the report just written, for `rotorpipe report`
     diverged = int(np.sum(np.asarray(group["status"][...]) == DIVERGED))
     return RunSummary(path, manifest, n_pending, n_total - n_pending, stats,
                       time.perf_counter() - t_start, diverged)

@@ -192,18 +192,22 @@ def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool
                 f"{path} was made for a different study ({'; '.join(diff[:3])}"
                 f"{'; ...' if len(diff) > 3 else ''}); use another --out or pass --overwrite to replace it"
             )
-        record_study(open_store(path, mode="r+"), study)
         return False
     path.parent.mkdir(parents=True, exist_ok=True)
+    # the caller holds the output lock: leftovers of interrupted creations are stale
+    for stale in path.parent.glob(f"{path.name}.partial-*"):
+        shutil.rmtree(stale, ignore_errors=True)
     # build the empty store beside its final place and rename it in one step, so an
     # interruption never leaves a half-made store that a later run would refuse
     tmp = path.with_name(f"{path.name}.partial-{os.getpid()}")
-    if tmp.exists():
-        shutil.rmtree(tmp)
     _create(tmp, study, plan)
     if path.exists():
-        shutil.rmtree(path)
-    os.rename(tmp, path)
+        old = path.with_name(f"{path.name}.partial-{os.getpid()}-replaced")
+        os.rename(path, old)  # out of the way in one step, then deleted at leisure
+        os.rename(tmp, path)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.rename(tmp, path)
     return True
 
 

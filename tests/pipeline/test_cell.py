@@ -109,3 +109,10 @@ def test_table_output_lists_every_requested_point(smoke_run):
         assert column in text
     rows = [line for line in text.splitlines() if line.strip("│ ").startswith(("2.3 ", "2.6 ", "2.9 "))]
     assert len(rows) == 3 and all("yes" in r for r in rows), text
+
+
+def test_refused_request_leaves_no_plot_directory(tmp_path):
+    plot = tmp_path / "a" / "b"
+    res = cell("--zeta0", "0.06", "--p", "3", "--plot", str(plot))
+    assert res.returncode == 2
+    assert not (tmp_path / "a").exists()

@@ -141,3 +141,35 @@ def test_rerun_with_other_figure_settings_updates_the_report(smoke_run, tmp_path
     again = subprocess.run([ROTORPIPE, "report", str(copy)], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr  # the store records the settings it was last run with
     assert len(list((copy / "figures").glob("fig*.png"))) == n_before - 1
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_refused_report_study_leaves_store_and_artefacts_untouched(smoke_run, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(smoke_run, copy)
+    before = _tree(copy)
+    data = yaml.safe_load(SMOKE.read_text())
+    data["figures"]["detail"]["s"] = [0.5, 2.3, 4.4]  # a detail point the run never integrated
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(data))
+    res = subprocess.run([ROTORPIPE, "report", str(copy), "--study", str(other)], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 2, res.stderr
+    assert "detail trajectories do not match" in " ".join(res.stderr.split())
+    assert _tree(copy) == before
+
+
+def test_report_is_refused_while_a_run_holds_the_output(smoke_run, tmp_path):
+    from pipeline.lock import output_lock
+
+    copy = tmp_path / "copy"
+    shutil.copytree(smoke_run, copy)
+    before = _tree(copy)
+    with output_lock(copy):
+        res = subprocess.run([ROTORPIPE, "report", str(copy)], capture_output=True, text=True, timeout=300)
+        after = {k: v for k, v in _tree(copy).items() if k != ".rotorpipe.lock"}
+    assert res.returncode == 2 and "in use by another rotorpipe run" in " ".join(res.stderr.split())
+    assert after == before

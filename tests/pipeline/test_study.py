@@ -64,3 +64,10 @@ def test_batch_cluster_without_dask_jobqueue_is_a_clear_error(tmp_path):
     assert res.returncode == 2, describe(res)
     assert "execution.cluster.kind = 'slurm' needs dask-jobqueue" in flat(res.stderr)
     assert "Traceback" not in res.stderr and not (tmp_path / "out").exists()
+
+
+def test_refused_scheduler_leaves_no_new_directories(tmp_path):
+    out = tmp_path / "new" / "deeper" / "out"
+    res = run_cli("run", REPO / "jobs" / "smoke.yaml", "--out", out, "--scheduler", "tcp://127.0.0.1:9")
+    assert res.returncode == 2, describe(res)
+    assert list(tmp_path.iterdir()) == []
