@@ -9,20 +9,20 @@ to the last requested point.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES, SweepResult, sweep, trajectory
+from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES, SweepResult, trajectory
 from rotorkernel.classify import classify_section, section_features
 from rotorkernel.params import IEPS
 
 from . import figures as fg
 from .errors import StoreError, UserError
-from .store import open_store, store_path
-from .study import Study
+from .store import SegmentStart, open_store, store_path
+from .study import Study, grid_index, nearest_text
+from .tasks import sweep_points
 
 #: Feature columns (of rotorkernel.classify.section_features) that are positions.
 POSITION_FEATURES = slice(0, 4)
@@ -57,11 +57,10 @@ class PointReport:
 
 def on_grid(name: str, value: float, grid: tuple[float, ...]) -> int:
     """Index of ``value`` in ``grid``; :class:`UserError` naming the nearest values otherwise."""
-    for i, g in enumerate(grid):
-        if math.isclose(g, value, rel_tol=1e-12, abs_tol=1e-12):
-            return i
-    nearest = sorted(sorted(grid, key=lambda g: abs(g - value))[:3])
-    raise UserError(f"--{name} {value:g} is not on the study grid; nearest: {', '.join(f'{g:g}' for g in nearest)}")
+    i = grid_index(grid, value)
+    if i is None:
+        raise UserError(f"--{name} {value:g} is not on the study grid; nearest: {nearest_text(grid, value)}")
+    return i
 
 
 def requested_indices(study: Study, s: float | None, s_range: tuple[float, float] | None) -> list[int]:
@@ -80,10 +79,8 @@ def requested_indices(study: Study, s: float | None, s_range: tuple[float, float
 
 
 def _sweep(study: Study, u0, s_values, zeta0: float, p: float, restarted: bool) -> SweepResult:
-    n = study.numerics
-    return sweep(np.asarray(u0), s_values, zeta0, p, study.model, steps_per_rev=n.steps_per_rev,
-                 transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
-                 restart_state=np.array(study.initial_state), restarted=restarted)
+    start = SegmentStart(tuple(float(x) for x in u0), restarted)
+    return sweep_points(study.model, study.numerics, start, s_values, zeta0, p, study.initial_state)
 
 
 def _report(study: Study, zeta0: float, p: float, s: float, section, status: int, lyap: float,

@@ -31,15 +31,11 @@ from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from rotorkernel import DIVERGED, NOT_RUN, OK, RESTARTED, bearing_force, journal_position
+from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, bearing_force, journal_position
 from rotorkernel.params import STATE_VARS
 
 __all__ = [
     "PNG_DPI",
-    "STATUS_OK",
-    "STATUS_DIVERGED",
-    "STATUS_RESTARTED",
-    "STATUS_NOT_COMPUTED",
     "param_title",
     "save_figure",
     "amplitude_spectrum",
@@ -51,10 +47,6 @@ __all__ = [
     "force_figure",
 ]
 
-STATUS_OK = OK
-STATUS_DIVERGED = DIVERGED
-STATUS_RESTARTED = RESTARTED
-STATUS_NOT_COMPUTED = NOT_RUN
 
 #: Resolution of the PNG files (and of the rasterized layers inside the SVG files).
 PNG_DPI = 130
@@ -341,7 +333,7 @@ def _draw_bifurcation(ax, s, sec, status, var) -> None:
         color="k",
         rasterized=True,
     )
-    restarted = s[status == STATUS_RESTARTED]
+    restarted = s[status == RESTARTED]
     if restarted.size:
         ax.vlines(
             restarted,
@@ -353,7 +345,7 @@ def _draw_bifurcation(ax, s, sec, status, var) -> None:
             linewidth=0.7,
             label="restarted",
         )
-    diverged = s[status == STATUS_DIVERGED]
+    diverged = s[status == DIVERGED]
     if diverged.size:
         ax.plot(
             diverged,
@@ -367,7 +359,7 @@ def _draw_bifurcation(ax, s, sec, status, var) -> None:
             clip_on=False,
             label="diverged",
         )
-    missing = s[status == STATUS_NOT_COMPUTED]
+    missing = s[status == NOT_RUN]
     if missing.size:
         ax.plot(
             missing,

@@ -142,7 +142,7 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
         prepare_store(path, study, the_plan)  # refuses a store made for another study
         chains = pending_chains(open_store(path, mode="r"), the_plan)
     n_total = len(the_plan.tasks)
-    n_pending = n_total
+    n_pending = 0
     stats = None
     if chains is None or chains:
         with connect(study, workers=opts.workers, scheduler=opts.scheduler,
@@ -157,8 +157,6 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
                 chains = pending_chains(open_store(path, mode="r"), the_plan)
             n_pending = sum(len(tasks) for tasks, _ in chains)
             stats = _execute_with_progress(study, conn, path, chains, n_pending, n_total, ns, console)
-    else:
-        n_pending = 0
     group = open_store(path, mode="r+")
     compute_details(group, study)
     manifest = write_report(group, study, out)

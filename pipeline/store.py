@@ -233,12 +233,21 @@ def done_mask(group: zarr.Group) -> np.ndarray:
     return np.asarray(group["done"][...]).astype(bool)
 
 
+def start_after(restart_state: tuple[float, ...], status: int, final_state) -> SegmentStart:
+    """Where a chain continues after a point that ended with ``status`` and ``final_state``.
+
+    After a divergence the next point restarts from the study's initial state
+    (flagged), otherwise it continues from the final state.
+    """
+    if int(status) == DIVERGED:
+        return SegmentStart(restart_state, True)
+    return SegmentStart(tuple(float(x) for x in final_state), False)
+
+
 def segment_start(group: zarr.Group, task: SegmentTask) -> SegmentStart:
     """The start of ``task`` from the stored end of the previous segment of its chain."""
     if task.segment.start == 0:
         return SegmentStart(task.restart_state, False)
     iz, ip, last = task.cell.iz, task.cell.ip, task.segment.start - 1
-    if int(group["status"][iz, ip, last]) == DIVERGED:
-        return SegmentStart(task.restart_state, True)
-    state = np.asarray(group["final_state"][iz, ip, last])
-    return SegmentStart(tuple(float(x) for x in state), False)
+    return start_after(task.restart_state, group["status"][iz, ip, last],
+                       np.asarray(group["final_state"][iz, ip, last]))

@@ -504,14 +504,24 @@ def _classify(raw: dict[str, Any]) -> ClassifySettings:
         raise StudyError(f"classify: {exc}") from None
 
 
-def _on_grid(name: str, value: float, grid: tuple[float, ...], axis: str) -> float:
-    for g in grid:
+def grid_index(grid: tuple[float, ...], value: float) -> int | None:
+    """Index of ``value`` in ``grid`` (to round-off), or None when it is not a grid value."""
+    for i, g in enumerate(grid):
         if math.isclose(g, value, rel_tol=1e-12, abs_tol=1e-12):
-            return g
-    nearest = sorted(sorted(grid, key=lambda g: abs(g - value))[:3])
-    raise StudyError(
-        f"{name} = {value!r}: not on the grid's {axis} values; nearest: {', '.join(f'{g:g}' for g in nearest)}"
-    )
+            return i
+    return None
+
+
+def nearest_text(grid: tuple[float, ...], value: float, n: int = 3) -> str:
+    """The ``n`` grid values nearest to ``value``, ascending, for an error message."""
+    return ", ".join(f"{g:g}" for g in sorted(sorted(grid, key=lambda g: abs(g - value))[:n]))
+
+
+def _on_grid(name: str, value: float, grid: tuple[float, ...], axis: str) -> float:
+    i = grid_index(grid, value)
+    if i is None:
+        raise StudyError(f"{name} = {value!r}: not on the grid's {axis} values; nearest: {nearest_text(grid, value)}")
+    return grid[i]
 
 
 def _figures(f: FiguresIn, zeta0, p, s) -> Figures:

@@ -12,28 +12,28 @@ import time
 
 import numpy as np
 
-from rotorkernel import DIVERGED, sweep
+from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
 
 from .plan import SegmentTask
-from .store import SegmentResult, SegmentStart, write_segment
+from .store import SegmentResult, SegmentStart, start_after, write_segment
+from .study import Numerics
 
 
-def compute_segment(task: SegmentTask, start: SegmentStart):
+def sweep_points(model: ModelParams, numerics: Numerics, start: SegmentStart, s, zeta0: float, p: float,
+                 restart_state: tuple[float, ...]) -> SweepResult:
+    """``rotorkernel.sweep`` of the points ``s`` from ``start`` with a study's model and numerics."""
+    n = numerics
+    return sweep(np.array(start.state), s, zeta0, p, model, steps_per_rev=n.steps_per_rev,
+                 transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
+                 restart_state=np.array(restart_state), restarted=start.restarted)
+
+
+def compute_segment(task: SegmentTask, start: SegmentStart) -> tuple[SweepResult, float]:
     """Integrate ``task`` from ``start``; returns (SweepResult, kernel seconds)."""
-    n = task.numerics
     t0 = time.perf_counter()
-    result = sweep(np.array(start.state), task.s, task.cell.zeta0, task.cell.p, task.model,
-                   steps_per_rev=n.steps_per_rev, transient_revs=n.transient_revs,
-                   record_revs=n.record_revs, lyapunov=n.lyapunov,
-                   restart_state=np.array(task.restart_state), restarted=start.restarted)
+    result = sweep_points(task.model, task.numerics, start, task.s, task.cell.zeta0, task.cell.p,
+                          task.restart_state)
     return result, time.perf_counter() - t0
-
-
-def next_start(task: SegmentTask, result) -> SegmentStart:
-    """Where the next segment of the chain starts, given this segment's result."""
-    if int(result.status[-1]) == DIVERGED:
-        return SegmentStart(task.restart_state, True)
-    return SegmentStart(tuple(float(x) for x in result.final_state[-1]), False)
 
 
 def run_segment(store: str, task: SegmentTask, start: SegmentStart | SegmentResult) -> SegmentResult:
@@ -41,5 +41,6 @@ def run_segment(store: str, task: SegmentTask, start: SegmentStart | SegmentResu
     begin = start.end if isinstance(start, SegmentResult) else start
     result, seconds = compute_segment(task, begin)
     write_segment(store, task, result, seconds)
-    return SegmentResult(task.name, next_start(task, result), seconds, result.steps,
+    end = start_after(task.restart_state, result.status[-1], result.final_state[-1])
+    return SegmentResult(task.name, end, seconds, result.steps,
                          task.segment.size, int(np.sum(result.status == DIVERGED)))

@@ -186,6 +186,19 @@ def sweep_only(study: Study, out: Path, conn) -> Path:
     return path
 
 
+def reference_store(root: Path, data: dict[str, Any], conn) -> tuple[Path, Study, Path, dict[str, np.ndarray]]:
+    """Write study ``data`` under ``root`` and sweep it completely on ``conn``.
+
+    Returns (study file, Study, store path, its arrays) of the uninterrupted run.
+    """
+    yml = write_study(root / f"{data['name']}.yaml", data)
+    study = load_study(yml)
+    store = sweep_only(study, root / "reference", conn)
+    arrays = read_arrays(store)
+    assert np.all(arrays["done"] == 1) and arrays["done"].size == len(plan(study).tasks)
+    return yml, study, store, arrays
+
+
 @dataclass(frozen=True)
 class Reference:
     """A completed run of a study: its file, Study, output directory and arrays."""

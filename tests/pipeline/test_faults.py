@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from conftest import (LONG, LONG_TASKS, ROTORPIPE, assert_same_arrays, cli_env, dask_processes, describe,
-                      done_count, flat, group_gone, read_arrays, run_cli, study_data, sweep_only, write_study)
+                      done_count, flat, group_gone, read_arrays, reference_store, run_cli, study_data)
 from pipeline.errors import StoreError
 from pipeline.execute import connect
 from pipeline.lock import LOCK_NAME, output_lock
-from pipeline.study import load_study
+from pipeline.study import study_from_data
 
 #: The long study with twice the transient: about 5 s on 2 workers, so faults land mid-run.
 FAULTS = study_data(LONG, name="faults", numerics={"transient_revs": 6000})
@@ -36,11 +36,8 @@ RESUME_HINT = "run the same command again to resume"
 def faults_setup(tmp_path_factory):
     """The study file and an uninterrupted reference store."""
     root = tmp_path_factory.mktemp("faults")
-    yml = write_study(root / "faults.yaml", FAULTS)
-    study = load_study(yml)
-    with connect(study, workers=2) as conn:
-        arrays = read_arrays(sweep_only(study, root / "reference", conn))
-    assert np.all(arrays["done"] == 1) and arrays["done"].size == N_TASKS
+    with connect(study_from_data(FAULTS), workers=2) as conn:
+        yml, _, _, arrays = reference_store(root, FAULTS, conn)
     return yml, arrays
 
 

@@ -16,6 +16,7 @@ from pipeline.figures import (
     param_title,
     save_figure,
 )
+from rotorkernel import DIVERGED, NOT_RUN, RESTARTED
 from rotorkernel.params import STATE_VARS
 
 I = {name: i for i, name in enumerate(STATE_VARS)}
@@ -92,7 +93,7 @@ def test_amplitude_spectrum_nyquist_not_doubled_and_rejects_nan():
 
 def test_save_figure_deterministic_and_decodable(tmp_path):
     s, sec, status = synthetic_sweep()
-    status[3] = figures.STATUS_RESTARTED
+    status[3] = RESTARTED
     outs = []
     for k in range(2):
         fig = bifurcation_figure(s, sec, status, ("x0", "y0", "x2", "y2"), param_title(0.05, 3))
@@ -137,10 +138,10 @@ def test_bifurcation_figure_panels_labels_and_data():
 
 def test_bifurcation_figure_marks_diverged_and_restarted(tmp_path):
     s, sec, status = synthetic_sweep()
-    status[10] = figures.STATUS_DIVERGED
+    status[10] = DIVERGED
     sec[10, 3:, :] = np.nan  # partial samples before the divergence
-    status[12] = figures.STATUS_RESTARTED
-    status[-2:] = figures.STATUS_NOT_COMPUTED
+    status[12] = RESTARTED
+    status[-2:] = NOT_RUN
     sec[-2:] = np.nan
     fig = bifurcation_figure(s, sec, status, ("x2", "y2"), "t")
     assert len(fig.axes) == 2
@@ -173,7 +174,7 @@ def test_bifurcation_grid_figure_one_panel_per_p():
     p_values = (0.5, 1, 2, 3)
     secs = [sec + k for k in range(4)]
     stats = [status.copy() for _ in range(4)]
-    stats[2][5] = figures.STATUS_DIVERGED
+    stats[2][5] = DIVERGED
     fig = bifurcation_grid_figure(s, secs, stats, p_values, "y2", param_title(zeta0=0.01))
     assert len(fig.axes) == 4
     for k, ax in enumerate(fig.axes):

@@ -14,10 +14,10 @@ import pytest
 import zarr
 
 from conftest import (COMPARED_ARRAYS, LONG, LONG_TASKS, ROTORPIPE, done_count, group_gone, assert_same_arrays, cli_env, describe, flat,
-                      read_arrays, run_cli, study_data, sweep_only, write_study)
+                      read_arrays, reference_store, run_cli, study_data, sweep_only)
 from pipeline.execute import connect
 from pipeline.lock import LOCK_NAME
-from pipeline.study import load_study
+from pipeline.study import study_from_data
 from rotorkernel import DIVERGED, NOT_RUN
 
 RESUME = study_data(LONG, name="resume")
@@ -29,14 +29,8 @@ PARTIAL_TIMEOUT_S = 120.0
 @pytest.fixture(scope="module")
 def resume_setup(tmp_path_factory):
     """The resume study's file, an uninterrupted reference store, and a 2-worker connection."""
-    root = tmp_path_factory.mktemp("resume")
-    yml = write_study(root / "resume.yaml", RESUME)
-    study = load_study(yml)
-    with connect(study, workers=2) as conn:
-        store = sweep_only(study, root / "reference", conn)
-        arrays = read_arrays(store)
-        assert np.all(arrays["done"] == 1) and arrays["done"].size == N_TASKS
-        yield yml, study, store, arrays, conn
+    with connect(study_from_data(RESUME), workers=2) as conn:
+        yield (*reference_store(tmp_path_factory.mktemp("resume"), RESUME, conn), conn)
 
 
 def test_resume_after_sigkill(resume_setup, tmp_path):
