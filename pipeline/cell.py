@@ -19,9 +19,11 @@ from rotorkernel.classify import classify_section, section_features
 from rotorkernel.params import IEPS
 
 from . import figures as fg
+from .chain import Continuation
 from .errors import StoreError, UserError
-from .store import SegmentStart, open_store, store_path
-from .study import Study, grid_index, nearest_text
+from .store import open_store, require_identity, store_path
+from .grid import grid_index, nearest_text
+from .study import Study
 from .tasks import sweep_points
 
 #: Feature columns (of rotorkernel.classify.section_features) that are positions.
@@ -79,7 +81,7 @@ def requested_indices(study: Study, s: float | None, s_range: tuple[float, float
 
 
 def _sweep(study: Study, u0, s_values, zeta0: float, p: float, restarted: bool) -> SweepResult:
-    start = SegmentStart(tuple(float(x) for x in u0), restarted)
+    start = Continuation(tuple(float(x) for x in u0), restarted)
     return sweep_points(study.model, study.numerics, start, s_values, zeta0, p, study.initial_state)
 
 
@@ -106,12 +108,14 @@ class CellRun:
     final_states: tuple[np.ndarray, ...]
 
 
-def _from_store(study: Study, store: Path, iz: int, ip: int, idx: list[int], compare: bool) -> CellRun:
+def _from_store(study: Study, store: Path, iz: int, ip: int, idx: list[int],
+                changes: dict[str, int]) -> CellRun:
     path = store if (store / "zarr.json").is_file() else store_path(store)
     g = open_store(path)
-    if g.attrs["rotorpipe"]["identity_hash"] != study.identity_hash() and compare:
-        raise StoreError(f"the store {path} was made for a different study than this one; "
-                         "pass the study file the store was made with")
+    # the store must hold this study's grid, overrides or not: its indices are the study's
+    require_identity(g, study, where=path, remedy="pass the study file the store was made with")
+    compare = not changes
+    study = study.with_numerics(**changes) if changes else study
     status = np.asarray(g["status"][iz, ip])
     reports, finals = [], []
     for i in idx:
@@ -143,14 +147,19 @@ def _from_initial_state(study: Study, iz: int, ip: int, idx: list[int]) -> CellR
 
 def run_cell(study: Study, zeta0: float, p: float, *, s: float | None = None,
              s_range: tuple[float, float] | None = None, store: Path | None = None,
-             overridden: bool = False) -> CellRun:
-    """Rerun the requested points of cell (zeta0, p); see the module docstring."""
+             changes: dict[str, int] | None = None) -> CellRun:
+    """Rerun the requested points of cell (zeta0, p); see the module docstring.
+
+    ``changes`` overrides numerics (``transient_revs``, ``record_revs``) for an
+    experiment: the rerun is then not compared with the store.
+    """
+    changes = changes or {}
     iz = on_grid("zeta0", zeta0, study.zeta0)
     ip = on_grid("p", p, study.p)
     idx = requested_indices(study, s, s_range)
     if store is not None:
-        return _from_store(study, Path(store), iz, ip, idx, compare=not overridden)
-    return _from_initial_state(study, iz, ip, idx)
+        return _from_store(study, Path(store), iz, ip, idx, changes)
+    return _from_initial_state(study.with_numerics(**changes) if changes else study, iz, ip, idx)
 
 
 def write_plots(study: Study, run: CellRun, plot_dir: Path) -> list[Path]:

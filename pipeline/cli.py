@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import signal
 import sys
-from pathlib import Path
 from collections.abc import Callable
-from typing import Annotated, NoReturn
+from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
 
 from .errors import UserError
+from .interrupts import EXIT_INTERRUPTED, guarded
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers.")
@@ -22,18 +21,8 @@ PIPE_WIDTH = 160
 err = Console(stderr=True, highlight=False, width=None if sys.stderr.isatty() else PIPE_WIDTH)
 out = Console(highlight=False, width=None if sys.stdout.isatty() else PIPE_WIDTH)
 
-#: Exit code of every refusal of bad input or an unusable environment.
-EXIT_USAGE = 2
-#: Exit code after Ctrl-C / SIGTERM (128 + SIGINT, the shell convention).
-EXIT_INTERRUPTED = 130
-
 StudyArg = Annotated[Path, typer.Argument(help="study file (YAML), e.g. jobs/paper.yaml", show_default=False)]
 ForceOpt = Annotated[bool, typer.Option("--force", help="accept a study larger than the sanity limit")]
-
-
-def _fail(message: str) -> NoReturn:
-    err.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
-    raise typer.Exit(EXIT_USAGE)
 
 
 def _positive(name: str, value: int | None, low: int = 1) -> None:
@@ -42,24 +31,8 @@ def _positive(name: str, value: int | None, low: int = 1) -> None:
         raise UserError(f"{name} = {value}: must be >= {low}")
 
 
-def _terminate(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def _guard(fn, interrupted: Callable[[], str] = lambda: "") -> None:
-    """Run a command body: user errors -> one line + exit 2; Ctrl-C or SIGTERM -> a line + exit 130.
-
-    ``interrupted`` gives what to add to the interruption message (e.g. how to resume).
-    """
-    signal.signal(signal.SIGTERM, _terminate)
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # even where the parent ignored it
-    try:
-        fn()
-    except UserError as exc:
-        _fail(str(exc))
-    except KeyboardInterrupt:
-        err.print(f"[yellow]interrupted[/]{escape(interrupted())}", soft_wrap=True)
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+    guarded(err, fn, interrupted)
 
 
 def _load(study: Path, force: bool = False):
@@ -80,20 +53,20 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(help="
         from .run import calibrate_ns_per_step, estimated_seconds
 
         _positive("--workers", workers)
-        s = _load(study, force)
-        p = plan(s)
-        n_workers = workers or s.execution.workers or os.cpu_count() or 1
-        ns = calibrate_ns_per_step(s)
-        t = Table(title=f"study {s.name}", show_header=False)
-        for k, v in (("cells (zeta0 x p)", f"{len(p.cells)} = {len(s.zeta0)} x {len(s.p)}"),
-                     ("s-points per cell", f"{len(s.s)} ({s.s[0]:g} ... {s.s[-1]:g})"),
-                     ("segments per cell", f"{len(p.segments)} of <= {s.segment_points} points"),
-                     ("tasks", str(len(p.tasks))),
-                     ("RK4 steps", f"{p.total_steps:.4g} ({s.numerics.steps_per_point} per point)"),
+        the_study = _load(study, force)
+        the_plan = plan(the_study)
+        n_workers = workers or the_study.execution.workers or os.cpu_count() or 1
+        ns = calibrate_ns_per_step(the_study)
+        t = Table(title=f"study {the_study.name}", show_header=False)
+        for k, v in (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(the_study.zeta0)} x {len(the_study.p)}"),
+                     ("s-points per cell", f"{len(the_study.s)} ({the_study.s[0]:g} ... {the_study.s[-1]:g})"),
+                     ("segments per cell", f"{len(the_plan.segments)} of <= {the_study.segment_points} points"),
+                     ("tasks", str(len(the_plan.tasks))),
+                     ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point)"),
                      ("kernel speed here", f"{ns:.0f} ns per step"),
                      ("estimated wall time",
-                      f"{estimated_seconds(s, p.total_steps, ns, n_workers):.0f} s on {n_workers} workers"),
-                     ("output", str(s.output))):
+                      f"{estimated_seconds(the_study, the_plan.total_steps, ns, n_workers):.0f} s on {n_workers} workers"),
+                     ("output", str(the_study.output))):
             t.add_row(k, v)
         out.print(t)
 
@@ -121,19 +94,19 @@ def run_cmd(
         if workers is not None and (scheduler or scheduler_file):
             raise UserError("--workers sizes the embedded local cluster: it cannot be used with "
                             "--scheduler or --scheduler-file (size that cluster where it is started)")
-        s = _load(study, force)
-        if workers is not None and s.execution.cluster.kind != "local":
+        the_study = _load(study, force)
+        if workers is not None and the_study.execution.cluster.kind != "local":
             raise UserError(f"--workers sizes the embedded local cluster; this study runs on a "
-                            f"{s.execution.cluster.kind} cluster (set execution.cluster.jobs instead)")
-        target.append(out_dir or s.output)
-        summary = run_study(s, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), err)
-        st = summary.stats
-        if st is None:
+                            f"{the_study.execution.cluster.kind} cluster (set execution.cluster.jobs instead)")
+        target.append(out_dir or the_study.output)
+        summary = run_study(the_study, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), err)
+        stats = summary.stats
+        if stats is None:
             out.print(f"all {summary.skipped} segments were already stored; report rewritten")
         else:
             out.print(f"computed {summary.computed} segments ({summary.skipped} already stored) on "
-                      f"{st.workers} workers in {st.wall_seconds:.1f} s: {st.steps_per_second:.3g} RK4 steps/s, "
-                      f"efficiency {st.efficiency:.2f}")
+                      f"{stats.workers} workers in {stats.wall_seconds:.1f} s: {stats.steps_per_second:.3g} RK4 steps/s, "
+                      f"efficiency {stats.efficiency:.2f}")
         if summary.diverged:
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")
@@ -154,21 +127,9 @@ def report_cmd(
     """Redo classification, Table 1 and every figure from an existing store, without integrating."""
 
     def body():
-        from .lock import output_lock
-        from .report import write_report
-        from .store import identity_differences, open_store, record_study, store_path, stored_study
-        from .study import study_from_canonical
+        from .report import report_study
 
-        group = open_store(store_path(output), mode="r")
-        s = _load(study) if study else study_from_canonical(stored_study(group), output)
-        if s.identity_hash() != group.attrs["rotorpipe"]["identity_hash"]:
-            diff = identity_differences(stored_study(group), s)
-            raise UserError(f"{study} describes a different computation than the store in {output} "
-                            f"({'; '.join(diff[:3])}{'; ...' if len(diff) > 3 else ''})")
-        with output_lock(output):
-            group = open_store(store_path(output), mode="r+")
-            manifest = write_report(group, s, output)
-            record_study(group, s)  # only once the report is complete
+        manifest = report_study(output, _load(study) if study else None)
         out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
 
     _guard(body, lambda: ": the previous artefacts may be incomplete; run the same command again")
@@ -197,10 +158,9 @@ def cell_cmd(
 
         _positive("--transient-revs", transient_revs, 0)
         _positive("--record-revs", record_revs, 1)
-        st = _load(study)
+        the_study = _load(study)
         changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs)) if v is not None}
         if changes:
-            st = st.with_numerics(**changes)
             note = ", ".join(f"{k} = {v}" for k, v in changes.items())
             err.print(f"[yellow]note:[/] {note} overrides the study: the results no longer match "
                       f"{'the store' if store else 'a run of the study'}", soft_wrap=True)
@@ -208,7 +168,7 @@ def cell_cmd(
 
         created = check_output(plot, "--plot") if plot else []
         try:
-            run = run_cell(st, zeta0, p, s=s, s_range=s_range, store=store, overridden=bool(changes))
+            run = run_cell(the_study, zeta0, p, s=s, s_range=s_range, store=store, changes=changes)
         except (UserError, KeyboardInterrupt):
             remove_empty(created)  # a refused request leaves no empty --plot directory behind
             raise
@@ -229,7 +189,7 @@ def cell_cmd(
                           "-" if pt.bitwise is None else ("yes" if pt.bitwise else "NO"))
             out.print(t)
         if plot:
-            paths = write_plots(st, run, plot)
+            paths = write_plots(the_study, run, plot)
             err.print(f"{len(paths)} figure files written to {plot}")
 
     _guard(body)

@@ -14,13 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 import zarr
 
-from rotorkernel import N_STATE, STATE_VARS, trajectory
+from rotorkernel import trajectory
 
 from .errors import StoreError
+from .store import DETAIL_GROUP, detail_row, detail_trajectory, write_details
 from .study import Study
-
-#: Name of the store's sub-group holding the detail trajectories.
-DETAIL_GROUP = "detail"
 
 
 @dataclass(frozen=True)
@@ -32,12 +30,17 @@ class DetailPoint:
     p: float
     s: float
 
+    @property
+    def key(self) -> tuple[str, float, float, float]:
+        """(kind, zeta0, p, s): how the store's detail group names this point."""
+        return (self.kind, self.zeta0, self.p, self.s)
+
 
 def detail_points(study: Study) -> tuple[DetailPoint, ...]:
     """The detail figures' points, in figure order: orbit figures, then one force figure per p."""
-    z, p, ss = study.figures.detail
-    fz, fs = study.figures.forces
-    return tuple([DetailPoint("orbit", z, p, s) for s in ss] + [DetailPoint("forces", fz, q, fs) for q in study.p])
+    d, f = study.figures.detail, study.figures.forces
+    return tuple([DetailPoint("orbit", d.zeta0, d.p, s) for s in d.s]
+                 + [DetailPoint("forces", f.zeta0, q, f.s) for q in study.p])
 
 
 def _index(study: Study, pt: DetailPoint) -> tuple[int, int, int]:
@@ -52,33 +55,15 @@ def compute_details(group: zarr.Group, study: Study) -> int:
     pts = detail_points(study)
     n = study.numerics.steps_per_rev
     revs = study.figures.detail_revs
-    rows = revs * n + 1
-    if DETAIL_GROUP in group:
-        del group[DETAIL_GROUP]
-    d = group.create_group(DETAIL_GROUP)
-    d.attrs["rotorpipe"] = {"steps_per_rev": n, "revs": revs}
-    for name, values in (("point", np.arange(len(pts), dtype=np.int32)),
-                         ("step", np.arange(rows, dtype=np.int32)),
-                         ("var", np.array(STATE_VARS, dtype=str))):
-        a = d.create_array(name, shape=values.shape, dtype=str if values.dtype.kind == "U" else values.dtype,
-                           dimension_names=[name])
-        a[:] = values
-    for name, values in (("kind", np.array([p.kind for p in pts], dtype=str)),
-                         ("point_zeta0", np.array([p.zeta0 for p in pts])),
-                         ("point_p", np.array([p.p for p in pts])),
-                         ("point_s", np.array([p.s for p in pts]))):
-        a = d.create_array(name, shape=values.shape, dtype=str if values.dtype.kind == "U" else values.dtype,
-                           dimension_names=["point"])
-        a[:] = values
-    traj = d.create_array("trajectory", shape=(len(pts), rows, N_STATE), chunks=(1, rows, N_STATE),
-                          dtype=np.float64, fill_value=np.nan, dimension_names=["point", "step", "var"],
-                          attributes={"long_name": "state at every RK4 step from the sweep's final state"})
     final = group["final_state"]
-    for k, pt in enumerate(pts):
+    trajectories = []
+    for pt in pts:
         iz, ip, i_s = _index(study, pt)
         u0 = np.asarray(final[iz, ip, i_s])
-        if np.all(np.isfinite(u0)):
-            traj[k] = trajectory(u0, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=revs)
+        finite = bool(np.all(np.isfinite(u0)))
+        trajectories.append(trajectory(u0, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=revs)
+                            if finite else None)
+    write_details(group, [pt.key for pt in pts], n, revs, trajectories)
     return len(pts)
 
 
@@ -86,19 +71,14 @@ def _stored_index(group: zarr.Group, study: Study, point: DetailPoint) -> int:
     """Row of ``point`` in the store's detail group; :class:`StoreError` if the run did not compute it."""
     if DETAIL_GROUP not in group:
         raise StoreError("the store has no detail trajectories; run `rotorpipe run` on the study first")
-    d = group[DETAIL_GROUP]
-    meta = d.attrs.get("rotorpipe", {})
-    want = {"steps_per_rev": study.numerics.steps_per_rev, "revs": study.figures.detail_revs}
-    kinds = list(np.asarray(d["kind"][:]))
-    keys = list(zip(kinds, d["point_zeta0"][:], d["point_p"][:], d["point_s"][:], strict=True))
-    key = (point.kind, point.zeta0, point.p, point.s)
-    if meta != want or key not in keys:
+    row = detail_row(group, point.key, study.numerics.steps_per_rev, study.figures.detail_revs)
+    if row is None:
         raise StoreError(
             f"the store's detail trajectories do not match the study's figures settings ({point.kind} "
             f"zeta0={point.zeta0:g} p={point.p:g} s={point.s:g}); run `rotorpipe run` with this study to "
             "compute them"
         )
-    return keys.index(key)
+    return row
 
 
 def check_details(group: zarr.Group, study: Study) -> None:
@@ -109,4 +89,4 @@ def check_details(group: zarr.Group, study: Study) -> None:
 
 def stored_detail(group: zarr.Group, study: Study, point: DetailPoint) -> np.ndarray:
     """The stored trajectory of ``point``; :class:`StoreError` if the run did not compute it."""
-    return np.asarray(group[DETAIL_GROUP]["trajectory"][_stored_index(group, study, point)])
+    return detail_trajectory(group, _stored_index(group, study, point))

@@ -11,7 +11,7 @@ import time
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from .store import SegmentResult
+from .chain import SegmentResult
 
 #: Seconds between progress lines when the output is not a terminal.
 LOG_EVERY_S = 15.0
@@ -29,11 +29,9 @@ class SweepProgress:
         self.t0 = time.perf_counter()
         self.last_log = self.t0
         self.live = self.console.is_terminal
-        self.console.print(
-            f"{conn.description}; dashboard: {conn.dashboard or 'not available'}\n"
-            f"{n_pending} of {n_total} segments to compute ({self.done} already stored); "
-            f"estimated {eta_seconds:.0f} s"
-        )
+        self.header = (f"{conn.description}; dashboard: {conn.dashboard or 'not available'}\n"
+                       f"{n_pending} of {n_total} segments to compute ({self.done} already stored); "
+                       f"estimated {eta_seconds:.0f} s")
         self.progress = Progress(
             TextColumn("[bold]segments"), BarColumn(), MofNCompleteColumn(),
             TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
@@ -42,6 +40,8 @@ class SweepProgress:
         self.task = self.progress.add_task("sweep", total=n_total, completed=self.done, rate="")
 
     def __enter__(self) -> SweepProgress:
+        self.console.print(self.header)
+        self.t0 = self.last_log = time.perf_counter()
         self.progress.start()
         return self
 

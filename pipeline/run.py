@@ -13,14 +13,17 @@ import numpy as np
 from rotorkernel import DIVERGED, sweep
 from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 
+from .chain import pending_chains
+from .cluster import Connection, connect
 from .detail import compute_details
 from .errors import UserError
-from .execute import Connection, DeferredInterrupts, RunStats, connect, execute
+from .execute import RunStats, execute
+from .interrupts import DeferredInterrupts
 from .lock import output_lock
-from .plan import Plan, SegmentTask, plan
+from .plan import plan
 from .progress import SweepProgress
 from .report import write_report
-from .store import SegmentStart, done_mask, open_store, prepare_store, record_study, segment_start, store_path
+from .store import create_store, open_store, record_study, require_study_store, store_path
 from .study import Study
 
 #: Revolutions of the calibration run that times the kernel for the plan's estimate.
@@ -102,19 +105,6 @@ def estimated_seconds(study: Study, steps: int, ns_per_step: float, workers: int
     return steps * factor * ns_per_step * 1e-9 / max(workers, 1)
 
 
-def pending_chains(group, the_plan: Plan) -> list[tuple[tuple[SegmentTask, ...], SegmentStart]]:
-    """For each cell, the tasks from its first segment not done, and where that segment starts."""
-    done = done_mask(group)
-    out = []
-    for chain in the_plan.chains:
-        cell = chain[0].cell
-        todo = [k for k, t in enumerate(chain) if not done[cell.iz, cell.ip, t.segment.index]]
-        if todo:
-            first = todo[0]
-            out.append((chain[first:], segment_start(group, chain[first])))
-    return out
-
-
 def run_study(study: Study, opts: RunOptions, console=None) -> RunSummary:
     """Compute whatever the store lacks, then write the detail trajectories and the report.
 
@@ -139,8 +129,7 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
     fresh = opts.overwrite or not path.exists()
     chains = None
     if not fresh:
-        prepare_store(path, study, the_plan)  # refuses a store made for another study
-        chains = pending_chains(open_store(path, mode="r"), the_plan)
+        chains = pending_chains(require_study_store(path, study), the_plan)
     n_total = len(the_plan.tasks)
     n_pending = 0
     stats = None
@@ -152,7 +141,7 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
             ns = calibrate_ns_per_step(study)
             if fresh:
                 with DeferredInterrupts() as creating:  # never leave a half-replaced store
-                    prepare_store(path, study, the_plan, overwrite=opts.overwrite)
+                    create_store(path, study, the_plan)
                 creating.raise_if_received()
                 chains = pending_chains(open_store(path, mode="r"), the_plan)
             n_pending = sum(len(tasks) for tasks, _ in chains)

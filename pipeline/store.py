@@ -23,14 +23,14 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import zarr
 
-from rotorkernel import DIVERGED, N_STATE, NOT_RUN, STATE_VARS, SweepResult
+from rotorkernel import N_STATE, STATE_VARS, SweepResult
+from rotorkernel.status import NOT_RUN, STATUS_NAMES
 
 from .errors import StoreError
 from .plan import Plan, SegmentTask
@@ -43,35 +43,6 @@ STORE_NAME = "store.zarr"
 STORE_FORMAT = 1
 #: Attribute key under which rotorpipe keeps its metadata.
 ATTR = "rotorpipe"
-
-SWEEP_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov", "done", "kernel_seconds")
-
-
-@dataclass(frozen=True)
-class SegmentStart:
-    """Where a segment starts: the state, and whether continuation was broken before it."""
-
-    state: tuple[float, ...]
-    restarted: bool = False
-
-
-@dataclass(frozen=True)
-class SegmentResult:
-    """What a finished segment task reports back (its arrays are in the store).
-
-    end : the start of the next segment of the chain.
-    kernel_seconds : time spent inside the kernel.
-    steps : RK4 steps integrated (requested; diverged points stop early).
-    n_diverged : points of this segment that diverged.
-    """
-
-    name: str
-    end: SegmentStart
-    kernel_seconds: float
-    steps: int
-    n_points: int
-    n_diverged: int
-
 
 def store_path(output: Path | str) -> Path:
     """The store directory of an output directory."""
@@ -110,8 +81,8 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
         _array(g, name, (nz, np_, ns, N_STATE), (1, 1, sp, N_STATE), np.float64, np.nan,
                ["zeta0", "p", "s", "var"], long_name=meaning)
     _array(g, "status", (nz, np_, ns), (1, 1, sp), np.int8, NOT_RUN, ["zeta0", "p", "s"],
-           long_name="integration status", flag_values=[-1, 0, 1, 2],
-           flag_meanings="not_run ok diverged restarted")
+           long_name="integration status", flag_values=list(STATUS_NAMES),
+           flag_meanings=" ".join(STATUS_NAMES.values()))
     _array(g, "lyapunov", (nz, np_, ns), (1, 1, sp), np.float64, np.nan, ["zeta0", "p", "s"],
            long_name="largest Lyapunov exponent of the stroboscopic map", units="1/revolution")
     _array(g, "done", (nz, np_, nseg), (1, 1, 1), np.uint8, 0, ["zeta0", "p", "segment"],
@@ -168,37 +139,51 @@ def stored_study(group: zarr.Group) -> dict[str, Any]:
     return group.attrs[ATTR]["study"]
 
 
+def differences_text(group: zarr.Group, study: Study, limit: int = 3) -> str:
+    """The first ``limit`` differences between the store's identity and ``study``'s, on one line."""
+    diff = identity_differences(stored_study(group), study)
+    return "; ".join(diff[:limit]) + ("; ..." if len(diff) > limit else "")
+
+
+def require_identity(group: zarr.Group, expected: Study | str, *, where: Path | str, remedy: str) -> None:
+    """Refuse a store made for another computation than ``expected`` (a Study or its identity hash).
+
+    The one identity check of rotorpipe: :class:`StoreError` "``where`` was made
+    for a different study (what differs); ``remedy``". Every reader and writer
+    that must not mix two computations calls it.
+    """
+    want = expected.identity_hash() if isinstance(expected, Study) else expected
+    if group.attrs[ATTR]["identity_hash"] == want:
+        return
+    diff = f" ({differences_text(group, expected)})" if isinstance(expected, Study) else ""
+    raise StoreError(f"{where} was made for a different study{diff}; {remedy}")
+
+
 def record_study(group: zarr.Group, study: Study) -> None:
     """Record ``study``'s settings (same identity: classify, report, figures may differ) in the store."""
+    require_identity(group, study, where="the store", remedy="its study cannot be replaced")
     meta = dict(group.attrs[ATTR])
-    if meta["identity_hash"] != study.identity_hash():
-        raise StoreError("the store was made for a different computation; its study cannot be replaced")
     meta["study"] = study.canonical()
     group.attrs[ATTR] = meta
 
 
-def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool = False) -> bool:
-    """Create the store, or check that an existing one was made for ``study``.
+def require_study_store(path: Path | str, study: Study) -> zarr.Group:
+    """Open the existing store at ``path`` for reading, refusing one made for another study."""
+    group = open_store(path, mode="r")
+    require_identity(group, study, where=path, remedy="use another --out or pass --overwrite to replace it")
+    return group
 
-    Returns True if a new store was created. A store made for a different study
-    is refused (:class:`StoreError` listing what differs) unless ``overwrite``.
+
+def create_store(path: Path | str, study: Study, plan: Plan) -> None:
+    """Create the empty store of ``study`` at ``path``, replacing any store there in one step.
+
+    The caller holds the output lock. The store is built beside its final place
+    and renamed into it, so an interruption never leaves a half-made store.
     """
     path = Path(path)
-    if path.exists() and not overwrite:
-        g = open_store(path, mode="r")
-        if g.attrs[ATTR]["identity_hash"] != study.identity_hash():
-            diff = identity_differences(stored_study(g), study)
-            raise StoreError(
-                f"{path} was made for a different study ({'; '.join(diff[:3])}"
-                f"{'; ...' if len(diff) > 3 else ''}); use another --out or pass --overwrite to replace it"
-            )
-        return False
     path.parent.mkdir(parents=True, exist_ok=True)
-    # the caller holds the output lock: leftovers of interrupted creations are stale
-    for stale in path.parent.glob(f"{path.name}.partial-*"):
+    for stale in path.parent.glob(f"{path.name}.partial-*"):  # leftovers of interrupted creations
         shutil.rmtree(stale, ignore_errors=True)
-    # build the empty store beside its final place and rename it in one step, so an
-    # interruption never leaves a half-made store that a later run would refuse
     tmp = path.with_name(f"{path.name}.partial-{os.getpid()}")
     _create(tmp, study, plan)
     if path.exists():
@@ -208,15 +193,27 @@ def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool
         shutil.rmtree(old, ignore_errors=True)
     else:
         os.rename(tmp, path)
+
+
+def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool = False) -> bool:
+    """Create the store, or check that an existing one was made for ``study``.
+
+    Returns True if a new store was created. A store made for a different study
+    is refused (:class:`StoreError` listing what differs) unless ``overwrite``.
+    """
+    if Path(path).exists() and not overwrite:
+        require_study_store(path, study)
+        return False
+    create_store(path, study, plan)
     return True
 
 
 def write_segment(path: Path | str, task: SegmentTask, result: SweepResult, kernel_seconds: float) -> None:
     """Write one segment's arrays, then its done flag (so a crash never leaves a false done)."""
     g = zarr.open_group(str(path), mode="r+", zarr_format=3)
-    if g.attrs[ATTR]["identity_hash"] != task.identity_hash:
-        # a task left running by a dead client must not write into a store replaced since
-        raise StoreError(f"{path} now belongs to another study; segment {task.name} not written")
+    # a task left running by a dead client must not write into a store replaced since
+    require_identity(g, task.identity_hash, where=path,
+                     remedy=f"it was replaced since the task started; segment {task.name} not written")
     iz, ip = task.cell.iz, task.cell.ip
     a, b = task.segment.start, task.segment.stop
     g["section"][iz, ip, a:b] = result.section
@@ -233,21 +230,78 @@ def done_mask(group: zarr.Group) -> np.ndarray:
     return np.asarray(group["done"][...]).astype(bool)
 
 
-def start_after(restart_state: tuple[float, ...], status: int, final_state) -> SegmentStart:
-    """Where a chain continues after a point that ended with ``status`` and ``final_state``.
+# ------------------------------------------------------------------------ labels
 
-    After a divergence the next point restarts from the study's initial state
-    (flagged), otherwise it continues from the final state.
+#: Arrays the classification stage writes into the store: (dtype, fill value, meaning).
+LABEL_ARRAYS = {
+    "label": (np.int8, -1, "motion class (flag_values / flag_meanings)"),
+    "period": (np.int16, 0, "period in revolutions (0 = not periodic)"),
+    "creeping": (np.bool_, False, "periodic, still creeping towards its cycle"),
+    "spread": (np.float64, np.nan, "attractor size used for the recurrence tolerance"),
+    "recurrence": (np.float64, np.nan, "max k-step distance over the record / spread"),
+}
+
+
+def write_labels(group: zarr.Group, arrays: dict[str, np.ndarray], label_attrs: dict[str, Any]) -> None:
+    """(Re)write the :data:`LABEL_ARRAYS`, each (zeta0, p, s); ``label_attrs`` go on ``label``."""
+    for name, (dtype, fill, meaning) in LABEL_ARRAYS.items():
+        attrs = {"long_name": meaning, **(label_attrs if name == "label" else {})}
+        if name in group:
+            del group[name]
+        values = arrays[name]
+        a = group.create_array(name, shape=values.shape, chunks=(1, 1, values.shape[2]), dtype=dtype,
+                               fill_value=fill, dimension_names=["zeta0", "p", "s"], attributes=attrs)
+        a[...] = values
+
+
+# ---------------------------------------------------------- detail trajectories
+
+#: Name of the store's sub-group holding the detail trajectories.
+DETAIL_GROUP = "detail"
+
+
+def _vector(group: zarr.Group, name: str, values: np.ndarray, dim: str) -> None:
+    a = group.create_array(name, shape=values.shape, dtype=str if values.dtype.kind == "U" else values.dtype,
+                           dimension_names=[dim])
+    a[:] = values
+
+
+def write_details(group: zarr.Group, keys: list[tuple[str, float, float, float]], steps_per_rev: int,
+                  revs: int, trajectories: list[np.ndarray | None]) -> None:
+    """(Re)write the ``detail`` group: one trajectory (rows, var) per key (kind, zeta0, p, s).
+
+    A trajectory of None (its sweep point diverged) stays NaN.
     """
-    if int(status) == DIVERGED:
-        return SegmentStart(restart_state, True)
-    return SegmentStart(tuple(float(x) for x in final_state), False)
+    rows = revs * steps_per_rev + 1
+    if DETAIL_GROUP in group:
+        del group[DETAIL_GROUP]
+    d = group.create_group(DETAIL_GROUP)
+    d.attrs[ATTR] = {"steps_per_rev": steps_per_rev, "revs": revs}
+    _vector(d, "point", np.arange(len(keys), dtype=np.int32), "point")
+    _vector(d, "step", np.arange(rows, dtype=np.int32), "step")
+    _vector(d, "var", np.array(STATE_VARS, dtype=str), "var")
+    for col, name in enumerate(("kind", "point_zeta0", "point_p", "point_s")):
+        values = np.array([k[col] for k in keys], dtype=str if col == 0 else np.float64)
+        _vector(d, name, values, "point")
+    traj = d.create_array("trajectory", shape=(len(keys), rows, N_STATE), chunks=(1, rows, N_STATE),
+                          dtype=np.float64, fill_value=np.nan, dimension_names=["point", "step", "var"],
+                          attributes={"long_name": "state at every RK4 step from the sweep's final state"})
+    for k, values in enumerate(trajectories):
+        if values is not None:
+            traj[k] = values
 
 
-def segment_start(group: zarr.Group, task: SegmentTask) -> SegmentStart:
-    """The start of ``task`` from the stored end of the previous segment of its chain."""
-    if task.segment.start == 0:
-        return SegmentStart(task.restart_state, False)
-    iz, ip, last = task.cell.iz, task.cell.ip, task.segment.start - 1
-    return start_after(task.restart_state, group["status"][iz, ip, last],
-                       np.asarray(group["final_state"][iz, ip, last]))
+def detail_row(group: zarr.Group, key: tuple[str, float, float, float], steps_per_rev: int, revs: int) -> int | None:
+    """Row of ``key`` (kind, zeta0, p, s) in the detail group, or None when the store lacks it."""
+    if DETAIL_GROUP not in group:
+        return None
+    d = group[DETAIL_GROUP]
+    if d.attrs.get(ATTR, {}) != {"steps_per_rev": steps_per_rev, "revs": revs}:
+        return None
+    keys = list(zip(np.asarray(d["kind"][:]), d["point_zeta0"][:], d["point_p"][:], d["point_s"][:], strict=True))
+    return keys.index(key) if key in keys else None
+
+
+def detail_trajectory(group: zarr.Group, row: int) -> np.ndarray:
+    """The stored detail trajectory of row ``row`` (rows, var)."""
+    return np.asarray(group[DETAIL_GROUP]["trajectory"][row])

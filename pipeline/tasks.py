@@ -15,11 +15,12 @@ import numpy as np
 from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
 
 from .plan import SegmentTask
-from .store import SegmentResult, SegmentStart, start_after, write_segment
+from .chain import Continuation, SegmentResult, continuation_after
+from .store import write_segment
 from .study import Numerics
 
 
-def sweep_points(model: ModelParams, numerics: Numerics, start: SegmentStart, s, zeta0: float, p: float,
+def sweep_points(model: ModelParams, numerics: Numerics, start: Continuation, s, zeta0: float, p: float,
                  restart_state: tuple[float, ...]) -> SweepResult:
     """``rotorkernel.sweep`` of the points ``s`` from ``start`` with a study's model and numerics."""
     n = numerics
@@ -28,7 +29,7 @@ def sweep_points(model: ModelParams, numerics: Numerics, start: SegmentStart, s,
                  restart_state=np.array(restart_state), restarted=start.restarted)
 
 
-def compute_segment(task: SegmentTask, start: SegmentStart) -> tuple[SweepResult, float]:
+def compute_segment(task: SegmentTask, start: Continuation) -> tuple[SweepResult, float]:
     """Integrate ``task`` from ``start``; returns (SweepResult, kernel seconds)."""
     t0 = time.perf_counter()
     result = sweep_points(task.model, task.numerics, start, task.s, task.cell.zeta0, task.cell.p,
@@ -36,11 +37,11 @@ def compute_segment(task: SegmentTask, start: SegmentStart) -> tuple[SweepResult
     return result, time.perf_counter() - t0
 
 
-def run_segment(store: str, task: SegmentTask, start: SegmentStart | SegmentResult) -> SegmentResult:
+def run_segment(store: str, task: SegmentTask, start: Continuation | SegmentResult) -> SegmentResult:
     """Compute and store one segment. ``start`` may be the previous task's result."""
     begin = start.end if isinstance(start, SegmentResult) else start
     result, seconds = compute_segment(task, begin)
     write_segment(store, task, result, seconds)
-    end = start_after(task.restart_state, result.status[-1], result.final_state[-1])
+    end = continuation_after(task.restart_state, result.status[-1], result.final_state[-1])
     return SegmentResult(task.name, end, seconds, result.steps,
                          task.segment.size, int(np.sum(result.status == DIVERGED)))

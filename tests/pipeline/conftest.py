@@ -27,7 +27,8 @@ import zarr
 
 from pipeline.execute import execute
 from pipeline.plan import plan
-from pipeline.run import RunOptions, pending_chains, run_study
+from pipeline.chain import pending_chains
+from pipeline.run import RunOptions, run_study
 from pipeline.store import open_store, prepare_store, store_path
 from pipeline.study import Study, load_study
 

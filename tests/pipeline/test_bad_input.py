@@ -22,8 +22,8 @@ from typing import Any
 import pytest
 import yaml
 
-from pipeline.execute import CONNECT_TIMEOUT_S
-from pipeline.study import min_steps_per_rev
+from pipeline.cluster import CONNECT_TIMEOUT_S
+from pipeline.grid import min_steps_per_rev
 from rotorkernel import ModelParams
 
 ROTORPIPE = Path(sys.executable).parent / "rotorpipe"

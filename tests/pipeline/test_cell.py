@@ -116,3 +116,20 @@ def test_refused_request_leaves_no_plot_directory(tmp_path):
     res = cell("--zeta0", "0.06", "--p", "3", "--plot", str(plot))
     assert res.returncode == 2
     assert not (tmp_path / "a").exists()
+
+
+def test_override_still_refuses_a_store_of_another_grid(smoke_run, tmp_path):
+    """--transient-revs must not skip the identity check: the store's indices are another grid's."""
+    import yaml
+
+    data = yaml.safe_load(SMOKE.read_text())
+    data["grid"]["p"] = [3, 1]  # the same points in another order: index 0 is another cell
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(data))
+    res = subprocess.run([ROTORPIPE, "cell", str(other), "--zeta0", "0.05", "--p", "3", "--s", "2.3",
+                          "--store", str(smoke_run), "--transient-revs", "5", "--json"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2, res.stdout + res.stderr
+    message = " ".join(res.stderr.split())
+    assert "was made for a different study" in message and "grid.p" in message
+    assert res.stdout.strip() == ""

@@ -18,7 +18,7 @@ import pytest
 from conftest import (LONG, LONG_TASKS, ROTORPIPE, assert_same_arrays, cli_env, dask_processes, describe,
                       done_count, flat, group_gone, read_arrays, reference_store, run_cli, study_data)
 from pipeline.errors import StoreError
-from pipeline.execute import connect
+from pipeline.cluster import connect
 from pipeline.lock import LOCK_NAME, output_lock
 from pipeline.study import study_from_data
 

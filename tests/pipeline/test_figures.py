@@ -8,7 +8,6 @@ from matplotlib import image as mpimg
 
 from pipeline import figures
 from pipeline.figures import (
-    amplitude_spectrum,
     bifurcation_figure,
     bifurcation_grid_figure,
     detail_figure,
@@ -16,7 +15,7 @@ from pipeline.figures import (
     param_title,
     save_figure,
 )
-from rotorkernel import DIVERGED, NOT_RUN, RESTARTED
+from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, bearing_force, journal_position
 from rotorkernel.params import STATE_VARS
 
 I = {name: i for i, name in enumerate(STATE_VARS)}
@@ -58,34 +57,6 @@ def test_param_title_compact_mathtext():
     assert param_title(s=0.1 + 0.2) == "$s=0.3$"
     assert param_title(zeta0=1.5e-5) == r"$\zeta_0=1.5\times10^{-5}$"
     assert param_title() == ""
-
-
-def test_amplitude_spectrum_exact_peaks():
-    spr, n_rev = 64, 4
-    tau = 2 * np.pi * np.arange(n_rev * spr) / spr
-    A, B = 0.7, 0.25
-    x = 3.0 + A * np.cos(tau) + B * np.cos(0.5 * tau + 0.4)
-    freq, amp = amplitude_spectrum(x, spr)
-    assert freq.shape == amp.shape == (n_rev * spr // 2 + 1,)
-    np.testing.assert_allclose(freq[:5], [0.0, 0.25, 0.5, 0.75, 1.0], atol=1e-15)
-    assert freq[-1] == pytest.approx(spr / 2)
-    i1 = np.flatnonzero(np.isclose(freq, 1.0))
-    ih = np.flatnonzero(np.isclose(freq, 0.5))
-    assert amp[i1] == pytest.approx(A, abs=1e-9)
-    assert amp[ih] == pytest.approx(B, abs=1e-9)
-    rest = np.ones(amp.shape, bool)
-    rest[[i1[0], ih[0]]] = False
-    assert np.max(amp[rest]) < 1e-9  # mean removed, nothing elsewhere
-
-
-def test_amplitude_spectrum_nyquist_not_doubled_and_rejects_nan():
-    spr = 8
-    x = np.tile([1.0, -1.0], 8)  # cos(pi n): the Nyquist bin, amplitude 1
-    freq, amp = amplitude_spectrum(x, spr)
-    assert freq[-1] == pytest.approx(4.0)
-    assert amp[-1] == pytest.approx(1.0, abs=1e-12)
-    with pytest.raises(ValueError, match="non-finite"):
-        amplitude_spectrum(np.array([0.0, np.nan, 1.0, 2.0]), 2)
 
 
 # ---------------------------------------------------------------------- save
@@ -178,7 +149,7 @@ def test_bifurcation_grid_figure_one_panel_per_p():
     fig = bifurcation_grid_figure(s, secs, stats, p_values, "y2", param_title(zeta0=0.01))
     assert len(fig.axes) == 4
     for k, ax in enumerate(fig.axes):
-        assert f"p={figures._fmt_number(p_values[k])}" in ax.get_title(loc="left")
+        assert f"p={figures.fmt_number(p_values[k])}" in ax.get_title(loc="left")
         assert ax.get_ylabel() == "$y_2(nT)$"
         np.testing.assert_array_equal(ax.lines[0].get_ydata(), secs[k][:, :, I["y2"]].ravel())
     assert fig.axes[2].get_legend() is not None
@@ -274,10 +245,10 @@ def test_force_at_rest_carries_half_the_weight():
     u[0, I["y0"]] = -0.42
     u[0, I["eps"]] = 0.435707
     u[0, I["phi"]] = 0.9
-    x1, y1 = figures.journal_position(u)[0]
+    x1, y1 = journal_position(u)[0]
     u[0, I["x2"]] = x1
     u[0, I["y2"]] = y1 - 0.3
-    np.testing.assert_allclose(figures.bearing_force(u), [[0.0, 0.15]], atol=1e-15)
+    np.testing.assert_allclose(bearing_force(u), [[0.0, 0.15]], atol=1e-15)
 
 
 def test_force_figure_diverged():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import RESULT_ARRAYS, TINY, assert_same_arrays, read_arrays, study_data, sweep_only
-from pipeline.execute import connect
+from pipeline.cluster import connect
 from pipeline.study import study_from_data
 from rotorkernel import DIVERGED, RESTARTED
 

@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 import yaml
 
-from pipeline.report import verify_manifest
+from pipeline.manifest import verify_manifest
 from pipeline.run import RunOptions, run_study
 from pipeline.study import load_study, study_from_data
 
@@ -58,7 +58,7 @@ def test_report_command_reproduces_run_artefacts_byte_for_byte(smoke_run, tmp_pa
 
 def test_figure_set_follows_the_study(smoke_run):
     study = load_study(SMOKE)
-    n_detail = len(study.figures.detail[2])
+    n_detail = len(study.figures.detail.s)
     expected = 1 + n_detail + len(study.zeta0) + len(study.p)
     pngs = sorted((smoke_run / "figures").glob("fig*.png"))
     assert [p.stem for p in pngs] == [f"fig{k:02d}" for k in range(3, 3 + expected)]
@@ -173,3 +173,25 @@ def test_report_is_refused_while_a_run_holds_the_output(smoke_run, tmp_path):
         after = {k: v for k, v in _tree(copy).items() if k != ".rotorpipe.lock"}
     assert res.returncode == 2 and "in use by another rotorpipe run" in " ".join(res.stderr.split())
     assert after == before
+
+
+def test_report_checks_the_identity_only_under_the_lock(smoke_run, tmp_path):
+    """The identity check runs under the output lock: while a run holds it, even a study of
+    another computation is refused as "in use", never judged against a store about to be replaced."""
+    from pipeline.lock import output_lock
+
+    copy = tmp_path / "copy"
+    shutil.copytree(smoke_run, copy)
+    data = yaml.safe_load(SMOKE.read_text())
+    data["numerics"]["record_revs"] = 25  # another computation
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(data))
+    with output_lock(copy):
+        res = subprocess.run([ROTORPIPE, "report", str(copy), "--study", str(other)], capture_output=True,
+                             text=True, timeout=300)
+    message = " ".join(res.stderr.split())
+    assert res.returncode == 2 and "in use by another rotorpipe run" in message, message
+    res = subprocess.run([ROTORPIPE, "report", str(copy), "--study", str(other)], capture_output=True,
+                         text=True, timeout=300)
+    message = " ".join(res.stderr.split())
+    assert res.returncode == 2 and "was made for a different study" in message and "record_revs" in message

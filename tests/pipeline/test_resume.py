@@ -15,7 +15,7 @@ import zarr
 
 from conftest import (COMPARED_ARRAYS, LONG, LONG_TASKS, ROTORPIPE, done_count, group_gone, assert_same_arrays, cli_env, describe, flat,
                       read_arrays, reference_store, run_cli, study_data, sweep_only)
-from pipeline.execute import connect
+from pipeline.cluster import connect
 from pipeline.lock import LOCK_NAME
 from pipeline.study import study_from_data
 from rotorkernel import DIVERGED, NOT_RUN

@@ -1,0 +1,205 @@
+"""Bifurcation diagrams: section samples against s for one cell (Fig. 3) or one panel per p (Figs. 9-13)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from rotorkernel import journal_position
+from rotorkernel.params import STATE_VARS
+from rotorkernel.status import DIVERGED, NOT_RUN, RESTARTED
+
+from .style import (BIFURCATION_FIGSIZE, BIFURCATION_VARS, S_LABEL, STATE_INDEX, SYMBOL, new_figure,
+                    param_title, style)
+
+
+def _var_values(section: np.ndarray, var: str) -> np.ndarray:
+    """Values of ``var`` in a (..., 10) array of states."""
+    if var in STATE_INDEX:
+        v = section[..., STATE_INDEX[var]]
+        if var == "phi":
+            v = np.mod(v, 2.0 * np.pi)
+        return v
+    if var in ("x1", "y1"):
+        return journal_position(section)[..., 0 if var == "x1" else 1]
+    raise ValueError(f"unknown variable {var!r}; expected one of {BIFURCATION_VARS}")
+
+
+def _section_label(var: str) -> str:
+    if var == "phi":
+        return r"$\varphi(nT)\ \mathrm{mod}\ 2\pi$"
+    return "$" + SYMBOL[var] + "(nT)$"
+
+
+def _check_bifurcation_inputs(s, section, status):
+    s = np.asarray(s, dtype=np.float64)
+    if s.ndim != 1:
+        raise ValueError(f"s must be one-dimensional, got shape {s.shape}")
+    sec = np.asarray(section, dtype=np.float64)
+    if sec.ndim != 3 or sec.shape[0] != s.shape[0] or sec.shape[2] != len(STATE_VARS):
+        raise ValueError(
+            f"section must have shape (n_s={s.shape[0]}, R, {len(STATE_VARS)}), got {sec.shape}"
+        )
+    st = np.asarray(status)
+    if st.shape != s.shape:
+        raise ValueError(f"status must have shape {s.shape}, got {st.shape}")
+    return s, sec, st.astype(np.int64)
+
+
+def _draw_bifurcation(ax, s, sec, status, var) -> None:
+    values = _var_values(sec, var)  # (n_s, R)
+    xs = np.broadcast_to(s[:, None], values.shape).ravel()
+    ys = values.ravel()
+    ok = np.isfinite(ys)
+    ax.plot(
+        xs[ok],
+        ys[ok],
+        linestyle="none",
+        marker=".",
+        markersize=1.0,
+        markeredgewidth=0.0,
+        color="k",
+        rasterized=True,
+    )
+    restarted = s[status == RESTARTED]
+    if restarted.size:
+        ax.vlines(
+            restarted,
+            0.0,
+            1.0,
+            transform=ax.get_xaxis_transform(),
+            colors="tab:blue",
+            linestyles="dotted",
+            linewidth=0.7,
+            label="restarted",
+        )
+    diverged = s[status == DIVERGED]
+    if diverged.size:
+        ax.plot(
+            diverged,
+            np.full(diverged.shape, 0.03),
+            transform=ax.get_xaxis_transform(),
+            linestyle="none",
+            marker="x",
+            markersize=5,
+            markeredgewidth=1.2,
+            color="tab:red",
+            clip_on=False,
+            label="diverged",
+        )
+    missing = s[status == NOT_RUN]
+    if missing.size:
+        ax.plot(
+            missing,
+            np.full(missing.shape, 0.03),
+            transform=ax.get_xaxis_transform(),
+            linestyle="none",
+            marker="|",
+            markersize=5,
+            color="0.6",
+            clip_on=False,
+            label="not computed",
+        )
+    if restarted.size or diverged.size or missing.size:
+        # Above the panel, outside the data (titles of grid panels sit on the left).
+        ax.legend(
+            loc="lower right",
+            bbox_to_anchor=(1.0, 1.0),
+            ncols=3,
+            frameon=False,
+            handlelength=1.2,
+            borderaxespad=0.2,
+            columnspacing=1.0,
+        )
+    if s.size:
+        lo, hi = float(np.min(s)), float(np.max(s))
+        pad = 0.01 * (hi - lo) if hi > lo else 0.05
+        ax.set_xlim(lo - pad, hi + pad)
+    if not ok.any():
+        ax.text(
+            0.5, 0.5, "no finite samples", transform=ax.transAxes, ha="center", va="center",
+            color="0.4",
+        )
+    ax.set_xlabel(S_LABEL)
+    ax.set_ylabel(_section_label(var))
+
+
+def _grid_shape(n: int) -> tuple[int, int]:
+    if n <= 1:
+        return 1, 1
+    ncols = 2 if n <= 4 else 3
+    return math.ceil(n / ncols), ncols
+
+
+def bifurcation_figure(
+    s,
+    section,
+    status,
+    vars: Sequence[str] = ("x0", "y0", "x2", "y2"),
+    title: str = "",
+) -> Figure:
+    """Bifurcation diagrams (Fig. 3): every section sample of each variable against ``s``.
+
+    ``s`` (n_s,), ``section`` (n_s, R, 10) raw stroboscopic samples, ``status`` (n_s,) sweep
+    status codes. One panel per name in ``vars`` (state names, or ``x1``/``y1`` for the journal).
+    Diverged points are marked by red crosses on the bottom axis, restarted points by dotted
+    vertical lines, points not computed by grey ticks; whatever finite samples a point has
+    are drawn.
+    """
+    vars = tuple(vars)
+    if not vars:
+        raise ValueError("vars is empty")
+    for v in vars:
+        if v not in BIFURCATION_VARS:
+            raise ValueError(f"unknown variable {v!r}; expected one of {BIFURCATION_VARS}")
+    s, sec, st = _check_bifurcation_inputs(s, section, status)
+    with style():
+        fig = new_figure(BIFURCATION_FIGSIZE)
+        nrows, ncols = _grid_shape(len(vars))
+        for i, var in enumerate(vars):
+            ax = fig.add_subplot(nrows, ncols, i + 1)
+            _draw_bifurcation(ax, s, sec, st, var)
+        if title:
+            fig.suptitle(title)
+    return fig
+
+
+def bifurcation_grid_figure(
+    s,
+    sections_by_p: Sequence[np.ndarray],
+    statuses_by_p: Sequence[np.ndarray],
+    p_values: Sequence[float],
+    var: str = "y2",
+    title: str = "",
+) -> Figure:
+    """Bifurcation diagrams of ``var`` against ``s``, one panel per damping exponent (Figs. 9-13).
+
+    ``s`` (n_s,) is shared; ``sections_by_p[i]`` (n_s, R, 10) and ``statuses_by_p[i]`` (n_s,)
+    belong to ``p_values[i]``. Four values give the paper's 2x2 layout.
+    """
+    if var not in BIFURCATION_VARS:
+        raise ValueError(f"unknown variable {var!r}; expected one of {BIFURCATION_VARS}")
+    p_values = [float(p) for p in p_values]
+    if not p_values:
+        raise ValueError("p_values is empty")
+    if len(sections_by_p) != len(p_values) or len(statuses_by_p) != len(p_values):
+        raise ValueError(
+            f"got {len(sections_by_p)} sections and {len(statuses_by_p)} statuses "
+            f"for {len(p_values)} p values"
+        )
+    checked = [_check_bifurcation_inputs(s, sec, st) for sec, st in zip(sections_by_p, statuses_by_p)]
+    with style():
+        fig = new_figure(BIFURCATION_FIGSIZE)
+        nrows, ncols = _grid_shape(len(p_values))
+        first = None
+        for i, (p, (s_i, sec, st)) in enumerate(zip(p_values, checked)):
+            ax = fig.add_subplot(nrows, ncols, i + 1, sharex=first)
+            first = first or ax
+            _draw_bifurcation(ax, s_i, sec, st, var)
+            ax.set_title(f"({chr(ord('a') + i)}) " + param_title(p=p), loc="left")
+        if title:
+            fig.suptitle(title)
+    return fig

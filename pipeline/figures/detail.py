@@ -1,0 +1,118 @@
+"""Detail panels of one attractor (Figs. 4-8): orbit, phase portraits, Poincaré map, spectra."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from rotorkernel.spectrum import amplitude_spectrum
+
+from .style import (DETAIL_FIGSIZE, FREQ_LABEL, RASTER_THRESHOLD, STATE_INDEX, annotate_diverged, as_states,
+                    equal_aspect, finite_prefix, new_figure, plot_curve, style)
+
+
+def _draw_spectrum(ax, signal, steps_per_rev, f_max, name) -> None:
+    freq, amp = amplitude_spectrum(signal, steps_per_rev)
+    keep = freq <= f_max + 1e-12
+    ax.vlines(freq[keep], 0.0, amp[keep], colors="k", linewidth=0.8)
+    ax.set_xlim(0.0, f_max)
+    ax.set_ylim(bottom=0.0)
+    ax.set_xticks(np.arange(0.0, math.floor(f_max) + 1.0))
+    ax.set_xticks(np.arange(0.5, f_max, 1.0), minor=True)
+    ax.grid(True, which="minor", axis="x", alpha=0.15)
+    ax.set_xlabel(FREQ_LABEL)
+    ax.set_ylabel(f"amplitude of ${name}$")
+
+
+def detail_figure(traj, steps_per_rev: int, title: str = "", f_max: float = 5.0) -> Figure:
+    """Six-panel detail of one attractor (Figs. 4-8).
+
+    ``traj`` (n_steps + 1, 10): the state at every integration step, starting on the section
+    (tau = 0 mod 2 pi); ``n_steps`` is a multiple of ``steps_per_rev``. Panels: (a) rotor orbit
+    (x2, y2), (b) phase portrait (x2, x2'), (c) phase portrait (y2, y2'), (d) Poincare map
+    (x2, y2) at every revolution, (e)/(f) amplitude spectra of x2/y2 up to ``f_max`` (units of
+    the rotation frequency, see :func:`amplitude_spectrum`). A trajectory with non-finite rows
+    (diverged) is drawn up to its first bad row and annotated "diverged".
+    """
+    u = as_states(traj)
+    spr = int(steps_per_rev)
+    if spr != steps_per_rev or spr < 1:
+        raise ValueError(f"steps_per_rev = {steps_per_rev!r}: must be a positive integer")
+    n_steps = u.shape[0] - 1
+    if n_steps < spr or n_steps % spr:
+        raise ValueError(
+            f"traj has {n_steps} steps: must be a positive multiple of steps_per_rev = {spr} "
+            "(plus the starting row)"
+        )
+    if not f_max > 0:
+        raise ValueError(f"f_max = {f_max!r}: must be > 0")
+    n_ok = finite_prefix(u)
+    diverged = n_ok < u.shape[0]
+    good = u[:n_ok]
+    x2, vx2 = good[:, STATE_INDEX["x2"]], good[:, STATE_INDEX["vx2"]]
+    y2, vy2 = good[:, STATE_INDEX["y2"]], good[:, STATE_INDEX["vy2"]]
+
+    with style():
+        fig = new_figure(DETAIL_FIGSIZE)
+        axs = [fig.add_subplot(2, 3, i + 1) for i in range(6)]
+
+        ax = axs[0]
+        plot_curve(ax, x2, y2)
+        ax.set_xlabel("$x_2$")
+        ax.set_ylabel("$y_2$")
+        ax.set_title("(a) rotor orbit")
+        equal_aspect(ax)
+
+        ax = axs[1]
+        plot_curve(ax, x2, vx2)
+        ax.set_xlabel("$x_2$")
+        ax.set_ylabel("$x_2'$")
+        ax.set_title("(b) phase portrait")
+
+        ax = axs[2]
+        plot_curve(ax, y2, vy2)
+        ax.set_xlabel("$y_2$")
+        ax.set_ylabel("$y_2'$")
+        ax.set_title("(c) phase portrait")
+
+        ax = axs[3]
+        sec = good[::spr]
+        ax.plot(
+            sec[:, STATE_INDEX["x2"]],
+            sec[:, STATE_INDEX["y2"]],
+            linestyle="none",
+            marker=".",
+            markersize=3,
+            color="k",
+            rasterized=sec.shape[0] > RASTER_THRESHOLD,
+        )
+        ax.set_xlabel("$x_2(nT)$")
+        ax.set_ylabel("$y_2(nT)$")
+        ax.set_title("(d) Poincaré map")
+        equal_aspect(ax)
+
+        # Spectra: whole revolutions of the finite part, without the repeated end sample.
+        n_rev = (n_ok - 1) // spr if n_ok else 0
+        for ax, sig, name, letter in ((axs[4], x2, "x_2", "e"), (axs[5], y2, "y_2", "f")):
+            ax.set_title(f"({letter}) amplitude spectrum of ${name}$")
+            if n_rev >= 1:
+                _draw_spectrum(ax, sig[: n_rev * spr], spr, float(f_max), name)
+            else:
+                ax.set_xlim(0.0, f_max)
+                ax.set_xlabel(FREQ_LABEL)
+                ax.set_ylabel(f"amplitude of ${name}$")
+                ax.text(
+                    0.5, 0.5, "no complete revolution", transform=ax.transAxes,
+                    ha="center", va="center", color="0.4",
+                )
+
+        if diverged:
+            for ax in axs:
+                annotate_diverged(ax)
+            note = f"diverged after {n_ok / spr:.3g} revolutions: finite part shown"
+            title = f"{title}\n{note}" if title else note
+        if title:
+            fig.suptitle(title)
+    return fig

@@ -1,0 +1,202 @@
+"""Figure style and saving: rc settings, labels, shared drawing helpers, byte-deterministic PNG/SVG."""
+
+from __future__ import annotations
+
+import math
+import os
+import uuid
+from contextlib import contextmanager
+from io import BytesIO
+from pathlib import Path
+
+import numpy as np
+from matplotlib import rc_context
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from rotorkernel.params import STATE_VARS
+
+#: Resolution of the PNG files (and of the rasterized layers inside the SVG files).
+PNG_DPI = 130
+#: Fixed salt for the ids matplotlib writes into SVG files (determinism).
+SVG_HASHSALT = "rotorpipe"
+
+BIFURCATION_FIGSIZE = (10.0, 7.0)
+DETAIL_FIGSIZE = (12.0, 7.5)
+FORCE_FIGSIZE = (12.0, 4.2)
+
+#: Line plots with more points than this are rasterized in vector output.
+RASTER_THRESHOLD = 2000
+
+STYLE = {
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "axes.labelsize": 9,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "legend.fontsize": 7,
+    "figure.titlesize": 11,
+    "lines.linewidth": 0.6,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.5,
+    "mathtext.fontset": "dejavusans",
+}
+
+S_LABEL = r"$s=\omega/\omega_n$"
+FREQ_LABEL = "frequency / rotation frequency"
+FORCE_UNIT = r"(in units of $k_2\delta$)"
+
+STATE_INDEX = {name: i for i, name in enumerate(STATE_VARS)}
+
+# Paper symbols (mathtext, without the "$" and the "(nT)" suffix).
+SYMBOL = {
+    "x0": "x_0",
+    "vx0": "x_0'",
+    "y0": "y_0",
+    "vy0": "y_0'",
+    "x2": "x_2",
+    "vx2": "x_2'",
+    "y2": "y_2",
+    "vy2": "y_2'",
+    "eps": r"\varepsilon",
+    "phi": r"\varphi",
+    "x1": "x_1",
+    "y1": "y_1",
+}
+
+#: Variables a bifurcation diagram can show: the state plus the journal centre.
+#: ``phi`` is unbounded; it is shown wrapped into [0, 2 pi).
+BIFURCATION_VARS = tuple(STATE_VARS) + ("x1", "y1")
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def fmt_number(value: float) -> str:
+    """Compact mathtext number: ``0.05``, ``3``, ``2.35``, ``1.5\\times10^{-5}``."""
+    v = float(value)
+    if not math.isfinite(v):
+        return r"\infty" if v > 0 else (r"-\infty" if v < 0 else r"\mathrm{nan}")
+    text = format(v, ".6g")
+    if "e" in text:
+        mant, exp = text.split("e")
+        exp_i = int(exp)
+        if mant in ("1", "-1"):
+            return ("-" if mant.startswith("-") else "") + f"10^{{{exp_i}}}"
+        return rf"{mant}\times10^{{{exp_i}}}"
+    if text == "-0":
+        text = "0"
+    return text
+
+
+def param_title(zeta0: float | None = None, p: float | None = None, s: float | None = None) -> str:
+    """Mathtext title for the given parameters, e.g. ``$\\zeta_0=0.05,\\ p=3,\\ s=2.35$``.
+
+    Parameters left as ``None`` are omitted; with none given the result is ``""``.
+    """
+    parts = []
+    if zeta0 is not None:
+        parts.append(r"\zeta_0=" + fmt_number(zeta0))
+    if p is not None:
+        parts.append("p=" + fmt_number(p))
+    if s is not None:
+        parts.append("s=" + fmt_number(s))
+    if not parts:
+        return ""
+    return "$" + r",\ ".join(parts) + "$"
+
+
+@contextmanager
+def style():
+    with rc_context(STYLE):
+        yield
+
+
+def new_figure(figsize: tuple[float, float]) -> Figure:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def as_states(traj, name: str = "traj") -> np.ndarray:
+    a = np.asarray(traj, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != len(STATE_VARS):
+        raise ValueError(f"{name} must have shape (n, {len(STATE_VARS)}), got {a.shape}")
+    if a.shape[0] == 0:
+        raise ValueError(f"{name} is empty")
+    return a
+
+
+def finite_prefix(traj: np.ndarray) -> int:
+    """Number of leading rows whose every entry is finite."""
+    bad = ~np.all(np.isfinite(traj), axis=1)
+    return int(np.argmax(bad)) if bad.any() else traj.shape[0]
+
+
+def plot_curve(ax, x, y, **kw):
+    kw.setdefault("color", "k")
+    kw.setdefault("rasterized", len(x) > RASTER_THRESHOLD)
+    return ax.plot(x, y, **kw)[0]
+
+
+def annotate_diverged(ax, text: str = "diverged") -> None:
+    ax.text(
+        0.98,
+        0.96,
+        text,
+        transform=ax.transAxes,
+        ha="right",
+        va="top",
+        color="tab:red",
+        fontsize=8,
+        fontweight="bold",
+        bbox={"facecolor": "white", "edgecolor": "tab:red", "alpha": 0.8, "pad": 1.5},
+    )
+
+
+def equal_aspect(ax) -> None:
+    ax.set_aspect("equal", adjustable="datalim")
+
+
+# ------------------------------------------------------------------------------ save
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    # A unique sibling name opened with "xb" (so the file mode follows the umask).
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp")
+    try:
+        with open(tmp, "xb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def save_figure(fig: Figure, stem: Path, dpi: int = PNG_DPI) -> list[Path]:
+    """Write ``<stem>.png`` and ``<stem>.svg`` byte-deterministically.
+
+    The suffixes are appended to the full name (``fig05_s2.35`` gives ``fig05_s2.35.png``).
+    The PNG carries no "Software" tag, the SVG no date and fixed element ids, so the same
+    figure always gives the same bytes. Files are written atomically; parent folders are
+    created. Returns ``[png_path, svg_path]``. Figures are built without pyplot, so nothing
+    keeps them alive once the caller drops them.
+    """
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    png = stem.with_name(stem.name + ".png")
+    svg = stem.with_name(stem.name + ".svg")
+    with rc_context({"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path"}):
+        buf = BytesIO()
+        fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+        png_bytes = buf.getvalue()
+        buf = BytesIO()
+        fig.savefig(buf, format="svg", dpi=dpi, metadata={"Date": None})
+        svg_bytes = buf.getvalue()
+    _atomic_write(png, png_bytes)
+    _atomic_write(svg, svg_bytes)
+    return [png, svg]

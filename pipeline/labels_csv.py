@@ -1,0 +1,35 @@
+"""``labels.csv``: one row per (zeta0, p, s) point with its status, label, period and Lyapunov exponent."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import numpy as np
+
+from rotorkernel.classify import label_text
+from rotorkernel.status import STATUS_NAMES
+
+from .classification import Labels
+from .study import Study
+from .table import grid_decimals
+
+#: Columns of labels.csv, in order.
+COLUMNS = ("zeta0", "p", "s", "status", "label", "period", "creeping", "lyapunov")
+
+
+def labels_csv(study: Study, status: np.ndarray, lyap: np.ndarray, labels: Labels) -> str:
+    """The text of labels.csv (s with the grid's decimals, lambda with 6 significant digits)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    d = grid_decimals(np.array(study.s))
+    for iz, z in enumerate(study.zeta0):
+        for ip, p in enumerate(study.p):
+            for i, s in enumerate(study.s):
+                lam = lyap[iz, ip, i]
+                w.writerow([f"{z:g}", f"{p:g}", f"{s:.{d}f}", STATUS_NAMES[int(status[iz, ip, i])],
+                            label_text(int(labels.code[iz, ip, i]), int(labels.period[iz, ip, i])),
+                            int(labels.period[iz, ip, i]), int(labels.creeping[iz, ip, i]),
+                            "" if not np.isfinite(lam) else f"{lam:.6g}"])
+    return buf.getvalue()

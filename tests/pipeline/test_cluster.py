@@ -1,0 +1,66 @@
+"""Cluster start-up: a cluster whose client cannot be made is closed again; progress prints once entered."""
+
+from __future__ import annotations
+
+import copy
+import io
+
+import distributed
+import pytest
+from distributed.core import Status
+from rich.console import Console
+
+from pipeline.cluster import Connection, connect
+from pipeline.progress import SweepProgress
+from pipeline.study import study_from_data
+
+from conftest import TINY
+
+
+def _refuse_clients(monkeypatch) -> None:
+    def refuse(*args, **kwargs):
+        raise OSError("client refused (test)")
+
+    monkeypatch.setattr(distributed, "Client", refuse)
+
+
+def test_local_cluster_is_closed_when_its_client_cannot_be_made(monkeypatch):
+    made = []
+
+    class Recording(distributed.LocalCluster):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+
+    monkeypatch.setattr(distributed, "LocalCluster", Recording)
+    _refuse_clients(monkeypatch)
+    with pytest.raises(OSError, match="client refused"), connect(study_from_data(TINY), workers=1):
+        pass
+    assert len(made) == 1 and made[0].status == Status.closed
+
+
+def test_batch_cluster_is_closed_when_its_client_cannot_be_made(monkeypatch):
+    dask_jobqueue = pytest.importorskip("dask_jobqueue", reason="the batch path needs rotorpipe[hpc]")
+    made = []
+
+    class Recording(dask_jobqueue.SLURMCluster):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+
+    monkeypatch.setattr(dask_jobqueue, "SLURMCluster", Recording)
+    _refuse_clients(monkeypatch)
+    data = copy.deepcopy(TINY)
+    data["execution"] = {"cluster": {"kind": "slurm", "jobs": 1, "options": {"cores": 1, "memory": "1GB"}}}
+    with pytest.raises(OSError, match="client refused"), connect(study_from_data(data)):
+        pass
+    assert len(made) == 1 and made[0].status == Status.closed
+
+
+def test_progress_prints_nothing_until_it_is_entered():
+    console = Console(file=io.StringIO(), force_terminal=False, width=200)
+    progress = SweepProgress(console, 2, 4, Connection(None, 1, None, "test cluster"), 1.0)
+    assert console.file.getvalue() == ""
+    with progress:
+        pass
+    assert "2 of 4 segments to compute (2 already stored)" in console.file.getvalue()
