@@ -120,7 +120,7 @@ def _from_store(study: Study, store: Path, iz: int, ip: int, idx: list[int],
     reports, finals = [], []
     for i in idx:
         if int(status[i]) == NOT_RUN:
-            raise StoreError(f"s = {study.s[i]:g} is not computed in the store {path} yet; "
+            raise StoreError(f"s = {study.s[i]:g} is not run in the store {path} yet; "
                              "run `rotorpipe run` to compute it, or leave out --store")
         start = np.asarray(g["start_state"][iz, ip, i])
         r = _sweep(study, start, [study.s[i]], study.zeta0[iz], study.p[ip], int(status[i]) == RESTARTED)

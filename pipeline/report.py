@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from rotorkernel.classify import PERIODIC
+from rotorkernel.classify import Label
 
 from .classification import classify_store
 from .detail import check_details
@@ -40,7 +40,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     status = np.asarray(group["status"][...])
     lyap = np.asarray(group["lyapunov"][...])
     tab = table1(np.array(study.s), np.array(study.zeta0), np.array(study.p),
-                 labels.code == PERIODIC, study.s_window)
+                 labels.code == Label.PERIODIC, study.s_window)
     note = diverged_note(np.array(study.s), study.zeta0, study.p, status)
     paths = write_table1(out, tab, note)
     paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels)))

@@ -1,4 +1,4 @@
-"""The study's zarr (format 3) store: layout, creation, per-segment writes, resume.
+"""The study's zarr (format 3) store: layout, identity, creation and every writer.
 
 Layout of ``<output>/store.zarr`` (dimension names in brackets; every array has
 ``dimension_names`` so ``xarray.open_zarr`` gives a labelled Dataset):
@@ -10,12 +10,16 @@ Layout of ``<output>/store.zarr`` (dimension names in brackets; every array has
   revolution; ``final_state`` and ``start_state[zeta0, p, s, var]``;
   ``status[zeta0, p, s]`` (rotorkernel.status, -1 = not run); ``lyapunov``;
 - ``done[zeta0, p, segment]`` (1 once a segment's data are written) and
-  ``kernel_seconds[zeta0, p, segment]``.
+  ``kernel_seconds[zeta0, p, segment]``;
+- the classification stage's :data:`LABEL_ARRAYS` (:func:`write_labels`) and the
+  ``detail`` group of trajectories for the figures (:func:`write_details`).
 
 Floats default to NaN where nothing was written. Chunks along s are exactly the
 plan's segments, so one task writes whole chunks of its own and nothing else.
 The group attributes hold the study (canonical JSON), its identity hash and the
-versions of the software that created the store.
+versions of the software that created the store. :func:`require_identity` is the
+one check that a store belongs to a study: :func:`write_segment` and every command
+that opens an existing store for a study call it before anything is read or written.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 An interval is a maximal run of consecutive periodic points of the s-grid inside the window,
 given by its first and last grid value (a single point gives ``(a, a)``). Points that are not
-periodic (including diverged and not computed ones) break runs. s values are rounded to and
+periodic (including diverged and not-run ones) break runs. s values are rounded to and
 printed with the grid's decimals (e.g. 2 for a step of 0.05), so every writer is exact and
 deterministic.
 """

@@ -25,13 +25,14 @@ quasi-periodic, ``lam`` NaN nonperiodic, ``lam < -tol`` undetermined (a contract
 orbit should have recurred).
 
 *Disagreement.* A recurrent record with ``lam > tol`` is undetermined, not periodic.
-Non-finite states or a diverged integration are ``DIVERGED``.
+Non-finite states or a diverged integration are ``Label.DIVERGED``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
@@ -40,43 +41,31 @@ from . import status as status_codes
 from .params import IEPS, IPHI, IX0, IX2, IY0, IY2, N_STATE
 
 # ----------------------------------------------------------------------------- labels
-#: Label codes (stored as int8, CF ``flag_values``).
-NOT_COMPUTED = -1
-UNDETERMINED = 0
-PERIODIC = 1
-QUASI_PERIODIC = 2
-CHAOTIC = 3
-NONPERIODIC = 4
-DIVERGED = 5
+class Label(IntEnum):
+    """Motion class of a sweep point (stored as int8, CF ``flag_values``).
+
+    ``NOT_RUN`` marks a point the sweep has not computed (status
+    :data:`rotorkernel.status.NOT_RUN`); ``DIVERGED`` one whose integration
+    diverged. The CF flag meaning is the lower-case name, the text the same with
+    hyphens (``quasi-periodic``; ``period-k`` for ``PERIODIC``).
+    """
+
+    NOT_RUN = -1
+    UNDETERMINED = 0
+    PERIODIC = 1
+    QUASI_PERIODIC = 2
+    CHAOTIC = 3
+    NONPERIODIC = 4
+    DIVERGED = 5
+
 
 #: CF ``flag_values`` / ``flag_meanings`` (same order).
-FLAG_VALUES = (NOT_COMPUTED, UNDETERMINED, PERIODIC, QUASI_PERIODIC, CHAOTIC, NONPERIODIC, DIVERGED)
-FLAG_MEANINGS = (
-    "not_computed",
-    "undetermined",
-    "periodic",
-    "quasi_periodic",
-    "chaotic",
-    "nonperiodic",
-    "diverged",
-)
+FLAG_VALUES = tuple(int(label) for label in Label)
+FLAG_MEANINGS = tuple(label.name.lower() for label in Label)
 #: Label code -> CF flag meaning.
 LABEL_NAMES = dict(zip(FLAG_VALUES, FLAG_MEANINGS))
 
-_LABEL_TEXT = {
-    NOT_COMPUTED: "not computed",
-    UNDETERMINED: "undetermined",
-    QUASI_PERIODIC: "quasi-periodic",
-    CHAOTIC: "chaotic",
-    NONPERIODIC: "nonperiodic",
-    DIVERGED: "diverged",
-}
-
-#: Sweep status codes of a point (the sweep's own, from rotorkernel.status).
-STATUS_NOT_COMPUTED = status_codes.NOT_RUN
-STATUS_OK = status_codes.OK
-STATUS_DIVERGED = status_codes.DIVERGED
-STATUS_RESTARTED = status_codes.RESTARTED  # OK, restarted from the initial state after its predecessor diverged
+#: Sweep status codes a cell may hold (rotorkernel.status).
 STATUS_CODES = tuple(status_codes.STATUS_NAMES)
 
 #: Names of the columns of :func:`section_features`.
@@ -84,16 +73,16 @@ FEATURE_NAMES = ("x0", "y0", "x2", "y2", "eps", "cos_phi", "sin_phi")
 
 
 def label_text(code: int, period: int = 0) -> str:
-    """Human-readable label: ``"period-2"``, ``"quasi-periodic"``, ``"chaotic"``, ...
+    """Human-readable label: ``"period-2"``, ``"quasi-periodic"``, ``"chaotic"``, ``"not-run"``, ...
 
     Raises ``ValueError`` for an unknown code.
     """
     code = int(code)
-    if code == PERIODIC:
-        return f"period-{int(period)}" if period >= 1 else "periodic"
-    if code not in _LABEL_TEXT:
+    if code not in LABEL_NAMES:
         raise ValueError(f"label code {code!r}: must be one of {FLAG_VALUES}")
-    return _LABEL_TEXT[code]
+    if code == Label.PERIODIC:
+        return f"period-{int(period)}" if period >= 1 else "periodic"
+    return Label(code).name.lower().replace("_", "-")
 
 
 # --------------------------------------------------------------------------- settings
@@ -185,8 +174,8 @@ class Classification:
 
     Attributes
     ----------
-    code : label code (:data:`FLAG_VALUES`).
-    period : period in revolutions if ``code == PERIODIC``, else 0.
+    code : the :class:`Label`.
+    period : period in revolutions if ``code == Label.PERIODIC``, else 0.
     creeping : periodic only by extrapolating a steadily converging transient.
     spread : attractor size used for the tolerances (clearance units; NaN if none).
     recurrence : ``max_n d_k(n) / spread`` for the chosen k, or the smallest over the
@@ -194,7 +183,7 @@ class Classification:
     lyapunov : the largest Lyapunov exponent used (per revolution; may be NaN).
     """
 
-    code: int
+    code: Label
     period: int
     creeping: bool
     spread: float
@@ -265,16 +254,16 @@ def _creeps(d: np.ndarray, k: int, tol: float, size: float, settings: ClassifySe
 def _lyapunov_code(lyapunov: float, tol: float) -> int:
     """Label of a record without recurrence, from the Lyapunov exponent."""
     if math.isnan(lyapunov):
-        return NONPERIODIC
+        return Label.NONPERIODIC
     if lyapunov > tol:
-        return CHAOTIC
+        return Label.CHAOTIC
     if lyapunov >= -tol:
-        return QUASI_PERIODIC
-    return UNDETERMINED
+        return Label.QUASI_PERIODIC
+    return Label.UNDETERMINED
 
 
 def _diverged(lyapunov: float) -> Classification:
-    return Classification(DIVERGED, 0, False, math.nan, math.nan, lyapunov)
+    return Classification(Label.DIVERGED, 0, False, math.nan, math.nan, lyapunov)
 
 
 def classify_features(
@@ -291,7 +280,7 @@ def classify_features(
 
     Returns
     -------
-    Classification ; non-finite features give ``DIVERGED``.
+    Classification ; non-finite features give ``Label.DIVERGED``.
     """
     z = np.asarray(features, dtype=np.float64)
     lyapunov = float(lyapunov)
@@ -310,8 +299,8 @@ def classify_features(
         strict = residual <= tol
         if strict or _creeps(d, k, tol, size, settings):
             if lyapunov > lam_tol:
-                return Classification(UNDETERMINED, 0, False, size, residual / size, lyapunov)
-            return Classification(PERIODIC, k, not strict, size, residual / size, lyapunov)
+                return Classification(Label.UNDETERMINED, 0, False, size, residual / size, lyapunov)
+            return Classification(Label.PERIODIC, k, not strict, size, residual / size, lyapunov)
     return Classification(_lyapunov_code(lyapunov, lam_tol), 0, False, size, best, lyapunov)
 
 
@@ -321,7 +310,7 @@ def classify_section(
     settings: ClassifySettings = DEFAULT_SETTINGS,
     diverged: bool = False,
 ) -> Classification:
-    """Classify raw section rows (n, 10); ``diverged`` or non-finite rows give ``DIVERGED``.
+    """Classify raw section rows (n, 10); ``diverged`` or non-finite rows give ``Label.DIVERGED``.
 
     Every state variable is checked, including the velocities the features leave out.
     """
@@ -343,8 +332,8 @@ def classify_cell(
     ----------
     sections : array (n_s, R, 10) of section rows per point.
     lyapunov : array (n_s,), NaN where unavailable.
-    status : int array (n_s,) of :data:`STATUS_CODES`: not computed -> ``NOT_COMPUTED``,
-        diverged -> ``DIVERGED``, OK and restarted are classified.
+    status : int array (n_s,) of :data:`STATUS_CODES`: not run -> ``Label.NOT_RUN``,
+        diverged -> ``Label.DIVERGED``, OK and restarted are classified.
     settings : thresholds.
 
     Returns
@@ -364,14 +353,14 @@ def classify_cell(
     if unknown.any():
         raise ValueError(f"status has values {np.unique(status[unknown]).tolist()}: allowed {STATUS_CODES}")
     out = CellLabels(
-        code=np.full(n_s, NOT_COMPUTED, dtype=np.int8),
+        code=np.full(n_s, Label.NOT_RUN, dtype=np.int8),
         period=np.zeros(n_s, dtype=np.int16),
         creeping=np.zeros(n_s, dtype=bool),
         spread=np.full(n_s, np.nan),
         recurrence=np.full(n_s, np.nan),
     )
-    for i in np.flatnonzero(status != STATUS_NOT_COMPUTED):
-        c = classify_section(sections[i], lyapunov[i], settings, diverged=status[i] == STATUS_DIVERGED)
+    for i in np.flatnonzero(status != status_codes.NOT_RUN):
+        c = classify_section(sections[i], lyapunov[i], settings, diverged=status[i] == status_codes.DIVERGED)
         out.code[i], out.period[i], out.creeping[i] = c.code, c.period, c.creeping
         out.spread[i], out.recurrence[i] = c.spread, c.recurrence
     return out

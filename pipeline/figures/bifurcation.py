@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from rotorkernel import journal_position
 from rotorkernel.params import STATE_VARS
-from rotorkernel.status import DIVERGED, NOT_RUN, RESTARTED
+from rotorkernel.status import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES
 
 from .style import (BIFURCATION_FIGSIZE, BIFURCATION_VARS, S_LABEL, STATE_INDEX, SYMBOL, new_figure,
                     param_title, style)
@@ -49,6 +49,60 @@ def _check_bifurcation_inputs(s, section, status):
     return s, sec, st.astype(np.int64)
 
 
+def _mark_points(ax, s, status) -> None:
+    """Mark restarted (dotted lines), diverged (red crosses) and not-run (grey ticks) points, with a legend."""
+    restarted = s[status == RESTARTED]
+    if restarted.size:
+        ax.vlines(
+            restarted,
+            0.0,
+            1.0,
+            transform=ax.get_xaxis_transform(),
+            colors="tab:blue",
+            linestyles="dotted",
+            linewidth=0.7,
+            label=STATUS_NAMES[RESTARTED],
+        )
+    diverged = s[status == DIVERGED]
+    if diverged.size:
+        ax.plot(
+            diverged,
+            np.full(diverged.shape, 0.03),
+            transform=ax.get_xaxis_transform(),
+            linestyle="none",
+            marker="x",
+            markersize=5,
+            markeredgewidth=1.2,
+            color="tab:red",
+            clip_on=False,
+            label=STATUS_NAMES[DIVERGED],
+        )
+    missing = s[status == NOT_RUN]
+    if missing.size:
+        ax.plot(
+            missing,
+            np.full(missing.shape, 0.03),
+            transform=ax.get_xaxis_transform(),
+            linestyle="none",
+            marker="|",
+            markersize=5,
+            color="0.6",
+            clip_on=False,
+            label=STATUS_NAMES[NOT_RUN],
+        )
+    if restarted.size or diverged.size or missing.size:
+        # Above the panel, outside the data (titles of grid panels sit on the left).
+        ax.legend(
+            loc="lower right",
+            bbox_to_anchor=(1.0, 1.0),
+            ncols=3,
+            frameon=False,
+            handlelength=1.2,
+            borderaxespad=0.2,
+            columnspacing=1.0,
+        )
+
+
 def _draw_bifurcation(ax, s, sec, status, var) -> None:
     values = _var_values(sec, var)  # (n_s, R)
     xs = np.broadcast_to(s[:, None], values.shape).ravel()
@@ -64,56 +118,7 @@ def _draw_bifurcation(ax, s, sec, status, var) -> None:
         color="k",
         rasterized=True,
     )
-    restarted = s[status == RESTARTED]
-    if restarted.size:
-        ax.vlines(
-            restarted,
-            0.0,
-            1.0,
-            transform=ax.get_xaxis_transform(),
-            colors="tab:blue",
-            linestyles="dotted",
-            linewidth=0.7,
-            label="restarted",
-        )
-    diverged = s[status == DIVERGED]
-    if diverged.size:
-        ax.plot(
-            diverged,
-            np.full(diverged.shape, 0.03),
-            transform=ax.get_xaxis_transform(),
-            linestyle="none",
-            marker="x",
-            markersize=5,
-            markeredgewidth=1.2,
-            color="tab:red",
-            clip_on=False,
-            label="diverged",
-        )
-    missing = s[status == NOT_RUN]
-    if missing.size:
-        ax.plot(
-            missing,
-            np.full(missing.shape, 0.03),
-            transform=ax.get_xaxis_transform(),
-            linestyle="none",
-            marker="|",
-            markersize=5,
-            color="0.6",
-            clip_on=False,
-            label="not computed",
-        )
-    if restarted.size or diverged.size or missing.size:
-        # Above the panel, outside the data (titles of grid panels sit on the left).
-        ax.legend(
-            loc="lower right",
-            bbox_to_anchor=(1.0, 1.0),
-            ncols=3,
-            frameon=False,
-            handlelength=1.2,
-            borderaxespad=0.2,
-            columnspacing=1.0,
-        )
+    _mark_points(ax, s, status)
     if s.size:
         lo, hi = float(np.min(s)), float(np.max(s))
         pad = 0.01 * (hi - lo) if hi > lo else 0.05
@@ -146,7 +151,7 @@ def bifurcation_figure(
     ``s`` (n_s,), ``section`` (n_s, R, 10) raw stroboscopic samples, ``status`` (n_s,) sweep
     status codes. One panel per name in ``vars`` (state names, or ``x1``/``y1`` for the journal).
     Diverged points are marked by red crosses on the bottom axis, restarted points by dotted
-    vertical lines, points not computed by grey ticks; whatever finite samples a point has
+    vertical lines, points not run by grey ticks; whatever finite samples a point has
     are drawn.
     """
     vars = tuple(vars)

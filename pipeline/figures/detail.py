@@ -26,6 +26,64 @@ def _draw_spectrum(ax, signal, steps_per_rev, f_max, name) -> None:
     ax.set_ylabel(f"amplitude of ${name}$")
 
 
+def _orbit_panels(axs, good: np.ndarray, spr: int) -> None:
+    """Panels (a)-(d): rotor orbit, the two phase portraits and the Poincaré map."""
+    x2, vx2 = good[:, STATE_INDEX["x2"]], good[:, STATE_INDEX["vx2"]]
+    y2, vy2 = good[:, STATE_INDEX["y2"]], good[:, STATE_INDEX["vy2"]]
+    ax = axs[0]
+    plot_curve(ax, x2, y2)
+    ax.set_xlabel("$x_2$")
+    ax.set_ylabel("$y_2$")
+    ax.set_title("(a) rotor orbit")
+    equal_aspect(ax)
+
+    ax = axs[1]
+    plot_curve(ax, x2, vx2)
+    ax.set_xlabel("$x_2$")
+    ax.set_ylabel("$x_2'$")
+    ax.set_title("(b) phase portrait")
+
+    ax = axs[2]
+    plot_curve(ax, y2, vy2)
+    ax.set_xlabel("$y_2$")
+    ax.set_ylabel("$y_2'$")
+    ax.set_title("(c) phase portrait")
+
+    ax = axs[3]
+    sec = good[::spr]
+    ax.plot(
+        sec[:, STATE_INDEX["x2"]],
+        sec[:, STATE_INDEX["y2"]],
+        linestyle="none",
+        marker=".",
+        markersize=3,
+        color="k",
+        rasterized=sec.shape[0] > RASTER_THRESHOLD,
+    )
+    ax.set_xlabel("$x_2(nT)$")
+    ax.set_ylabel("$y_2(nT)$")
+    ax.set_title("(d) Poincaré map")
+    equal_aspect(ax)
+
+
+def _spectrum_panels(axs, x2: np.ndarray, y2: np.ndarray, n_ok: int, spr: int, f_max: float) -> None:
+    """Panels (e)-(f): amplitude spectra of x2 and y2 up to ``f_max``."""
+    # Spectra: whole revolutions of the finite part, without the repeated end sample.
+    n_rev = (n_ok - 1) // spr if n_ok else 0
+    for ax, sig, name, letter in ((axs[4], x2, "x_2", "e"), (axs[5], y2, "y_2", "f")):
+        ax.set_title(f"({letter}) amplitude spectrum of ${name}$")
+        if n_rev >= 1:
+            _draw_spectrum(ax, sig[: n_rev * spr], spr, float(f_max), name)
+        else:
+            ax.set_xlim(0.0, f_max)
+            ax.set_xlabel(FREQ_LABEL)
+            ax.set_ylabel(f"amplitude of ${name}$")
+            ax.text(
+                0.5, 0.5, "no complete revolution", transform=ax.transAxes,
+                ha="center", va="center", color="0.4",
+            )
+
+
 def detail_figure(traj, steps_per_rev: int, title: str = "", f_max: float = 5.0) -> Figure:
     """Six-panel detail of one attractor (Figs. 4-8).
 
@@ -51,62 +109,14 @@ def detail_figure(traj, steps_per_rev: int, title: str = "", f_max: float = 5.0)
     n_ok = finite_prefix(u)
     diverged = n_ok < u.shape[0]
     good = u[:n_ok]
-    x2, vx2 = good[:, STATE_INDEX["x2"]], good[:, STATE_INDEX["vx2"]]
-    y2, vy2 = good[:, STATE_INDEX["y2"]], good[:, STATE_INDEX["vy2"]]
+    x2, y2 = good[:, STATE_INDEX["x2"]], good[:, STATE_INDEX["y2"]]
 
     with style():
         fig = new_figure(DETAIL_FIGSIZE)
         axs = [fig.add_subplot(2, 3, i + 1) for i in range(6)]
 
-        ax = axs[0]
-        plot_curve(ax, x2, y2)
-        ax.set_xlabel("$x_2$")
-        ax.set_ylabel("$y_2$")
-        ax.set_title("(a) rotor orbit")
-        equal_aspect(ax)
-
-        ax = axs[1]
-        plot_curve(ax, x2, vx2)
-        ax.set_xlabel("$x_2$")
-        ax.set_ylabel("$x_2'$")
-        ax.set_title("(b) phase portrait")
-
-        ax = axs[2]
-        plot_curve(ax, y2, vy2)
-        ax.set_xlabel("$y_2$")
-        ax.set_ylabel("$y_2'$")
-        ax.set_title("(c) phase portrait")
-
-        ax = axs[3]
-        sec = good[::spr]
-        ax.plot(
-            sec[:, STATE_INDEX["x2"]],
-            sec[:, STATE_INDEX["y2"]],
-            linestyle="none",
-            marker=".",
-            markersize=3,
-            color="k",
-            rasterized=sec.shape[0] > RASTER_THRESHOLD,
-        )
-        ax.set_xlabel("$x_2(nT)$")
-        ax.set_ylabel("$y_2(nT)$")
-        ax.set_title("(d) Poincaré map")
-        equal_aspect(ax)
-
-        # Spectra: whole revolutions of the finite part, without the repeated end sample.
-        n_rev = (n_ok - 1) // spr if n_ok else 0
-        for ax, sig, name, letter in ((axs[4], x2, "x_2", "e"), (axs[5], y2, "y_2", "f")):
-            ax.set_title(f"({letter}) amplitude spectrum of ${name}$")
-            if n_rev >= 1:
-                _draw_spectrum(ax, sig[: n_rev * spr], spr, float(f_max), name)
-            else:
-                ax.set_xlim(0.0, f_max)
-                ax.set_xlabel(FREQ_LABEL)
-                ax.set_ylabel(f"amplitude of ${name}$")
-                ax.text(
-                    0.5, 0.5, "no complete revolution", transform=ax.transAxes,
-                    ha="center", va="center", color="0.4",
-                )
+        _orbit_panels(axs, good, spr)
+        _spectrum_panels(axs, x2, y2, n_ok, spr, f_max)
 
         if diverged:
             for ax in axs:

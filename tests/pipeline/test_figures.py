@@ -118,7 +118,7 @@ def test_bifurcation_figure_marks_diverged_and_restarted(tmp_path):
     assert len(fig.axes) == 2
     for ax in fig.axes:
         legend = [t.get_text() for t in ax.get_legend().get_texts()]
-        assert "diverged" in legend and "restarted" in legend and "not computed" in legend
+        assert "diverged" in legend and "restarted" in legend and "not-run" in legend
         div = [ln for ln in ax.lines if ln.get_label() == "diverged"][0]
         np.testing.assert_array_equal(div.get_xdata(), [s[10]])
         # finite samples of the diverged point are still drawn

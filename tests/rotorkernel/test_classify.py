@@ -45,7 +45,7 @@ def logistic(n: int = R, x0: float = 0.3141) -> np.ndarray:
 def test_noisy_cycle_below_tolerance_is_period_k(k):
     z = cycle(k) + noise((R, 4), 0.2 * S.atol, seed=k)
     c = C.classify_features(z, lyapunov=-0.1, settings=S)
-    assert (c.code, c.period, c.creeping) == (C.PERIODIC, k, False)
+    assert (c.code, c.period, c.creeping) == (C.Label.PERIODIC, k, False)
     assert c.label == f"period-{k}"
     assert c.recurrence * c.spread <= S.tolerance(c.spread)
 
@@ -54,13 +54,13 @@ def test_noisy_cycle_below_tolerance_is_period_k(k):
 def test_cycle_with_noise_above_tolerance_is_not_periodic(k):
     z = cycle(k) + noise((R, 4), 1e-2, seed=10 + k)
     c = C.classify_features(z, lyapunov=math.nan, settings=S)
-    assert c.code == C.NONPERIODIC and c.period == 0
+    assert c.code == C.Label.NONPERIODIC and c.period == 0
 
 
 def test_period_one_uses_size_floor_not_noise_spread():
     z = np.full((R, 3), 0.7) + noise((R, 3), 4e-7, seed=3)
     c = C.classify_features(z, -0.05, S)
-    assert (c.code, c.period) == (C.PERIODIC, 1)
+    assert (c.code, c.period) == (C.Label.PERIODIC, 1)
     assert c.spread == S.size_floor
 
 
@@ -71,7 +71,7 @@ def test_period_four_is_not_reported_as_two():
 
 def test_recurrent_but_clearly_positive_lyapunov_is_undetermined():
     c = C.classify_features(cycle(2), 0.3, S)
-    assert c.code == C.UNDETERMINED and c.period == 0
+    assert c.code == C.Label.UNDETERMINED and c.period == 0
 
 
 # --------------------------------------------------------------------------- creep
@@ -81,7 +81,7 @@ def test_geometric_creep_to_two_cycle_is_creeping_period_two():
     amplitude = 1e-2 / (1.0 - q**2)  # so that d_2(n) = 1e-2 q^n, 10x the tolerance at the start
     z = cycle(2) + amplitude * q**n[:, None] * np.array([1.0, -0.5, 0.3, 0.2])
     c = C.classify_features(z, math.nan, S)
-    assert (c.code, c.period, c.creeping) == (C.PERIODIC, 2, True)
+    assert (c.code, c.period, c.creeping) == (C.Label.PERIODIC, 2, True)
     assert c.recurrence * c.spread > S.tolerance(c.spread)  # strict recurrence alone fails
 
 
@@ -102,12 +102,12 @@ def test_creep_that_is_too_far_from_the_cycle_is_not_periodic():
     n = np.arange(R)
     z = cycle(2) + 0.5 * q**n[:, None] * np.array([0.0, 1.0, 0.0, 0.0])
     c = C.classify_features(z, math.nan, S)
-    assert c.code == C.NONPERIODIC
+    assert c.code == C.Label.NONPERIODIC
 
 
 def test_golden_rotation_is_quasi_periodic_not_creeping():
     c = C.classify_features(circle_rotation(GOLDEN), 0.0, S)
-    assert (c.code, c.period, c.creeping) == (C.QUASI_PERIODIC, 0, False)
+    assert (c.code, c.period, c.creeping) == (C.Label.QUASI_PERIODIC, 0, False)
     assert c.label == "quasi-periodic"
 
 
@@ -115,26 +115,26 @@ def test_spiral_onto_torus_is_not_creeping():
     n = np.arange(R)
     z = circle_rotation(GOLDEN) * (1.0 + 0.5 * 0.97**n)[:, None]  # d_k shrinks, but to a nonzero chord
     c = C.classify_features(z, 0.0, S)
-    assert c.code == C.QUASI_PERIODIC and not c.creeping
+    assert c.code == C.Label.QUASI_PERIODIC and not c.creeping
 
 
 def test_near_resonant_rotation_is_not_period_three():
     c = C.classify_features(circle_rotation(1.0 / 3.0 + 1e-3), 0.0, S)
-    assert c.code == C.QUASI_PERIODIC
+    assert c.code == C.Label.QUASI_PERIODIC
 
 
 # ------------------------------------------------------------------ chaos, lambda
 def test_logistic_r4_is_chaotic_and_not_recurrent():
     z = logistic()
     c = C.classify_features(z, math.log(2.0), S)
-    assert c.code == C.CHAOTIC and not c.creeping
-    assert C.classify_features(z, math.nan, S).code == C.NONPERIODIC
+    assert c.code == C.Label.CHAOTIC and not c.creeping
+    assert C.classify_features(z, math.nan, S).code == C.Label.NONPERIODIC
     assert c.recurrence > 0.1  # no k <= k_max comes close to recurring
 
 
 @pytest.mark.parametrize(
     ("lam", "code"),
-    [(math.nan, C.NONPERIODIC), (0.0, C.QUASI_PERIODIC), (-0.1, C.UNDETERMINED), (0.1, C.CHAOTIC)],
+    [(math.nan, C.Label.NONPERIODIC), (0.0, C.Label.QUASI_PERIODIC), (-0.1, C.Label.UNDETERMINED), (0.1, C.Label.CHAOTIC)],
 )
 def test_lyapunov_decides_without_recurrence(lam, code):
     assert C.classify_features(circle_rotation(GOLDEN), lam, S).code == code
@@ -143,9 +143,9 @@ def test_lyapunov_decides_without_recurrence(lam, code):
 def test_lyapunov_zero_tolerance_edges():
     tol = S.lyapunov_zero_tol
     z = circle_rotation(GOLDEN)
-    assert C.classify_features(z, 0.9 * tol, S).code == C.QUASI_PERIODIC
-    assert C.classify_features(z, -0.9 * tol, S).code == C.QUASI_PERIODIC
-    assert C.classify_features(z, 1.1 * tol, S).code == C.CHAOTIC
+    assert C.classify_features(z, 0.9 * tol, S).code == C.Label.QUASI_PERIODIC
+    assert C.classify_features(z, -0.9 * tol, S).code == C.Label.QUASI_PERIODIC
+    assert C.classify_features(z, 1.1 * tol, S).code == C.Label.CHAOTIC
 
 
 # ------------------------------------------------------------------ raw sections
@@ -170,27 +170,27 @@ def test_raw_phi_shift_by_2pi_m_does_not_change_result():
     phi = 0.4 + 0.8 * (np.arange(R) % 2)
     base = C.classify_section(section_from(z, phi), -0.1, S)
     shifted = C.classify_section(section_from(z, phi + 2.0 * np.pi * 37), -0.1, S)
-    assert (base.code, base.period) == (shifted.code, shifted.period) == (C.PERIODIC, 2)
+    assert (base.code, base.period) == (shifted.code, shifted.period) == (C.Label.PERIODIC, 2)
 
 
 def test_period_one_with_phi_growing_2pi_per_revolution():
     z = np.tile([0.1, -0.4, -1.7], (R, 1))
     c = C.classify_section(section_from(z, 0.3 + 2.0 * np.pi * np.arange(R)), -0.1, S)
-    assert (c.code, c.period) == (C.PERIODIC, 1)
+    assert (c.code, c.period) == (C.Label.PERIODIC, 1)
 
 
 def test_phi_advancing_by_pi_flips_journal_so_period_two():
     z = np.tile([0.1, -0.4, -1.7], (R, 1))
     c = C.classify_section(section_from(z, 0.3 + np.pi * np.arange(R)), -0.1, S)
-    assert (c.code, c.period) == (C.PERIODIC, 2)
+    assert (c.code, c.period) == (C.Label.PERIODIC, 2)
 
 
 def test_diverged_and_nonfinite_sections():
     u = section_from(cycle(1, m=3), np.zeros(R))
-    assert C.classify_section(u, -0.1, S, diverged=True).code == C.DIVERGED
+    assert C.classify_section(u, -0.1, S, diverged=True).code == C.Label.DIVERGED
     u[50, 3] = np.nan
     c = C.classify_section(u, -0.1, S)
-    assert c.code == C.DIVERGED and c.label == "diverged"
+    assert c.code == C.Label.DIVERGED and c.label == "diverged"
 
 
 # ---------------------------------------------------------------------------- cell
@@ -204,7 +204,7 @@ def test_classify_cell_statuses():
     assert out.code.dtype == np.int8 and out.period.dtype == np.int16
     assert out.creeping.dtype == bool and out.spread.dtype == np.float64
     np.testing.assert_array_equal(
-        out.code, [C.PERIODIC, C.DIVERGED, C.PERIODIC, C.NOT_COMPUTED, C.DIVERGED]
+        out.code, [C.Label.PERIODIC, C.Label.DIVERGED, C.Label.PERIODIC, C.Label.NOT_RUN, C.Label.DIVERGED]
     )
     np.testing.assert_array_equal(out.period, [2, 0, 2, 0, 0])
     assert np.isfinite(out.spread[[0, 2]]).all() and np.isnan(out.spread[[1, 3, 4]]).all()
@@ -220,9 +220,9 @@ def test_flag_tables_are_consistent():
     assert len(set(C.FLAG_VALUES)) == len(C.FLAG_VALUES) == len(C.FLAG_MEANINGS)
     assert all(-128 <= v <= 127 for v in C.FLAG_VALUES)
     assert all(" " not in name for name in C.FLAG_MEANINGS)
-    assert C.LABEL_NAMES[C.QUASI_PERIODIC] == "quasi_periodic"
-    assert C.label_text(C.PERIODIC, 3) == "period-3"
-    assert C.label_text(C.CHAOTIC, 0) == "chaotic"
+    assert C.LABEL_NAMES[C.Label.QUASI_PERIODIC] == "quasi_periodic"
+    assert C.label_text(C.Label.PERIODIC, 3) == "period-3"
+    assert C.label_text(C.Label.CHAOTIC, 0) == "chaotic"
     with pytest.raises(ValueError, match="label code"):
         C.label_text(99, 0)
 
