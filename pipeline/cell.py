@@ -170,7 +170,7 @@ def write_plots(study: Study, run: CellRun, plot_dir: Path) -> list[Path]:
         stem = f"cell_z{pt.zeta0:g}_p{pt.p:g}_s{pt.s:g}"
         title = f"{fg.param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {pt.label}"
         if np.all(np.isfinite(u)):
-            traj = trajectory(u, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=study.figures.detail_revs)
+            traj = trajectory(u, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=study.figures.detail_revs).states
         else:
             traj = np.full((study.figures.detail_revs * n + 1, len(u)), np.nan)
         paths += fg.save_figure(fg.detail_figure(traj, n, title), Path(plot_dir) / f"{stem}_detail")

@@ -61,7 +61,7 @@ def compute_details(group: zarr.Group, study: Study) -> int:
         iz, ip, i_s = _index(study, pt)
         u0 = np.asarray(final[iz, ip, i_s])
         finite = bool(np.all(np.isfinite(u0)))
-        trajectories.append(trajectory(u0, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=revs)
+        trajectories.append(trajectory(u0, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=revs).states
                             if finite else None)
     write_details(group, [pt.key for pt in pts], n, revs, trajectories)
     return len(pts)

@@ -5,12 +5,14 @@ printing, no orchestration.
 """
 
 from .forces import bearing_force, journal_position
-from .integrate import LYAPUNOV_D0, SweepResult, sweep, trajectory
+from .integrate import LYAPUNOV_D0, SweepResult, Trajectory, sweep, trajectory
 from .params import N_STATE, STATE_VARS, ModelParams, static_state
-from .status import DIVERGED, NOT_RUN, OK, RESTARTED, STATUS_NAMES
+from .refine import AFTER_DIVERGENCE, AFTER_DIVERGENCE_CHOICES, MAX_STEPS_PER_REV, TOLERANCE
+from .status import CONTINUED, DIVERGED, NOT_RUN, OK, RESTARTED, STATUS_NAMES, Status
 
 __all__ = [
-    "DIVERGED", "LYAPUNOV_D0", "N_STATE", "NOT_RUN", "OK", "RESTARTED", "STATE_VARS",
-    "STATUS_NAMES", "ModelParams", "SweepResult", "bearing_force", "journal_position",
-    "static_state", "sweep", "trajectory",
+    "AFTER_DIVERGENCE", "AFTER_DIVERGENCE_CHOICES", "CONTINUED", "DIVERGED", "LYAPUNOV_D0",
+    "MAX_STEPS_PER_REV", "N_STATE", "NOT_RUN", "OK", "RESTARTED", "STATE_VARS", "STATUS_NAMES",
+    "ModelParams", "Status", "SweepResult", "TOLERANCE", "Trajectory", "bearing_force",
+    "journal_position", "static_state", "sweep", "trajectory",
 ]

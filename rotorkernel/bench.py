@@ -25,7 +25,8 @@ from numba import njit
 
 from .integrate import sweep
 from .model import N_COEF, coefficients, model_array, power_mode, rhs
-from .params import ModelParams, static_state
+from .params import N_STATE, ModelParams, static_state
+from .revolution import load_state, store_state
 
 #: Exponents timed: the four of the published study (closed forms) and one general p.
 BENCH_P = (0.5, 1.0, 2.0, 3.0, 1.7)
@@ -40,11 +41,9 @@ SCIPY_METHOD, SCIPY_RTOL, SCIPY_ATOL = "RK45", 1e-8, 1e-10
 @njit(cache=True, nogil=True, error_model="numpy")
 def rhs_array(tau, u, c, b, p, mode):
     """The kernel's right-hand side on an array, as a callable for scipy."""
-    k = rhs((u[0], u[1], u[2], u[3], u[4], u[5], u[6], u[7], u[8], u[9]),
-            b * math.cos(tau), b * math.sin(tau), c, p, mode)
-    out = np.empty(10)
-    for i in range(10):
-        out[i] = k[i]
+    k = rhs(load_state(u), b * math.cos(tau), b * math.sin(tau), c, p, mode)
+    out = np.empty(N_STATE)
+    store_state(k, out)
     return out
 
 

@@ -5,14 +5,16 @@ Kernel contract (holds for every numba function in :mod:`rotorkernel`)
 * ``@njit(cache=True, nogil=True, error_model="numpy")``: compiled once per
   machine and cached on disk; the GIL is released so threads can share a
   process; floating-point errors give inf/NaN instead of raising.
-* Arguments are numpy arrays (float64; int8 for status buffers) and float64,
-  int64 or bool scalars, never Python objects. The one exception is
-  :func:`rotorkernel.lyapunov.map_lyapunov`, whose kernel takes the map itself
-  as a compiled numba function (and returns NaN, not a status, when the
-  estimate fails). Thin typed wrappers (:mod:`rotorkernel.integrate`) turn frozen
-  parameter objects into arrays, allocate every output and check inputs.
-* Kernels fill caller-allocated buffers and return an integer status code
-  (:mod:`rotorkernel.status`); they never raise for a numerical failure.
+* Arguments are numpy arrays (float64; int8/int32 for status and count
+  buffers) and float64, int64 or bool scalars, never Python objects (a map's
+  ``ctx`` is a tuple of such values). Benettin's method is compiled once per map
+  by :func:`rotorkernel.lyapunov.benettin_for` (the map is bound as a closure,
+  so callers stay cacheable). Thin typed wrappers (:mod:`rotorkernel.integrate`)
+  turn frozen parameter objects into arrays, allocate every output and check
+  inputs.
+* Kernels fill caller-allocated buffers and return a status code
+  (:class:`rotorkernel.status.Status`, alone or with the values they compute);
+  they never raise for a numerical failure.
 * No allocation inside a step loop. The state travels as a 10-tuple of floats
   so the compiler keeps it in registers.
 

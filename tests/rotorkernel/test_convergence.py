@@ -19,7 +19,7 @@ OFF_WALL = np.array([0.02, 0.01, -0.40, -0.01, 0.1, 0.05, -1.5, 0.02, 0.5, 1.0])
 
 
 def _error(u0, s, zeta0, p, n, ref_end):
-    end = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=n, revs=REVS)[-1]
+    end = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=n, revs=REVS).states[-1]
     d = np.abs(end - ref_end)
     # phi is compared through its value (it is only 2 revolutions, no wrap-around issue)
     return d.max()

@@ -44,7 +44,7 @@ def _observables(states: np.ndarray) -> np.ndarray:
 def test_trajectory_matches_dop853(s, zeta0, p, start):
     u0 = static_state() if start == "static" else OFF_WALL
     ref = integrate_reference(u0, s, zeta0, p, PARAMS, REVS, rtol=1e-13, atol=1e-14)
-    kern = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=N, revs=REVS)[::N]
+    kern = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=N, revs=REVS).states[::N]
     assert np.all(np.isfinite(kern))
     err = np.abs(_observables(kern) - _observables(ref)).max()
     if p == 0.5:
@@ -53,14 +53,14 @@ def test_trajectory_matches_dop853(s, zeta0, p, start):
         # (measured 3.7e-5, 3.4e-5, 7.6e-6, 2.7e-6, 2.0e-7 for N = 600 .. 9600 at
         # s = 2.35 off the wall). Require the measured ceiling and convergence.
         assert err < 5e-5, err
-        finer = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=8 * N, revs=REVS)[:: 8 * N]
+        finer = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=8 * N, revs=REVS).states[:: 8 * N]
         err8 = np.abs(_observables(finer) - _observables(ref)).max()
         assert err8 < 0.5 * err, (err, err8)
         return
     # RK4's own truncation error at h = 2 pi/600, estimated by step doubling:
     # e(h) = |u_h - u_(h/2)| / (1 - 2^-q) <= 2 |u_h - u_(h/2)| for any order q >= 1
     # (p = 1.7 and 2 are not smooth at zero velocity, so q < 4 is possible there).
-    fine = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=2 * N, revs=REVS)[:: 2 * N]
+    fine = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=2 * N, revs=REVS).states[:: 2 * N]
     richardson = np.abs(_observables(kern) - _observables(fine)).max()
     assert err <= 3.0 * richardson + 1e-10, (err, richardson)
     # Ceilings measured for these cases: <= 1.7e-6 at s = 0.3, <= 1.3e-8 for s >= 1.2.
@@ -70,7 +70,7 @@ def test_trajectory_matches_dop853(s, zeta0, p, start):
 def test_section_equals_trajectory_rows():
     u0 = OFF_WALL
     for s, zeta0, p in [(1.2, 0.05, 3.0), (4.4, 0.1, 1.7), (0.3, 0.05, 0.5)]:
-        tr = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=N, revs=REVS)
+        tr = trajectory(u0, s, zeta0, p, PARAMS, steps_per_rev=N, revs=REVS).states
         res = sweep(u0, [s], zeta0, p, PARAMS, steps_per_rev=N, transient_revs=0, record_revs=REVS,
                     lyapunov=False)
         assert res.status[0] == OK

@@ -65,7 +65,9 @@ def test_divergence_is_reported_and_restarted():
     np.testing.assert_array_equal(fresh.section[0], res.section[1])
     assert fresh.status[0] == OK
     # trajectory: NaN rows from the divergence on, no exception
-    tr = trajectory(u0, 1.0, 0.05, 3.0, HUGE, revs=5)
+    run = trajectory(u0, 1.0, 0.05, 3.0, HUGE, revs=5)
+    assert run.status == DIVERGED and run.steps_per_rev == 600
+    tr = run.states
     bad = ~np.isfinite(tr).all(axis=1)
     assert bad.any() and not bad[0]
     first = np.argmax(bad)
@@ -113,11 +115,13 @@ def test_specialised_power_laws_match_general(p):
     # trajectory too, and a non-special p is unaffected by the flag (same code path: bitwise)
     ts = trajectory(OFF_WALL, 2.35, 0.05, p, PARAMS, revs=3, specialise=True)
     tg = trajectory(OFF_WALL, 2.35, 0.05, p, PARAMS, revs=3, specialise=False)
+    assert ts.status == OK and tg.status == OK
+    ts, tg = ts.states, tg.states
     np.testing.assert_allclose(ts, tg, rtol=1e-12, atol=1e-12)
     p_gen = p + 0.1
     np.testing.assert_array_equal(
-        trajectory(OFF_WALL, 2.35, 0.05, p_gen, PARAMS, revs=1, specialise=True),
-        trajectory(OFF_WALL, 2.35, 0.05, p_gen, PARAMS, revs=1, specialise=False))
+        trajectory(OFF_WALL, 2.35, 0.05, p_gen, PARAMS, revs=1, specialise=True).states,
+        trajectory(OFF_WALL, 2.35, 0.05, p_gen, PARAMS, revs=1, specialise=False).states)
 
 
 def _bad_u0(**changes):
