@@ -84,8 +84,8 @@ def test_section_equals_trajectory_rows():
 
 
 def test_lyapunov_negative_at_periodic_point():
-    # s = 0.5, zeta0 = 0.05, p = 3: a T-periodic attractor (measured exponent -0.0886 / rev,
-    # section contraction 0.915 / rev).
+    # s = 0.5, zeta0 = 0.05, p = 3: a T-periodic attractor (measured exponent -0.0680 / rev,
+    # section contraction exp(-0.0680) = 0.934 / rev; test_anchors.py checks the two agree).
     u0 = np.array([0.0, 0.0, -0.42, 0.0, 0.3, 0.0, -1.4, 0.0, 0.5, 0.8])
     res = sweep(u0, [0.5], 0.05, 3.0, PARAMS, transient_revs=100, record_revs=50)
     assert res.status[0] == OK
