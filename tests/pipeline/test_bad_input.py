@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -23,8 +24,6 @@ import pytest
 import yaml
 
 from pipeline.cluster import CONNECT_TIMEOUT_S
-from pipeline.grid import min_steps_per_rev
-from rotorkernel import ModelParams
 
 ROTORPIPE = Path(sys.executable).parent / "rotorpipe"
 SMOKE = Path(__file__).resolve().parents[2] / "jobs" / "smoke.yaml"
@@ -32,9 +31,17 @@ SMOKE = Path(__file__).resolve().parents[2] / "jobs" / "smoke.yaml"
 COLUMNS = "60"
 #: Upper bound for a refusal that does not start a cluster (imports and validation only).
 QUICK_TIMEOUT_S = 60
-#: Upper bound for ``--scheduler`` at an address where nothing listens: the connect
-#: timeout plus imports and the kernel calibration that precede the connection.
-SCHEDULER_BOUND_S = CONNECT_TIMEOUT_S + 20
+#: Upper bound for ``--scheduler`` at an address where nothing listens, beyond the
+#: connect timeout and the start-up (imports) that a malformed address, refused at
+#: the same point without connecting, takes in the same moment on the same machine.
+SCHEDULER_MARGIN_S = 15.0
+#: Hang guard for the scheduler cases.
+SCHEDULER_HANG_S = 4 * (CONNECT_TIMEOUT_S + 20)
+#: A local TCP port bound for the whole session but never listening: a connection is
+#: refused at once, and no other process can take the port (unlike a fixed port number).
+_DEAD_SOCKET = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+_DEAD_SOCKET.bind(("127.0.0.1", 0))
+DEAD_ADDRESS = f"127.0.0.1:{_DEAD_SOCKET.getsockname()[1]}"
 
 
 # --------------------------------------------------------------------------- helpers
@@ -44,10 +51,42 @@ def smoke() -> dict[str, Any]:
     return yaml.safe_load(SMOKE.read_text(encoding="utf-8"))
 
 
-def cli(*args: str | Path, cwd: Path, timeout: float = QUICK_TIMEOUT_S) -> subprocess.CompletedProcess:
+def cli(*args: str | Path, cwd: Path, timeout: float = QUICK_TIMEOUT_S,
+        prefix: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     env = {**os.environ, "COLUMNS": COLUMNS, "NO_COLOR": "1", "TERM": "dumb"}
-    return subprocess.run([str(ROTORPIPE), *map(str, args)], cwd=cwd, env=env,
+    return subprocess.run([*prefix, str(ROTORPIPE), *map(str, args)], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=timeout)
+
+
+#: Runs a command with one directory ($RO) bind-mounted read-only onto itself, in a
+#: private mount namespace: the file system refuses writes even to root, and nothing
+#: outside the command sees the mount.
+READ_ONLY_MOUNT = ('mount --bind "$RO" "$RO" && mount -o remount,bind,ro "$RO" '
+                   '&& ! touch "$RO/.probe" 2>/dev/null && exec "$@"')
+
+
+def read_only_prefix(ro: Path) -> tuple[str, ...]:
+    """Command prefix that makes ``ro`` unwritable for the command, even for root.
+
+    Without privileges a 0o555 directory is enough (no prefix). As root, where
+    permissions are ignored, a read-only bind mount in a private mount namespace
+    (``unshare -m``) does it; the test is skipped only where that is not allowed.
+    """
+    probe = ro / "probe"
+    try:
+        probe.mkdir()
+    except PermissionError:
+        return ()
+    probe.rmdir()
+    prefix = ("unshare", "-m", "--propagation", "private", "env", f"RO={ro}", "sh", "-c", READ_ONLY_MOUNT, "sh")
+    try:
+        ok = subprocess.run([*prefix, "true"], capture_output=True, timeout=30).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        ok = False
+    if not ok:
+        pytest.skip("running as root without the right to unshare a mount namespace: a read-only "
+                    "directory cannot be made here; out-below-a-file covers an unwritable --out")
+    return prefix
 
 
 def describe(proc: subprocess.CompletedProcess) -> str:
@@ -93,7 +132,8 @@ class Case:
         changing it in place), or raw YAML text, or None for a missing file.
     args : extra command-line arguments.
     out : what --out is ("fresh": tmp/out, not there yet; "file": a regular file;
-        "under-file": a path below a regular file; "read-only": inside a 0o555 directory).
+        "under-file": a path below a regular file; "read-only": inside a 0o555 directory, made
+        read-only by a bind mount where the tests run as root, see :func:`read_only_prefix`).
     """
 
     study: Mutation | str | None
@@ -141,7 +181,12 @@ def fine_s_grid(steps_per_rev: int) -> Mutation:
 
 
 HUGE = setv("numerics.transient_revs", 10_000_000)  # 30 points x 6e9 steps: 1.8e11 > 1e11
-RK4_MIN_AT_005 = min_steps_per_rev(ModelParams(), 0.05)
+#: Fewest steps per revolution at s = 0.05 for the default model, worked out by hand:
+#: housing and disk on a rigid journal have squared frequencies (times s^2) that are the
+#: eigenvalues of [[1, -1], [-1/(2 Pm), (Pk + 1/2)/Pm]] = [[1, -1], [-2.5, 5]]: 3 +- sqrt(6.5),
+#: so w_max = sqrt(5.5495) / 0.05 = 47.11 per radian of tau, and h w_max <= 2.7 (RK4 on the
+#: imaginary axis, with margin) needs 2 pi 47.11 / 2.7 = 109.6 -> 110 steps.
+RK4_MIN_AT_005 = 110
 SMOKE_TEXT = SMOKE.read_text(encoding="utf-8")
 
 CASES = [
@@ -266,15 +311,7 @@ def make_out(kind: str, tmp_path: Path) -> Path:
         ro = tmp_path / "read-only"
         ro.mkdir()
         ro.chmod(0o555)
-        probe = ro / "probe"
-        try:
-            probe.mkdir()
-        except PermissionError:
-            return ro / "out"
-        probe.rmdir()
-        ro.chmod(0o755)
-        pytest.skip("running with privileges that ignore directory permissions (root): "
-                    "a 0o555 directory is writable here; out-below-a-file covers an unwritable --out")
+        return ro / "out"
     raise AssertionError(kind)
 
 
@@ -294,15 +331,16 @@ def attempt(case: Case, root: Path, timeout: float = QUICK_TIMEOUT_S) -> Outcome
     """Write the case's files under ``root``, run the command there, and record what happened."""
     root.mkdir(parents=True)
     study = make_study(case, root)
+    out = make_out(case.out, root)
     try:
-        out = make_out(case.out, root)
+        prefix = read_only_prefix(out.parent) if case.out == "read-only" else ()
     except pytest.skip.Exception as exc:
         return Outcome(None, 0.0, {}, {}, root, skip=str(exc))
     args = [case.command, study, *(["--out", out] if case.command == "run" else []), *case.args]
     before = snapshot(root)
     t0 = time.monotonic()
     try:
-        proc = cli(*args, cwd=root, timeout=timeout)
+        proc = cli(*args, cwd=root, timeout=timeout, prefix=prefix)
     except subprocess.TimeoutExpired:
         proc = None
     finally:
@@ -336,12 +374,12 @@ def finish_smoke(root: Path) -> Path:
 
 
 SCHEDULER_CASES = [
-    pytest.param(Case(lambda d: None, ("scheduler", "tcp://127.0.0.1:9", "within"),
-                      args=("--scheduler", "tcp://127.0.0.1:9")), id="nothing-listens"),
+    pytest.param(Case(lambda d: None, ("scheduler", f"tcp://{DEAD_ADDRESS}", "within"),
+                      args=("--scheduler", f"tcp://{DEAD_ADDRESS}")), id="nothing-listens"),
     pytest.param(Case(lambda d: None, ("--scheduler", "'notaurl'", "tcp://HOST:"), args=("--scheduler", "notaurl")),
                  id="no-port"),
-    pytest.param(Case(lambda d: None, ("--scheduler", "'foo://127.0.0.1:9'", "tcp://HOST:"),
-                      args=("--scheduler", "foo://127.0.0.1:9")), id="unknown-scheme"),
+    pytest.param(Case(lambda d: None, ("--scheduler", f"'foo://{DEAD_ADDRESS}'", "tcp://HOST:"),
+                      args=("--scheduler", f"foo://{DEAD_ADDRESS}")), id="unknown-scheme"),
 ]
 
 #: Bad studies and flags pointed at a finished store (--out is the smoke run's output).
@@ -378,16 +416,14 @@ class Outcomes:
 def outcomes(tmp_path_factory) -> Outcomes:
     """Every command of this module run once, concurrently; the tests below judge the results.
 
-    The slow ones start first: the scheduler cases (mostly waiting for the
-    connect timeout) and the smoke run that makes the finished store; the cases
-    against that store start once it is finished.
+    The smoke run that makes the finished store starts first; the cases against
+    that store start once it is finished. The scheduler cases run last, among
+    themselves only, because they are timed against each other.
     """
     from concurrent.futures import ThreadPoolExecutor
 
     base = tmp_path_factory.mktemp("bad-input")
     with ThreadPoolExecutor(max_workers=PARALLEL) as pool:
-        sched = {p.id: pool.submit(attempt, p.values[0], base / "scheduler" / p.id, 4 * SCHEDULER_BOUND_S)
-                 for p in SCHEDULER_CASES}
         smoke_run = pool.submit(finish_smoke, base / "finished")
         cases = {p.id: pool.submit(attempt, p.values[0], base / "cases" / p.id) for p in CASES}
         plan_force = pool.submit(attempt, Case(HUGE, (), command="plan", args=("--force",)), base / "plan-force")
@@ -395,8 +431,13 @@ def outcomes(tmp_path_factory) -> Outcomes:
         finished_before = snapshot(finished)
         store = {p.id: pool.submit(attempt_on_store, p.values[0], base / "store" / p.id, finished)
                  for p in STORE_CASES}
-        return Outcomes({k: f.result() for k, f in cases.items()}, {k: f.result() for k, f in sched.items()},
-                        {k: f.result() for k, f in store.items()}, finished, finished_before, plan_force.result())
+        cases = {k: f.result() for k, f in cases.items()}
+        store = {k: f.result() for k, f in store.items()}
+        plan_force = plan_force.result()
+        sched = {p.id: pool.submit(attempt, p.values[0], base / "scheduler" / p.id, SCHEDULER_HANG_S)
+                 for p in SCHEDULER_CASES}
+        sched = {k: f.result() for k, f in sched.items()}
+        return Outcomes(cases, sched, store, finished, finished_before, plan_force)
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -433,10 +474,18 @@ def test_plan_force_accepts_a_large_grid(outcomes: Outcomes) -> None:
 @pytest.mark.parametrize("case", SCHEDULER_CASES)
 def test_unusable_scheduler_fails_fast(case: Case, outcomes: Outcomes, request) -> None:
     got = outcomes.scheduler[request.node.callspec.id]
-    assert got.proc is not None, f"rotorpipe run {' '.join(case.args)} hung for more than {4 * SCHEDULER_BOUND_S:g} s"
+    assert got.proc is not None, f"rotorpipe run {' '.join(case.args)} hung for more than {SCHEDULER_HANG_S:g} s"
     assert_refused(got.proc, case.expect)
-    assert got.seconds < SCHEDULER_BOUND_S, f"took {got.seconds:.1f} s (bound {SCHEDULER_BOUND_S:g} s)"
     assert got.after == got.before, "a refused run left files behind"
+    # timed against the malformed addresses, refused without connecting, run at the same moment
+    malformed = [outcomes.scheduler[k].seconds for k in ("no-port", "unknown-scheme")]
+    if request.node.callspec.id == "nothing-listens":
+        bound = CONNECT_TIMEOUT_S + max(malformed) + SCHEDULER_MARGIN_S
+        assert got.seconds < bound, f"took {got.seconds:.1f} s (bound {bound:.1f} s)"
+    else:
+        # a malformed address is refused without waiting for any connection
+        waited = outcomes.scheduler["nothing-listens"].seconds
+        assert got.seconds < waited - 0.5 * CONNECT_TIMEOUT_S, (got.seconds, waited)
 
 
 @pytest.mark.parametrize("case", STORE_CASES)

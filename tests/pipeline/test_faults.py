@@ -30,6 +30,10 @@ SEED = 20261214
 #: Bound on any wait for a run to reach a given state.
 WAIT_S = 120.0
 RESUME_HINT = "run the same command again to resume"
+#: Done segments (of N_TASKS) each interrupted run waits for before it is stopped, and
+#: the random delay after that (one segment takes ~0.3-0.6 s on 2 workers).
+TARGETS = (2, 5, 8, 11)
+STOP_JITTER_S = 0.3
 
 
 @pytest.fixture(scope="module")
@@ -92,18 +96,24 @@ def test_worker_killed_mid_task_run_completes_and_equals_clean_run(faults_setup,
 
 
 def test_client_interrupted_or_killed_at_random_moments_then_resumed(faults_setup, tmp_path):
+    """Four runs on one output, each stopped mid-sweep; the fifth finishes and equals a clean run.
+
+    Run k is stopped at a random moment (up to STOP_JITTER_S) after the store holds
+    TARGETS[k] done segments, so every stop lands while segments remain, however
+    fast or loaded the machine; a stop that still comes too late fails the test
+    instead of being skipped.
+    """
     yml, reference = faults_setup
     out = tmp_path / "out"
     rng = np.random.default_rng(SEED)
-    interrupted = 0
     for k, sig in enumerate((signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGINT)):
         log = tmp_path / f"run{k}.log"
         proc = _start(yml, out, log, "--workers", "2")
         try:
-            # past start-up (imports, compile, cluster start), then a random moment of the sweep
-            _wait(lambda: "segments to compute" in log.read_text() or proc.poll() is not None, None,
-                  "the sweep started")
-            time.sleep(float(rng.uniform(0.0, 2.5)))
+            _wait(lambda: (done_count(out / "store.zarr") or 0) >= TARGETS[k], proc,
+                  f"{TARGETS[k]} segments done", log)
+            time.sleep(float(rng.uniform(0.0, STOP_JITTER_S)))
+            assert proc.poll() is None, f"run {k} finished before the {sig.name} landed\n{log.read_text()}"
             if sig == signal.SIGKILL:
                 os.killpg(proc.pid, sig)  # the client and its local cluster's workers
             else:
@@ -114,16 +124,14 @@ def test_client_interrupted_or_killed_at_random_moments_then_resumed(faults_setu
         text = log.read_text()
         assert group_gone(proc.pid), f"processes outlived {sig.name}\n{text}"
         assert "Traceback" not in text, text
-        if proc.returncode == 0:
-            continue  # the signal came after the run had finished: nothing to interrupt
-        interrupted += 1
+        done = done_count(out / "store.zarr")
+        assert done is not None and TARGETS[k] <= done < N_TASKS, (k, done, text)  # stopped mid-run
         if sig == signal.SIGKILL:
             assert proc.returncode == -signal.SIGKILL
         else:
             assert proc.returncode == 130, text
             assert RESUME_HINT in flat(text), text
             assert not (out / LOCK_NAME).exists(), "a clean interruption must release the lock"
-    assert interrupted >= 3, "the random moments missed the runs: make the study longer"
     final = run_cli("run", yml, "--out", out, "--workers", "2")
     assert final.returncode == 0, describe(final)
     assert_same_arrays(read_arrays(out / "store.zarr"), reference, "after interruptions: ")

@@ -126,7 +126,7 @@ def test_bifurcation_figure_marks_diverged_and_restarted(tmp_path):
         assert np.count_nonzero(dots[:, 0] == s[10]) == 3
         assert np.all(np.isfinite(dots))
     png, svg = save_figure(fig, tmp_path / "div")
-    assert "diverged" in svg.read_text() or png.stat().st_size > 0
+    assert "diverged" in svg.read_text()  # legend text (SVG keeps each text as a comment beside its glyph paths)
     assert mpimg.imread(png).shape[0] > 0
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import socket
 from decimal import Decimal
 
 import pytest
@@ -69,6 +70,9 @@ def test_batch_cluster_without_dask_jobqueue_is_a_clear_error(tmp_path):
 
 def test_refused_scheduler_leaves_no_new_directories(tmp_path):
     out = tmp_path / "new" / "deeper" / "out"
-    res = run_cli("run", REPO / "jobs" / "smoke.yaml", "--out", out, "--scheduler", "tcp://127.0.0.1:9")
+    with socket.socket() as dead:  # bound, never listening: connections are refused, the port stays ours
+        dead.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{dead.getsockname()[1]}"
+        res = run_cli("run", REPO / "jobs" / "smoke.yaml", "--out", out, "--scheduler", address)
     assert res.returncode == 2, describe(res)
     assert list(tmp_path.iterdir()) == []

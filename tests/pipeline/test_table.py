@@ -10,17 +10,24 @@ import numpy as np
 import pytest
 
 from pipeline import table as T
+from rotorkernel.classify import PERIODIC, classify_cell
+from rotorkernel.status import DIVERGED as DIVERGED_STATUS
 
 # The study's grid: s = 0.05 .. 6.00 in steps of 0.05, computed by rounding.
 S_GRID = np.round(0.05 * np.arange(1, 121), 2)
 WINDOW = (2.35, 6.0)
 
 
+#: Position of each grid value: masks are built by index, without the tolerant
+#: comparisons of the code under test (a value off the grid is a KeyError).
+INDEX = {float(x): i for i, x in enumerate(S_GRID)}
+
+
 def mask(*ranges: tuple[float, float]) -> np.ndarray:
-    """Periodic where s lies in any of the closed ranges."""
+    """Periodic at the grid points from a to b (both grid values) of each range."""
     out = np.zeros(S_GRID.size, dtype=bool)
     for a, b in ranges:
-        out |= (S_GRID >= a - 1e-12) & (S_GRID <= b + 1e-12)
+        out[INDEX[a]:INDEX[b] + 1] = True
     return out
 
 
@@ -50,10 +57,15 @@ def test_window_edges_survive_float_noise():
 
 
 def test_diverged_point_breaks_a_run():
-    periodic = mask((3.0, 3.5))
-    diverged = np.isclose(S_GRID, 3.2)
-    got = T.periodic_intervals(S_GRID, periodic & ~diverged, WINDOW)
-    assert got == [(3.0, 3.15), (3.25, 3.5)]
+    """A diverged point inside a periodic run: the classifier labels it (not the test), Table 1 splits the run."""
+    rng = np.random.default_rng(7)
+    rows = rng.uniform(0.1, 0.9, size=(S_GRID.size, 1, 10))
+    sections = np.repeat(rows, 12, axis=1)  # every point a fixed point (period-1)
+    status = np.zeros(S_GRID.size, dtype=np.int8)  # rotorkernel.status.OK
+    status[INDEX[3.2]] = DIVERGED_STATUS
+    labels = classify_cell(sections, np.full(S_GRID.size, -0.5), status)
+    periodic = (labels.code == PERIODIC) & mask((3.0, 3.5))
+    assert T.periodic_intervals(S_GRID, periodic, WINDOW) == [(3.0, 3.15), (3.25, 3.5)]
 
 
 def test_periodic_intervals_rejects_unsorted_grid_and_bad_shapes():
