@@ -133,3 +133,19 @@ def test_override_still_refuses_a_store_of_another_grid(smoke_run, tmp_path):
     message = " ".join(res.stderr.split())
     assert "was made for a different study" in message and "grid.p" in message
     assert res.stdout.strip() == ""
+
+
+@pytest.mark.parametrize(
+    ("args", "expect"),
+    [
+        (("--s", "2.3", "--s-range", "2.0", "2.6"), "--s and --s-range were both given"),
+        (("--s-range", "2.6", "2.0"), "--s-range 2.6 2: the first value must be <= the second"),
+    ],
+    ids=["s-and-s-range", "reversed-s-range"],
+)
+def test_contradictory_point_selection_is_refused(args, expect, tmp_path):
+    res = subprocess.run([ROTORPIPE, "cell", str(SMOKE), "--zeta0", "0.05", "--p", "3", *args,
+                          "--plot", str(tmp_path / "plots")], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert expect in " ".join(res.stderr.split()) and "Traceback" not in res.stderr
+    assert res.stdout == "" and not (tmp_path / "plots").exists()  # nothing computed, nothing left behind

@@ -195,3 +195,25 @@ def test_report_checks_the_identity_only_under_the_lock(smoke_run, tmp_path):
                          text=True, timeout=300)
     message = " ".join(res.stderr.split())
     assert res.returncode == 2 and "was made for a different study" in message and "record_revs" in message
+
+
+def _periods(labels_csv: Path) -> list[int]:
+    with labels_csv.open(newline="") as f:
+        return [int(row["period"]) for row in csv.DictReader(f)]
+
+
+def test_report_applies_the_study_classify_settings(smoke_run, tmp_path):
+    """A study's classify section reaches the labels: with k_max = 1 no point is period-2 or more."""
+    copy = tmp_path / "copy"
+    shutil.copytree(smoke_run, copy)
+    assert max(_periods(copy / "labels.csv")) >= 2, "the smoke run needs a period >= 2 point for this test"
+    data = yaml.safe_load(SMOKE.read_text())
+    data["classify"] = {"k_max": 1}
+    other = tmp_path / "k1.yaml"
+    other.write_text(yaml.safe_dump(data))
+    res = subprocess.run([ROTORPIPE, "report", str(copy), "--study", str(other)], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    before, after = _periods(smoke_run / "labels.csv"), _periods(copy / "labels.csv")
+    assert max(after) <= 1, after
+    assert all(b == 1 for a, b in zip(before, after) if a == 1)  # period-1 points keep their label
