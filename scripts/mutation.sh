@@ -28,9 +28,9 @@ declare -A MODULE=(
 )
 declare -A TESTS=(
   [classify]="tests/rotorkernel/test_classify.py tests/rotorkernel/test_classify_properties.py tests/rotorkernel/test_classify_edges.py"
-  [table]="tests/pipeline/test_table.py tests/pipeline/test_properties.py::test_periodic_intervals_equal_a_naive_scan"
+  [table]="tests/pipeline/test_table.py tests/pipeline/test_table_edges.py tests/pipeline/test_properties.py::test_periodic_intervals_equal_a_naive_scan"
   [model]="tests/rotorkernel/test_dimensional.py tests/rotorkernel/test_reference.py tests/rotorkernel/test_steady_state.py"
-  [integrate]="tests/rotorkernel/test_reference.py tests/rotorkernel/test_sweep.py tests/rotorkernel/test_anchors.py::test_lyapunov_equals_contraction_rate_of_a_periodic_point tests/rotorkernel/test_anchors.py::test_lyapunov_estimate_does_not_shift_the_section"
+  [integrate]="tests/rotorkernel/test_reference.py tests/rotorkernel/test_sweep.py tests/rotorkernel/test_anchors.py::test_lyapunov_equals_contraction_rate_of_a_periodic_point tests/rotorkernel/test_anchors.py::test_lyapunov_estimate_does_not_shift_the_section tests/rotorkernel/test_anchors.py::test_lyapunov_without_transient_starts_the_companion_at_d0"
   [lyapunov]="tests/rotorkernel/test_lyapunov.py"
   [forces]="tests/rotorkernel/test_steady_state.py"
 )

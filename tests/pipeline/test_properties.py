@@ -64,11 +64,14 @@ def _naive_intervals(s, periodic, lo, hi):
 
 
 @FAST
-@given(flags=st.lists(st.booleans(), min_size=1, max_size=80), lo_k=st.integers(0, 90),
-       width=st.integers(0, 90))
-def test_periodic_intervals_equal_a_naive_scan(flags, lo_k, width):
-    s = [float(Decimal(k + 1) * Decimal("0.05")) for k in range(len(flags))]  # exact decimals
-    lo, hi = float(Decimal(lo_k + 1) * Decimal("0.05")), float(Decimal(lo_k + 1 + width) * Decimal("0.05"))
+@given(flags=st.lists(st.booleans(), min_size=1, max_size=80), data=st.data())
+def test_periodic_intervals_equal_a_naive_scan(flags, data):
+    n = len(flags)
+    s = [float(Decimal(k + 1) * Decimal("0.05")) for k in range(n)]  # exact decimals
+    # window edges on grid points, and one step beyond either end of the grid
+    lo_k = data.draw(st.integers(0, n + 1), label="lo_k")
+    hi_k = data.draw(st.integers(lo_k, n + 1), label="hi_k")
+    lo, hi = float(Decimal(lo_k) * Decimal("0.05")), float(Decimal(hi_k) * Decimal("0.05"))
     got = periodic_intervals(np.array(s), np.array(flags), (lo, hi))
     assert got == _naive_intervals(s, flags, lo, hi)
 

@@ -122,3 +122,12 @@ def test_lyapunov_estimate_does_not_shift_the_section():
     np.testing.assert_allclose(on.section[0], path[(transient + 1) * n::n], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(on.section[0], off.section[0])
     assert np.isfinite(on.lyapunov[0]) and np.isnan(off.lyapunov[0])
+
+
+def test_lyapunov_without_transient_starts_the_companion_at_d0():
+    """With no transient there is no warm-up: the first recorded revolution already counts,
+    so the companion must start LYAPUNOV_D0 away (measured -0.0671 over 50 revolutions;
+    a companion started O(1) away would add ~log(1/d0)/50 = +0.37)."""
+    u0 = np.array([0.0, 0.0, -0.42, 0.0, 0.3, 0.0, -1.4, 0.0, 0.5, 0.8])
+    r = sweep(u0, [0.5], ZETA0, P, transient_revs=0, record_revs=50)
+    assert r.lyapunov[0] == pytest.approx(-0.068, abs=0.003), r.lyapunov[0]
