@@ -131,3 +131,8 @@ def test_lyapunov_without_transient_starts_the_companion_at_d0():
     u0 = np.array([0.0, 0.0, -0.42, 0.0, 0.3, 0.0, -1.4, 0.0, 0.5, 0.8])
     r = sweep(u0, [0.5], ZETA0, P, transient_revs=0, record_revs=50)
     assert r.lyapunov[0] == pytest.approx(-0.068, abs=0.003), r.lyapunov[0]
+    # every component non-zero, so no component's offset can vanish with it (measured -0.0613:
+    # the record starts farther from the orbit, where the local contraction differs a little)
+    u1 = np.array([0.01, 0.02, -0.42, 0.01, 0.3, 0.02, -1.4, 0.05, 0.5, 0.8])
+    r = sweep(u1, [0.5], ZETA0, P, transient_revs=0, record_revs=50)
+    assert r.lyapunov[0] == pytest.approx(-0.068, abs=0.01), r.lyapunov[0]
