@@ -75,3 +75,35 @@ def test_disagreeing_record_reports_its_recurrence():
     size = max(np.ptp(z, axis=0).max(), S.size_floor)
     residual = np.abs(z[2:] - z[:-2]).max()
     assert c.spread == pytest.approx(size) and c.recurrence == pytest.approx(residual / size, rel=1e-12)
+
+
+def test_periodic_label_without_a_period_is_plain_periodic():
+    assert C.label_text(C.PERIODIC, 0) == "periodic" and C.label_text(C.PERIODIC, 1) == "period-1"
+
+
+def test_section_features_refuse_a_wrong_state_length():
+    for n in (9, 11):
+        with pytest.raises(ValueError, match="section has shape"):
+            C.section_features(np.zeros((3, n)))
+
+
+def _creep_record(steps):
+    """A 1-feature record whose successive distances d_1(n) are ``steps`` (monotone drift)."""
+    z = np.zeros((len(steps) + 1, 2))
+    z[1:, 0] = np.cumsum(steps)
+    return z
+
+
+def test_creep_test_runs_at_exactly_creep_min_block():
+    """33 revolutions: blocks of exactly creep_min_block (8) samples are long enough to creep."""
+    steps = 0.015 * 0.7 ** np.arange(32)
+    c = C.classify_features(_creep_record(steps), -0.1)
+    assert (c.code, c.period, c.creeping) == (C.PERIODIC, 1, True), c
+
+
+def test_every_pair_of_adjacent_blocks_must_shrink():
+    """Blocks 1 -> 2 barely shrink (1.95e-4 after 2e-4): not creeping, although blocks two
+    apart do shrink and the last block is within tolerance."""
+    steps = np.concatenate([np.full(8, 1e-3), np.full(8, 2e-4), np.full(8, 1.95e-4), np.full(8, 1e-7)])
+    c = C.classify_features(_creep_record(steps), -0.1)
+    assert c.code != C.PERIODIC, c
