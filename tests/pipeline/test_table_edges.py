@@ -19,5 +19,5 @@ def test_markdown_title_names_both_window_edges():
 
 @pytest.mark.parametrize("rows", [((),), (((2.4, 2.5),),), ((), (), ())], ids=["one-empty", "one-interval", "three"])
 def test_table1_refuses_rows_that_do_not_match_p(rows):
-    with pytest.raises(ValueError, match="zeta0 x p"):
+    with pytest.raises(ValueError, match="nested 1 x 2 like zeta0 x p"):
         T.Table1((2.35, 6.0), (0.05,), (1.0, 3.0), (rows,), 2)
