@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from pipeline import table as T
-from rotorkernel.classify import PERIODIC, classify_cell
+from rotorkernel.classify import Label, classify_cell
+
+PERIODIC = Label.PERIODIC
 from rotorkernel.status import DIVERGED as DIVERGED_STATUS
 
 # The study's grid: s = 0.05 .. 6.00 in steps of 0.05, computed by rounding.

@@ -31,7 +31,9 @@ import numpy as np
 import pytest
 
 from rotorkernel import OK, RESTARTED, static_state, sweep, trajectory
-from rotorkernel.classify import PERIODIC, QUASI_PERIODIC, classify_cell, section_features
+from rotorkernel.classify import Label, classify_cell, section_features
+
+PERIODIC, QUASI_PERIODIC = Label.PERIODIC, Label.QUASI_PERIODIC
 
 ZETA0, P = 0.05, 3.0
 #: Start states (STATE_VARS order) of the continuation sweep at s = 2.30 and 4.40:

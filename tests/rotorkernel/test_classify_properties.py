@@ -8,7 +8,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rotorkernel.classify import PERIODIC, ClassifySettings, classify_section
+from rotorkernel.classify import ClassifySettings, Label, classify_section
+
+PERIODIC = Label.PERIODIC
 
 FAST = settings(derandomize=True, max_examples=60, deadline=None)
 RECORD = 48
