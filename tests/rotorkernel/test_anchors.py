@@ -120,7 +120,7 @@ def test_lyapunov_estimate_does_not_shift_the_section():
     on = sweep(u0, [1.3], ZETA0, P, steps_per_rev=n, transient_revs=transient, record_revs=record)
     off = sweep(u0, [1.3], ZETA0, P, steps_per_rev=n, transient_revs=transient, record_revs=record,
                 lyapunov=False)
-    path = trajectory(u0, 1.3, ZETA0, P, steps_per_rev=n, revs=transient + record)
+    path = trajectory(u0, 1.3, ZETA0, P, steps_per_rev=n, revs=transient + record).states
     np.testing.assert_allclose(on.section[0], path[(transient + 1) * n::n], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(on.section[0], off.section[0])
     assert np.isfinite(on.lyapunov[0]) and np.isnan(off.lyapunov[0])

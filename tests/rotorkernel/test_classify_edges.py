@@ -62,7 +62,7 @@ def test_creep_that_converged_within_the_record_is_periodic():
     contraction = (peaks[-1] / peaks[-2]) ** (1 / length)
     assert peaks[-1] / (1 - contraction) > S.creep_rtol * S.size_floor  # extrapolation says no
     c = C.classify_features(z, -0.01)
-    assert (c.code, c.period, c.creeping) == (C.PERIODIC, 1, True), c
+    assert (c.code, c.period, c.creeping) == (C.Label.PERIODIC, 1, True), c
 
 
 def test_disagreeing_record_reports_its_recurrence():
@@ -71,14 +71,14 @@ def test_disagreeing_record_reports_its_recurrence():
     pts = rng.uniform(-0.5, 0.5, size=(2, 4))
     z = pts[np.arange(40) % 2] + rng.uniform(-1e-9, 1e-9, size=(40, 4))
     c = C.classify_features(z, 0.5)
-    assert c.code == C.UNDETERMINED
+    assert c.code == C.Label.UNDETERMINED
     size = max(np.ptp(z, axis=0).max(), S.size_floor)
     residual = np.abs(z[2:] - z[:-2]).max()
     assert c.spread == pytest.approx(size) and c.recurrence == pytest.approx(residual / size, rel=1e-12)
 
 
 def test_periodic_label_without_a_period_is_plain_periodic():
-    assert C.label_text(C.PERIODIC, 0) == "periodic" and C.label_text(C.PERIODIC, 1) == "period-1"
+    assert C.label_text(C.Label.PERIODIC, 0) == "periodic" and C.label_text(C.Label.PERIODIC, 1) == "period-1"
 
 
 def test_section_features_refuse_a_wrong_state_length():
@@ -98,7 +98,7 @@ def test_creep_test_runs_at_exactly_creep_min_block():
     """33 revolutions: blocks of exactly creep_min_block (8) samples are long enough to creep."""
     steps = 0.015 * 0.7 ** np.arange(32)
     c = C.classify_features(_creep_record(steps), -0.1)
-    assert (c.code, c.period, c.creeping) == (C.PERIODIC, 1, True), c
+    assert (c.code, c.period, c.creeping) == (C.Label.PERIODIC, 1, True), c
 
 
 def test_every_pair_of_adjacent_blocks_must_shrink():
@@ -106,4 +106,4 @@ def test_every_pair_of_adjacent_blocks_must_shrink():
     apart do shrink and the last block is within tolerance."""
     steps = np.concatenate([np.full(8, 1e-3), np.full(8, 2e-4), np.full(8, 1.95e-4), np.full(8, 1e-7)])
     c = C.classify_features(_creep_record(steps), -0.1)
-    assert c.code != C.PERIODIC, c
+    assert c.code != C.Label.PERIODIC, c

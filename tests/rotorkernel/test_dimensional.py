@@ -196,7 +196,7 @@ TOL = {0.5: 1e-6, 1.0: 1e-9, 2.0: 3e-8, 3.0: 1e-9}
 
 def _kernel_run(params, s, zeta0, p, u0=U0, revs=REVS):
     n = STEPS[p]
-    return observables_kernel(trajectory(u0, s, zeta0, p, params, steps_per_rev=n, revs=revs)[::n])
+    return observables_kernel(trajectory(u0, s, zeta0, p, params, steps_per_rev=n, revs=revs).states[::n])
 
 
 @pytest.fixture(scope="module")
