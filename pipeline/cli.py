@@ -42,21 +42,27 @@ def _load(study: Path, force: bool = False):
 
 
 @app.command("plan")
-def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(help="workers to estimate for")] = None,
+def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
+                 help="workers to predict for (default: the study's batch jobs, execution.workers or the cores)")] = None,
              force: ForceOpt = False) -> None:
-    """Show cells, segments, tasks, RK4 steps and a wall-time estimate; writes nothing."""
+    """Show cells, segments, tasks, RK4 steps, critical path, useful workers and predicted wall time; writes nothing."""
 
     def body():
         import os
 
         from .plan import plan
         from .run import calibrate_ns_per_step, estimated_seconds
+        from .scaling import plan_chain_costs, scaling_prediction
 
         _positive("--workers", workers)
         the_study = _load(study, force)
         the_plan = plan(the_study)
-        n_workers = workers or the_study.execution.workers or os.cpu_count() or 1
+        cluster = the_study.execution.cluster
+        batch_jobs = cluster.jobs if cluster.kind != "local" else None
+        n_workers = workers or batch_jobs or the_study.execution.workers or os.cpu_count() or 1
         ns = calibrate_ns_per_step(the_study)
+        costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(the_study, task.steps, ns, 1))
+        scale = scaling_prediction(costs, n_workers)
         t = Table(title=f"study {the_study.name}", show_header=False)
         for k, v in (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(the_study.zeta0)} x {len(the_study.p)}"),
                      ("s-points per cell", f"{len(the_study.s)} ({the_study.s[0]:g} ... {the_study.s[-1]:g})"),
@@ -64,8 +70,10 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(help="
                      ("tasks", str(len(the_plan.tasks))),
                      ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point)"),
                      ("kernel speed here", f"{ns:.0f} ns per step"),
-                     ("estimated wall time",
-                      f"{estimated_seconds(the_study, the_plan.total_steps, ns, n_workers):.0f} s on {n_workers} workers"),
+                     ("critical path", f"{scale.critical_path_seconds:.0f} s (the longest chain of segments)"),
+                     ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
+                     ("predicted wall time",
+                      f"{scale.wall_seconds:.0f} s on {n_workers} workers (sweep, list-scheduled chains)"),
                      ("output", str(the_study.output))):
             t.add_row(k, v)
         out.print(t)
@@ -104,9 +112,10 @@ def run_cmd(
         if stats is None:
             out.print(f"all {summary.skipped} segments were already stored; report rewritten")
         else:
+            requested = f" ({stats.requested} requested)" if stats.requested != stats.workers else ""
             out.print(f"computed {summary.computed} segments ({summary.skipped} already stored) on "
-                      f"{stats.workers} workers in {stats.wall_seconds:.1f} s: {stats.steps_per_second:.3g} RK4 steps/s, "
-                      f"efficiency {stats.efficiency:.2f}")
+                      f"{stats.workers} workers{requested} in {stats.wall_seconds:.1f} s: "
+                      f"{stats.steps_per_second:.3g} RK4 steps/s, efficiency {stats.efficiency:.2f}")
         if summary.diverged:
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,10 +26,14 @@ from .study import Study
 CONNECT_TIMEOUT_S = 10.0
 #: Seconds to wait for the first worker of a remote or batch cluster.
 WORKER_TIMEOUT_S = 120.0
+#: Seconds between checks for the first batch worker or a refused job submission.
+WORKER_POLL_S = 0.2
 #: Log level of the embedded cluster's processes. Task errors reach the client
 #: through their futures and are reported there; below CRITICAL, an interrupted
 #: run's shutdown races (heartbeats to a closing scheduler) print tracebacks.
 WORKER_LOG_LEVEL = logging.CRITICAL
+#: Where the event loop logs exceptions of background callbacks (a batch cluster's job submissions).
+EVENT_LOOP_LOG = logging.getLogger("tornado.application")
 #: dask-jobqueue cluster classes by study ``execution.cluster.kind``.
 JOBQUEUE_CLASSES = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
                     "lsf": "LSFCluster", "htcondor": "HTCondorCluster", "moab": "MoabCluster",
@@ -37,12 +42,17 @@ JOBQUEUE_CLASSES = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGEClu
 
 @dataclass(frozen=True)
 class Connection:
-    """A connected client and what the summary reports about it."""
+    """A connected client and what the summary reports about it.
+
+    ``workers`` were connected when the run started; ``requested`` is how many
+    the cluster was asked for (batch jobs may still be queued).
+    """
 
     client: object
     workers: int
     dashboard: str | None
     description: str
+    requested: int
 
 
 def _worker_count(client) -> int:
@@ -76,7 +86,8 @@ def connect(study: Study, *, workers: int | None = None, scheduler: str | None =
             except TimeoutError:
                 raise UserError(f"the dask scheduler at {where} has no workers after {WORKER_TIMEOUT_S:g} s; "
                                 "start some (dask worker ADDRESS) and run again") from None
-            yield Connection(client, _worker_count(client), client.dashboard_link, f"scheduler {client.scheduler.address}")
+            yield Connection(client, _worker_count(client), client.dashboard_link, f"scheduler {client.scheduler.address}",
+                             _worker_count(client))
         finally:
             client.close()
         return
@@ -88,7 +99,7 @@ def connect(study: Study, *, workers: int | None = None, scheduler: str | None =
     n = workers or study.execution.workers or os.cpu_count() or 1
     with _started(lambda: LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                        dashboard_address=":0", silence_logs=WORKER_LOG_LEVEL)) as client:
-        yield Connection(client, n, client.dashboard_link, f"local cluster, {n} worker processes")
+        yield Connection(client, n, client.dashboard_link, f"local cluster, {n} worker processes", n)
 
 
 @contextlib.contextmanager
@@ -132,17 +143,75 @@ def _jobqueue(study: Study) -> Iterator[Connection]:
         ) from None
     cls = getattr(dask_jobqueue, JOBQUEUE_CLASSES[spec.kind])
 
+    refusals = SubmissionRefusals()
+
     def make_cluster():
         try:
-            return cls(**dict(spec.options))
+            return cls(job_cls=_recording_job_class(cls.job_cls, refusals), **dict(spec.options))
         except (TypeError, ValueError) as exc:
             raise UserError(f"execution.cluster.options: {cls.__name__} refused them: {exc}") from None
 
-    with _started(make_cluster, jobs=spec.jobs) as client:
-        try:
-            client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
-        except TimeoutError:
-            raise UserError(f"execution.cluster.kind = {spec.kind!r}: no batch job started a worker within "
-                            f"{WORKER_TIMEOUT_S:g} s; check the queue and execution.cluster.options") from None
-        yield Connection(client, _worker_count(client), client.dashboard_link,
-                         f"{spec.kind} cluster, {spec.jobs} jobs")
+    EVENT_LOOP_LOG.addFilter(refusals)
+    try:
+        with _started(make_cluster, jobs=spec.jobs) as client:
+            _wait_for_first_worker(client, spec.kind, cls.job_cls.submit_command.split()[0], refusals.messages)
+            yield Connection(client, _worker_count(client), client.dashboard_link,
+                             f"{spec.kind} cluster, {spec.jobs} jobs", spec.jobs)
+    finally:
+        EVENT_LOOP_LOG.removeFilter(refusals)
+
+
+class SubmissionRefusals(logging.Filter):
+    """Job submissions the batch system refused: their messages, one line each.
+
+    Also a logging filter for the event loop's logger, which would print the
+    traceback of each refusal that the run reports itself as one line.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.messages: list[str] = []
+        self._errors: list[BaseException] = []
+
+    def add(self, exc: RuntimeError) -> None:
+        self._errors.append(exc)
+        self.messages.append(submission_error(str(exc)))
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not (record.exc_info and any(record.exc_info[1] is e for e in self._errors))
+
+
+def _recording_job_class(job_cls: type, refusals: SubmissionRefusals) -> type:
+    """``job_cls`` whose refused submissions are added to ``refusals``."""
+    from distributed.core import Status
+
+    class RecordingJob(job_cls):
+        async def start(self):
+            try:
+                await super().start()
+            except RuntimeError as exc:  # dask-jobqueue: the submit command exited non-zero
+                self.status = Status.failed  # so that closing the cluster accounts for this job
+                refusals.add(exc)
+                raise
+
+    return RecordingJob
+
+
+def submission_error(text: str) -> str:
+    """The batch system's own words from dask-jobqueue's failed-command message, on one line."""
+    _, sep, stderr = text.partition("stderr:")
+    lines = [line.strip() for line in (stderr if sep else text).splitlines() if line.strip()]
+    return "; ".join(lines) or text.strip()
+
+
+def _wait_for_first_worker(client, kind: str, submit: str, refusals: list[str]) -> None:
+    """Return once a worker has connected; a refused job submission or the timeout is a UserError."""
+    deadline = time.monotonic() + WORKER_TIMEOUT_S
+    while _worker_count(client) < 1:
+        if refusals:
+            raise UserError(f"execution.cluster.kind = {kind!r}: {submit} refused the worker job: {refusals[0]} "
+                            "(check execution.cluster.options)")
+        if time.monotonic() > deadline:
+            raise UserError(f"execution.cluster.kind = {kind!r}: no batch job started a worker within "
+                            f"{WORKER_TIMEOUT_S:g} s; check the queue and execution.cluster.options")
+        time.sleep(WORKER_POLL_S)

@@ -55,12 +55,17 @@ def follow(futures: list, on_result: Callable[[SegmentResult], None]) -> list[Se
 
 @dataclass(frozen=True)
 class RunStats:
-    """Summary of an execution: wall time, kernel time, steps and workers."""
+    """Summary of an execution: wall time, kernel time, steps, and the workers that ran its tasks.
+
+    ``workers``: how many workers finished at least one task; ``requested``: how
+    many the cluster was asked for.
+    """
 
     wall_seconds: float
     kernel_seconds: float
     steps: int
     workers: int
+    requested: int
 
     @property
     def steps_per_second(self) -> float:
@@ -68,15 +73,21 @@ class RunStats:
 
     @property
     def efficiency(self) -> float:
-        """Kernel time summed over tasks / (wall time x workers)."""
+        """Kernel time summed over tasks / (wall time x workers that took part)."""
         denom = self.wall_seconds * self.workers
         return self.kernel_seconds / denom if denom > 0 else 0.0
 
 
 def execute(conn: Connection, store: Path, chains, on_result: Callable[[SegmentResult], None]) -> RunStats:
     """Run the chains on the connected cluster and return their statistics."""
+    from distributed import get_task_stream
+
     t0 = time.perf_counter()
-    results = follow(submit_chains(conn.client, store, chains), on_result)
+    with get_task_stream(conn.client) as stream:
+        futures = submit_chains(conn.client, store, chains)
+        results = follow(futures, on_result)
     wall = time.perf_counter() - t0
+    keys = {fut.key for fut in futures}
+    took_part = {rec["worker"] for rec in stream.data if rec.get("status") == "OK" and rec.get("key") in keys}
     return RunStats(wall, sum(r.kernel_seconds for r in results), sum(r.steps for r in results),
-                    conn.workers)
+                    len(took_part), conn.requested)

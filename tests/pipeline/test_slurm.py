@@ -18,7 +18,7 @@ import yaml
 
 from conftest import (LONG, LONG_TASKS, ROTORPIPE, SMOKE, assert_same_arrays, cli_env, describe, done_count,
                       flat, read_arrays, reference_store, run_cli, study_data, write_study)
-from pipeline.execute import connect
+from pipeline.cluster import connect, submission_error
 from pipeline.store import store_path
 from pipeline.study import study_from_data
 from slurm_local import SlurmUnavailable, local_slurm
@@ -68,6 +68,15 @@ def _smoke_with(execution: dict) -> dict:
     return data
 
 
+def _took_part(stdout: str) -> int:
+    """Workers that took part, from the run summary; says how many were requested when that differs."""
+    m = re.search(r"computed \d+ segments \(0 already stored\) on (\d+) workers( \((\d+) requested\))? in", flat(stdout))
+    assert m, stdout
+    n = int(m.group(1))
+    assert (m.group(3) is None) == (n == JOBS) and (m.group(3) is None or int(m.group(3)) == JOBS), stdout
+    return n
+
+
 def _queue_empty(slurm, timeout: float = 30.0) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -81,7 +90,8 @@ def test_smoke_study_on_slurm_equals_local_run(slurm, smoke_run, tmp_path):
     yml = write_study(tmp_path / "smoke-slurm.yaml", _smoke_with(_cluster(slurm, tmp_path)))
     proc = run_cli("run", yml, "--out", tmp_path / "out")
     assert proc.returncode == 0, describe(proc) + slurm.logs()
-    assert re.search(r"computed 8 segments \(0 already stored\) on [12] workers", flat(proc.stdout)), describe(proc)
+    took_part = _took_part(proc.stdout)
+    assert 1 <= took_part <= JOBS, describe(proc)
     assert_same_arrays(read_arrays(store_path(tmp_path / "out")), read_arrays(store_path(smoke_run)),
                        "slurm run vs local run: ")
     assert _queue_empty(slurm), f"batch jobs left after the run: {slurm.jobs()}"
@@ -124,6 +134,7 @@ def test_worker_job_cancelled_mid_run_run_completes_with_nothing_lost(slurm, can
             proc.wait(timeout=30)
     text = log.read_text()
     assert proc.returncode == 0, f"exit {proc.returncode}\n{text}\n{slurm.logs()}"
+    assert _took_part(text) >= 1
     assert running[0] not in slurm.jobs(), "the cancelled job is still queued"
     arrays = read_arrays(store_path(out))
     assert np.all(arrays["done"] == 1)
@@ -131,3 +142,29 @@ def test_worker_job_cancelled_mid_run_run_completes_with_nothing_lost(slurm, can
     again = run_cli("run", yml, "--out", out)
     assert again.returncode == 0 and f"all {LONG_TASKS} segments were already stored" in flat(again.stdout), describe(again)
     assert _queue_empty(slurm), f"batch jobs left after the runs: {slurm.jobs()}"
+
+
+def test_refused_sbatch_is_reported_at_once_in_one_line_with_slurms_message(slurm, tmp_path):
+    """A job asking for more memory than the node has: sbatch refuses it; the run says so within seconds."""
+    yml = write_study(tmp_path / "refused.yaml", _smoke_with(_cluster(slurm, tmp_path, memory=REFUSED_MEMORY)))
+    t0 = time.monotonic()
+    proc = run_cli("run", yml, "--out", tmp_path / "out")
+    elapsed = time.monotonic() - t0
+    assert proc.returncode == 2, describe(proc)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, describe(proc)
+    assert lines[0].startswith("error: execution.cluster.kind = 'slurm': sbatch refused the worker job"), lines[0]
+    assert "Memory specification can not be satisfied" in lines[0], lines[0]  # SLURM's own words
+    assert elapsed < REFUSAL_BOUND_S, f"took {elapsed:.0f} s"
+    assert not (tmp_path / "out").exists(), "a refused run left an output directory"
+    assert slurm.jobs() == []
+
+
+def test_submission_error_keeps_the_batch_systems_words_on_one_line():
+    """dask-jobqueue's failed-command text (as of 0.9) -> only the submit command's stderr, joined."""
+    text = ("Command exited with non-zero exit code.\nExit code: 1\nCommand:\nsbatch /tmp/job.sh\nstdout:\n\n"
+            "stderr:\nsbatch: error: Memory specification can not be satisfied\n"
+            "sbatch: error: Batch job submission failed: Requested node configuration is not available\n\n")
+    assert submission_error(text) == ("sbatch: error: Memory specification can not be satisfied; sbatch: error: "
+                                      "Batch job submission failed: Requested node configuration is not available")
+    assert submission_error("qsub: unknown queue\n") == "qsub: unknown queue"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 import socket
 from decimal import Decimal
 
@@ -53,9 +54,13 @@ def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
     assert res.returncode == 0, describe(res)
     text = flat(res.stdout)
     for expected in ("20 = 5 x 4", "120 (0.05 ... 6)", "12 of <= 10 points", "tasks │ 240", "1.584e+09",
-                     "ns per step", "on 4 workers"):
+                     "ns per step", "on 4 workers", "largest useful worker count │ 20 (20 independent chains)"):
         assert expected in text, text
     assert list(tmp_path.iterdir()) == []
+    # 20 equal chains on 4 workers: 5 chains each, so the sweep takes 5 critical paths
+    critical = float(re.search(r"critical path │ ([0-9.]+) s", text).group(1))
+    wall = float(re.search(r"predicted wall time │ ([0-9.]+) s on 4 workers", text).group(1))
+    assert wall == pytest.approx(5 * critical, rel=0.02, abs=1.0), text
 
 
 @pytest.mark.skipif(importlib.util.find_spec("dask_jobqueue") is not None,
