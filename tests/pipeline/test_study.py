@@ -63,6 +63,15 @@ def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
     assert wall == pytest.approx(5 * critical, rel=0.02, abs=1.0), text
 
 
+def test_plan_of_a_batch_study_predicts_for_its_jobs(tmp_path):
+    res = run_cli("plan", REPO / "jobs" / "paper-slurm.yaml", cwd=tmp_path)
+    assert res.returncode == 0, describe(res)
+    text = flat(res.stdout)
+    critical = float(re.search(r"critical path │ ([0-9.]+) s", text).group(1))
+    wall = float(re.search(r"predicted wall time │ ([0-9.]+) s on 20 workers", text).group(1))
+    assert wall == critical, text  # one job per chain: the sweep takes the longest chain's time
+
+
 @pytest.mark.skipif(importlib.util.find_spec("dask_jobqueue") is not None,
                     reason="dask-jobqueue is installed here; this checks the message for when it is not")
 def test_batch_cluster_without_dask_jobqueue_is_a_clear_error(tmp_path):
