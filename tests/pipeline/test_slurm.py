@@ -59,7 +59,9 @@ def _cluster(slurm, root: Path, memory: str = JOB_MEMORY) -> dict:
     return {"cluster": {"kind": "slurm", "jobs": JOBS,
                         "options": {"cores": 1, "processes": 1, "memory": memory, "walltime": "00:15:00",
                                     "queue": slurm.partition, "log_directory": str(logs),
-                                    "local_directory": str(root / "worker-space")}}}
+                                    "local_directory": str(root / "worker-space"),
+                                    # any free port: a shared machine's 8787 may be taken (a warning on stderr)
+                                    "scheduler_options": {"dashboard_address": ":0"}}}}
 
 
 def _smoke_with(execution: dict) -> dict:
