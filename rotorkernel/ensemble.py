@@ -1,0 +1,268 @@
+"""Ensembles: many trajectories at one speed ratio, integrated in SIMD lanes.
+
+:func:`ensemble` integrates M starting states at a single ``(s, zeta0, p)``
+with the numerics of :func:`rotorkernel.integrate.sweep` (fixed-step RK4,
+transient then record, stroboscopic section at tau = 2 pi n, Benettin's
+Lyapunov companion with the sweep's conventions), but advances the
+trajectories together in the vector lanes of :mod:`rotorkernel.lanes`. The
+Lyapunov companions run as a second batch of M lanes beside the main ones.
+
+Step refinement, per lane: levels n = steps_per_rev, 2n, 4n, ... while
+n <= max_steps_per_rev. An attempt at level n integrates the lane from its
+own start (transient, record and companion). Its error estimate: from the
+final state (end of the record, tau = 0) one revolution with n steps and one
+with 2n steps; err = the largest absolute difference of x0, y0, x2, y2 and eps
+(clearance units; inf if either revolution diverges). The attempt passes if it
+did not diverge and err <= tolerance; the first passing level is kept. The
+lanes that fail go on to the next level as a smaller batch; the others are not
+touched. If no level passes, the last attempt is kept: DIVERGED if it
+diverged, otherwise its status with ``converged`` False and its err.
+
+A lane's result is bitwise independent of M, of its position in the batch and
+of its neighbours: every lane runs the same instruction sequence on its own
+data, batches are padded to whole vectors with frozen copies, and the lanes
+that go on to the next level run as a batch of their own.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS, forcing_table
+from .lanes import ADVANCE
+from .model import N_COEF, coefficients, model_array, power_mode
+from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
+from .status import DIVERGED, OK
+from .vecmath import KERNEL_FLAGS
+
+#: Doubles per AVX-512 register: batches are padded to a multiple of it.
+LANE_WIDTH = 8
+#: Components compared by the error estimate: positions and eps (clearance units).
+ERROR_COMPONENTS = np.array([IX0, IY0, IX2, IY2, IEPS])
+
+
+@njit(**KERNEL_FLAGS)
+def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, warmup,
+                   direction, fc, fs, fc2, fs2, coef, p, comps, section, final, status, lyap, err):
+    """One refinement level for the K = section.shape[0] lanes loaded in ``u`` (10, L).
+
+    ``advance`` is the lane kernel of the power-law mode (``lanes.ADVANCE``);
+    ``v`` (10, L) holds the companions; ``alive`` is True for the K real
+    lanes, False for padding. Fills the NaN-initialised outputs (section,
+    final, lyap, err) and ``status``; returns the number of diverged lanes.
+    """
+    n_lanes = section.shape[0]
+    lok = lyap_d0 > 0.0
+    warm = min(warmup, transient) if lok else 0
+    advance(u, alive, transient - warm, n, fc, fs, coef, p)
+    for m in range(u.shape[1]):
+        valive[m] = alive[m] and lok
+        for i in range(10):
+            v[i, m] = u[i, m] + lyap_d0 * direction[i]
+    for m in range(n_lanes):
+        lyap[m] = 0.0
+    for r in range(warm + record):
+        advance(u, alive, 1, n, fc, fs, coef, p)
+        if lok:
+            advance(v, valive, 1, n, fc, fs, coef, p)
+        for m in range(n_lanes):
+            if not alive[m]:
+                valive[m] = False
+                continue
+            if r >= warm:
+                for i in range(10):
+                    section[m, r - warm, i] = u[i, m]
+            if not valive[m]:
+                continue
+            d2 = 0.0
+            for i in range(10):
+                d2 += (v[i, m] - u[i, m]) ** 2
+            d = math.sqrt(d2)
+            if not (d > 0.0 and math.isfinite(d)):
+                valive[m] = False
+                continue
+            if r >= warm:
+                lyap[m] += math.log(d / lyap_d0)
+            g = lyap_d0 / d
+            for i in range(10):
+                v[i, m] = u[i, m] + g * (v[i, m] - u[i, m])
+    n_div = 0
+    for m in range(n_lanes):
+        if alive[m]:
+            status[m] = OK
+            for i in range(10):
+                final[m, i] = u[i, m]
+            lyap[m] = lyap[m] / record if valive[m] else np.nan
+        else:
+            status[m] = DIVERGED
+            n_div += 1
+            lyap[m] = np.nan
+            section[m, :, :] = np.nan
+    # error estimate: one revolution from the final state with n and with 2n steps
+    for m in range(u.shape[1]):
+        valive[m] = alive[m]
+        for i in range(10):
+            v[i, m] = u[i, m]
+    advance(u, alive, 1, n, fc, fs, coef, p)
+    advance(v, valive, 1, 2 * n, fc2, fs2, coef, p)
+    for m in range(n_lanes):
+        if status[m] != OK:
+            continue
+        if not (alive[m] and valive[m]):
+            err[m] = np.inf
+            continue
+        e = 0.0
+        for i in comps:
+            e = max(e, abs(u[i, m] - v[i, m]))
+        err[m] = e
+    return n_div
+
+
+@dataclass(frozen=True)
+class EnsembleResult:
+    """What :func:`ensemble` computed for each of the M lanes (starting states).
+
+    Attributes
+    ----------
+    s : the speed ratio all lanes share.
+    section : (M, record_revs, 10) state at the end of each recorded revolution
+        (NaN rows where the lane diverged).
+    final_state : (M, 10) state at the end of the record (NaN where diverged).
+    start_state : (M, 10) the starting states given.
+    status : (M,) int8 codes from :mod:`rotorkernel.status` (OK or DIVERGED).
+    lyapunov : (M,) largest Lyapunov exponent of the stroboscopic map, per
+        revolution (NaN when switched off, diverged or not computable).
+    steps_per_rev : (M,) RK4 steps per revolution of the attempt kept.
+    error : (M,) its error estimate in clearance units (NaN where diverged,
+        inf where an estimating revolution diverged).
+    converged : (M,) True where the kept attempt passed (error <= tolerance).
+    steps : RK4 steps integrated over all lanes, attempts, companions and
+        error estimates (padding lanes not counted).
+    """
+
+    s: float
+    section: np.ndarray
+    final_state: np.ndarray
+    start_state: np.ndarray
+    status: np.ndarray
+    lyapunov: np.ndarray
+    steps_per_rev: np.ndarray
+    error: np.ndarray
+    converged: np.ndarray
+    steps: int
+
+
+def _check_starts(u0s) -> np.ndarray:
+    u = np.ascontiguousarray(u0s, dtype=np.float64)
+    if u.ndim != 2 or u.shape[1] != N_STATE or u.shape[0] < 1:
+        raise ValueError(f"u0s has shape {u.shape}: must be (M, {N_STATE}) with M >= 1, one start per row")
+    if not np.all(np.isfinite(u)):
+        raise ValueError("u0s: every component of every start must be finite")
+    bad = np.flatnonzero(~((u[:, IEPS] > 0.0) & (u[:, IEPS] < 1.0)))
+    if bad.size:
+        raise ValueError(f"u0s[{bad[0]}] eps = {u[bad[0], IEPS]!r}: must lie in (0, 1), the oil-film model's domain")
+    return u
+
+
+def _check_int(name: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or int(value) != value or value < minimum:
+        raise ValueError(f"{name} = {value!r}: must be an integer >= {minimum}")
+    return int(value)
+
+
+def _check_scalars(s, zeta0, p, tolerance) -> None:
+    if not (math.isfinite(s) and s > 0):
+        raise ValueError(f"s = {s!r}: must be finite and > 0 (the equations divide by s)")
+    if not (math.isfinite(zeta0) and zeta0 >= 0):
+        raise ValueError(f"zeta0 = {zeta0!r}: must be a finite number >= 0")
+    if not (math.isfinite(p) and p > 0):
+        raise ValueError(f"p = {p!r}: the damping exponent must be a finite number > 0")
+    if not tolerance > 0:
+        raise ValueError(f"tolerance = {tolerance!r}: must be > 0 (clearance units)")
+
+
+def _forcing(b: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    fc = np.empty(2 * n + 1)
+    fs = np.empty(2 * n + 1)
+    forcing_table(b, n, fc, fs)
+    return fc, fs
+
+
+def _run_level(u0s, n, transient, record, lyapunov, coef, p, mode, b):
+    """One refinement level for the starts ``u0s`` (K, 10): (section, final, status, lyap, err)."""
+    k = u0s.shape[0]
+    width = -(-k // LANE_WIDTH) * LANE_WIDTH
+    u = np.empty((N_STATE, width))
+    u[:, :k] = u0s.T
+    u[:, k:] = u0s[:1].T
+    alive = np.zeros(width, dtype=np.bool_)
+    alive[:k] = True
+    section = np.full((k, record, N_STATE), np.nan)
+    final = np.full((k, N_STATE), np.nan)
+    status = np.full(k, DIVERGED, dtype=np.int8)
+    lyap = np.full(k, np.nan)
+    err = np.full(k, np.nan)
+    fc, fs = _forcing(b, n)
+    fc2, fs2 = _forcing(b, 2 * n)
+    attempt_kernel(ADVANCE[mode], u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
+                   n, transient, record, LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS,
+                   LYAPUNOV_DIRECTION, fc, fs, fc2, fs2, coef, float(p), ERROR_COMPONENTS,
+                   section, final, status, lyap, err)
+    return section, final, status, lyap, err
+
+
+def _level_steps(k: int, n: int, transient: int, record: int, lyapunov: bool) -> int:
+    companion = min(LYAPUNOV_WARMUP_REVS, transient) + record if lyapunov else 0
+    return k * n * (transient + record + companion + 3)
+
+
+def ensemble(u0s, s: float, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
+             steps_per_rev: int = 600, transient_revs: int = 1000, record_revs: int = 100,
+             lyapunov: bool = True, max_steps_per_rev: int = 76800,
+             tolerance: float = 1e-4) -> EnsembleResult:
+    """Integrate the M starting states ``u0s`` (M, 10) at speed ratio ``s``, in SIMD lanes.
+
+    Parameters
+    ----------
+    u0s : (M, 10) starting states (tau = 0), one per lane.
+    s, zeta0, p : speed ratio, suspension damping coefficient, power-law exponent.
+    params : the other dimensionless groups.
+    steps_per_rev, transient_revs, record_revs, lyapunov : as for
+        :func:`rotorkernel.integrate.sweep`; ``steps_per_rev`` is the first level.
+    max_steps_per_rev : the finest refinement level allowed.
+    tolerance : the error estimate an attempt must meet (clearance units).
+    """
+    u0s = _check_starts(u0s)
+    _check_scalars(s, zeta0, p, tolerance)
+    n0 = _check_int("steps_per_rev", steps_per_rev, 4)
+    n_max = _check_int("max_steps_per_rev", max_steps_per_rev, n0)
+    transient = _check_int("transient_revs", transient_revs, 0)
+    record = _check_int("record_revs", record_revs, 1)
+    mode = power_mode(p)
+    coef = np.empty(N_COEF)
+    coefficients(model_array(params), float(s), float(zeta0), float(p), coef)
+    m_lanes = u0s.shape[0]
+    section = np.full((m_lanes, record, N_STATE), np.nan)
+    final = np.full((m_lanes, N_STATE), np.nan)
+    status = np.full(m_lanes, DIVERGED, dtype=np.int8)
+    lyap = np.full(m_lanes, np.nan)
+    err = np.full(m_lanes, np.nan)
+    spr = np.zeros(m_lanes, dtype=np.int64)
+    converged = np.zeros(m_lanes, dtype=np.bool_)
+    todo = np.arange(m_lanes)
+    steps = 0
+    n = n0
+    while todo.size and n <= n_max:
+        out = _run_level(u0s[todo], n, transient, record, lyapunov, coef, p, mode, params.b)
+        section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
+        spr[todo] = n
+        steps += _level_steps(todo.size, n, transient, record, lyapunov)
+        passed = (out[2] == OK) & (out[4] <= tolerance)
+        converged[todo[passed]] = True
+        todo = todo[~passed]
+        n *= 2
+    return EnsembleResult(float(s), section, final, u0s.copy(), status, lyap, spr, err, converged, steps)
