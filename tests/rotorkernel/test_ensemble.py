@@ -10,7 +10,7 @@ from numba import njit
 
 from rotorkernel import DIVERGED, OK, ensemble, static_state, sweep, trajectory
 from rotorkernel.ensemble import ERROR_COMPONENTS
-from rotorkernel.vecmath import KERNEL_FLAGS, signed_power, sincos
+from rotorkernel.vecmath import EXP_MIN, KERNEL_FLAGS, signed_power, sincos
 
 S, ZETA0 = 2.0, 0.05
 #: Relative agreement (max norm) with the scalar sweep after 2 revolutions (issue 11).
@@ -73,7 +73,9 @@ def test_signed_power_matches_pow_to_the_rounding_of_p_log_v():
         _lane_power(v, p, out)
         ref = np.copysign(np.abs(v) ** p, v)
         nz = ref != 0
-        assert np.all(out[~nz] == 0.0)
+        assert np.all(out[v == 0.0] == 0.0)
+        # what libm's pow underflows to 0 stays at the clamp exp(EXP_MIN), documented
+        assert np.all(np.abs(out[~nz & (v != 0.0)]) <= math.exp(EXP_MIN) * (1 + 1e-15))
         # exp(p ln|v|): the rounding of y = p ln|v| costs |y| ulp, so the bound grows with |y|
         bound = (1.0 + np.abs(p * np.log(np.abs(v[nz])))) * 2.0 ** -52
         assert np.all(np.abs(out[nz] - ref[nz]) / np.abs(ref[nz]) <= bound)
@@ -95,7 +97,7 @@ def test_lanes_agree_with_sweep_after_two_revolutions(p):
 
 def _diverging_start(u):
     bad = u.copy()
-    bad[4] = 50.0  # disk 50 clearances off centre: the journal is thrown against the wall
+    bad[3] = 1e8  # a housing velocity the explicit step cannot damp stably: the state blows up
     return bad
 
 
