@@ -20,7 +20,8 @@ redistributable), whose coefficient tables are copied below:
   Remez rational form.
 
 Accuracy against glibc's libm (measured, see docs/model.md section 10): sin and
-cos within 1 ulp for |x| <= 1e5; ``exp(p log a)`` within a few ulp of ``a**p``.
+cos within 1 ulp for |x| <= 1e5; ``exp(p ln a)`` within (1 + |p ln a|) 2^-52
+relative of ``a**p`` (the rounding of p ln a).
 
 All functions are ``inline="always"``: numba inlines them into the calling
 kernel, which compiles them with its own flags (:data:`KERNEL_FLAGS`).
