@@ -164,7 +164,8 @@ def _check_starts(u0s) -> np.ndarray:
         raise ValueError("u0s: every component of every start must be finite")
     bad = np.flatnonzero(~((u[:, IEPS] > 0.0) & (u[:, IEPS] < 1.0)))
     if bad.size:
-        raise ValueError(f"u0s[{bad[0]}] eps = {u[bad[0], IEPS]!r}: must lie in (0, 1), the oil-film model's domain")
+        raise ValueError(f"u0s[{bad[0]}] eps = {float(u[bad[0], IEPS])!r}: must lie in (0, 1), "
+                         "the oil-film model's domain")
     return u
 
 
