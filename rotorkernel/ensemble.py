@@ -50,7 +50,8 @@ def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, 
                    direction, fc, fs, fc2, fs2, coef, p, comps, section, final, status, lyap, err):
     """One refinement level for the K = section.shape[0] lanes loaded in ``u`` (10, L).
 
-    ``advance`` is the lane kernel of the power-law mode (``lanes.ADVANCE``);
+    ``advance`` is the lane kernel of the power-law mode (``lanes.ADVANCE``), passed as a
+    compiled function like the map of ``lyapunov.map_lyapunov`` (the contract's exception);
     ``v`` (10, L) holds the companions; ``alive`` is True for the K real
     lanes, False for padding. Fills the NaN-initialised outputs (section,
     final, lyap, err) and ``status``; returns the number of diverged lanes.
