@@ -131,8 +131,8 @@ def test_error_estimate_is_one_revolution_at_n_against_2n():
     res = ensemble(u0s, S, ZETA0, 3.0, transient_revs=3, record_revs=2, lyapunov=False,
                    max_steps_per_rev=600)
     for i in range(3):
-        a = trajectory(res.final_state[i], S, ZETA0, 3.0, steps_per_rev=600, revs=1)[-1]
-        b = trajectory(res.final_state[i], S, ZETA0, 3.0, steps_per_rev=1200, revs=1)[-1]
+        a = trajectory(res.final_state[i], S, ZETA0, 3.0, steps_per_rev=600, revs=1).states[-1]
+        b = trajectory(res.final_state[i], S, ZETA0, 3.0, steps_per_rev=1200, revs=1).states[-1]
         expect = np.max(np.abs(a - b)[ERROR_COMPONENTS])
         assert expect > 0 and res.error[i] == pytest.approx(expect, rel=1e-3)
 
