@@ -36,6 +36,7 @@ import zarr
 from rotorkernel import N_STATE, STATE_VARS, SweepResult
 from rotorkernel.status import NOT_RUN, STATUS_NAMES
 
+from .checksums import create_checked_array, for_writing
 from .errors import StoreError
 from .plan import Plan, SegmentTask
 from .study import Study
@@ -54,8 +55,8 @@ def store_path(output: Path | str) -> Path:
 
 
 def _array(group: zarr.Group, name: str, shape, chunks, dtype, fill, dims, **attrs: Any) -> zarr.Array:
-    return group.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill,
-                              dimension_names=dims, attributes=attrs)
+    return create_checked_array(group, name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill,
+                                dimension_names=dims, attributes=attrs)
 
 
 def _coord(group: zarr.Group, name: str, values: np.ndarray, **attrs: Any) -> None:
@@ -89,8 +90,9 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
            flag_meanings=" ".join(STATUS_NAMES.values()))
     _array(g, "lyapunov", (nz, np_, ns), (1, 1, sp), np.float64, np.nan, ["zeta0", "p", "s"],
            long_name="largest Lyapunov exponent of the stroboscopic map", units="1/revolution")
-    _array(g, "done", (nz, np_, nseg), (1, 1, 1), np.uint8, 0, ["zeta0", "p", "segment"],
-           long_name="1 once the segment's data are written")
+    done = _array(g, "done", (nz, np_, nseg), (1, 1, 1), np.uint8, 0, ["zeta0", "p", "segment"],
+                  long_name="1 once the segment's data are written")
+    done[...] = 0  # every flag on disk from the start, so a deleted one is detectable
     _array(g, "kernel_seconds", (nz, np_, nseg), (1, 1, 1), np.float64, np.nan,
            ["zeta0", "p", "segment"], long_name="time spent in the kernel", units="s")
     g.attrs[ATTR] = {
@@ -220,13 +222,13 @@ def write_segment(path: Path | str, task: SegmentTask, result: SweepResult, kern
                      remedy=f"it was replaced since the task started; segment {task.name} not written")
     iz, ip = task.cell.iz, task.cell.ip
     a, b = task.segment.start, task.segment.stop
-    g["section"][iz, ip, a:b] = result.section
-    g["final_state"][iz, ip, a:b] = result.final_state
-    g["start_state"][iz, ip, a:b] = result.start_state
-    g["status"][iz, ip, a:b] = result.status
-    g["lyapunov"][iz, ip, a:b] = result.lyapunov
-    g["kernel_seconds"][iz, ip, task.segment.index] = kernel_seconds
-    g["done"][iz, ip, task.segment.index] = 1
+    for_writing(g["section"])[iz, ip, a:b] = result.section
+    for_writing(g["final_state"])[iz, ip, a:b] = result.final_state
+    for_writing(g["start_state"])[iz, ip, a:b] = result.start_state
+    for_writing(g["status"])[iz, ip, a:b] = result.status
+    for_writing(g["lyapunov"])[iz, ip, a:b] = result.lyapunov
+    for_writing(g["kernel_seconds"])[iz, ip, task.segment.index] = kernel_seconds
+    for_writing(g["done"])[iz, ip, task.segment.index] = 1
 
 
 def done_mask(group: zarr.Group) -> np.ndarray:
