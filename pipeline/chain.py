@@ -69,13 +69,23 @@ def stored_continuation(group: zarr.Group, task: SegmentTask) -> Continuation:
 
 
 def pending_chains(group: zarr.Group, the_plan: Plan) -> list[tuple[tuple[SegmentTask, ...], Continuation]]:
-    """For each cell, the tasks from its first segment not done, and where that segment starts."""
+    """Each run of consecutive segments not done, with where its first segment starts.
+
+    A resumed chain has one run (its segments from the first not done); a store
+    repaired in the middle of a chain has a run for each withdrawn stretch, each
+    starting from the stored end of the segment before it.
+    """
     done = done_mask(group)
     out = []
     for chain in the_plan.chains:
         cell = chain[0].cell
-        todo = [k for k, t in enumerate(chain) if not done[cell.iz, cell.ip, t.segment.index]]
-        if todo:
-            first = todo[0]
-            out.append((chain[first:], stored_continuation(group, chain[first])))
+        todo = [not done[cell.iz, cell.ip, t.segment.index] for t in chain]
+        k = 0
+        while k < len(chain):
+            if not todo[k]:
+                k += 1
+                continue
+            end = next((j for j in range(k, len(chain)) if not todo[j]), len(chain))
+            out.append((chain[k:end], stored_continuation(group, chain[k])))
+            k = end
     return out

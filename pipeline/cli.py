@@ -1,7 +1,8 @@
-"""The ``rotorpipe`` command line: plan, run, report, cell."""
+"""The ``rotorpipe`` command line: plan, run, report, verify, cell."""
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -9,10 +10,12 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .errors import UserError
-from .interrupts import EXIT_INTERRUPTED, guarded
+from .faults import DEBUG_ENV, FaultContext, stored_segments
+from .interrupts import EXIT_INTERRUPTED, NO_CONTEXT, guarded
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers.")
@@ -31,8 +34,16 @@ def _positive(name: str, value: int | None, low: int = 1) -> None:
         raise UserError(f"{name} = {value}: must be >= {low}")
 
 
-def _guard(fn, interrupted: Callable[[], str] = lambda: "") -> None:
-    guarded(err, fn, interrupted)
+def _guard(fn, interrupted: Callable[[], str] = lambda: "",
+           context: Callable[[], FaultContext] = lambda: NO_CONTEXT) -> None:
+    guarded(err, fn, interrupted, context)
+
+
+@app.callback()
+def _options(debug: Annotated[bool, typer.Option("--debug", help=f"show the full traceback of a runtime fault "
+                                                 f"(or set {DEBUG_ENV}=1)")] = False) -> None:
+    if debug:
+        os.environ[DEBUG_ENV] = "1"  # read where a fault is reported
 
 
 def _load(study: Path, force: bool = False):
@@ -124,7 +135,14 @@ def run_cmd(
         where = f"every finished segment is stored in {target[0]}; " if target else ""
         return f": {where}run the same command again to resume"
 
-    _guard(body, resume_hint)
+    def context() -> FaultContext:
+        from .store import store_path
+
+        if not target:
+            return NO_CONTEXT
+        return FaultContext(f"writing {target[0]}", lambda: stored_segments(store_path(target[0]), target[0]))
+
+    _guard(body, resume_hint, context)
 
 
 @app.command("report")
@@ -141,7 +159,41 @@ def report_cmd(
         manifest = report_study(output, _load(study) if study else None)
         out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
 
-    _guard(body, lambda: ": the previous artefacts may be incomplete; run the same command again")
+    _guard(body, lambda: ": the previous artefacts may be incomplete; run the same command again",
+           lambda: FaultContext(f"writing the report in {output}",
+                                lambda: f"the store is unchanged; the report in {output} may be incomplete",
+                                "rewrite the report"))
+
+
+@app.command("verify")
+def verify_cmd(
+    output: Annotated[Path, typer.Argument(help="output directory of a run (holds store.zarr)")],
+) -> None:
+    """Read every chunk of a run's store and check its checksum; list each bad one with its cell and segment."""
+
+    def body():
+        from .errors import CorruptStore
+        from .repair import unchecked_store
+        from .store import STORE_NAME, store_path
+        from .verify import verify_store
+
+        path = store_path(output)
+        if not (path / "zarr.json").exists():
+            raise UserError(f"{output} holds no rotorpipe store ({STORE_NAME} with a zarr.json); "
+                            "give the output directory of a run")
+        result = verify_store(path)
+        for bad in result.bad:
+            out.print(escape(bad.describe()), soft_wrap=True)
+        if result.unchecked:
+            raise unchecked_store(path, result)
+        if result.bad:
+            n = len(result.bad)
+            raise CorruptStore(f"{n} bad chunk{'s' if n != 1 else ''} in {path}; `rotorpipe run STUDY.yaml "
+                               f"--out {output}` (the study it was made for) recomputes the segments they "
+                               "belong to")
+        out.print(f"{path}: {result.chunks} chunks in {result.nodes} metadata documents verified, none damaged")
+
+    _guard(body)
 
 
 @app.command("cell")

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
+from .faults import debug_requested
 from .interrupts import DeferredInterrupts
 from .study import Study
 
@@ -34,6 +35,10 @@ WORKER_POLL_S = 0.2
 WORKER_LOG_LEVEL = logging.CRITICAL
 #: Where the event loop logs exceptions of background callbacks (a batch cluster's job submissions).
 EVENT_LOOP_LOG = logging.getLogger("tornado.application")
+#: Log level of this process's dask client: its errors (a lost scheduler, reconnection attempts)
+#: reach the user as the futures' exceptions, reported in one line (pipeline.faults); with
+#: ROTORPIPE_DEBUG set they are logged as well.
+CLIENT_LOG_LEVEL = logging.CRITICAL
 #: dask-jobqueue cluster classes by study ``execution.cluster.kind``.
 JOBQUEUE_CLASSES = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
                     "lsf": "LSFCluster", "htcondor": "HTCondorCluster", "moab": "MoabCluster",
@@ -65,6 +70,8 @@ def connect(study: Study, *, workers: int | None = None, scheduler: str | None =
     """Yield a :class:`Connection` to the cluster the options and the study ask for."""
     from distributed import Client, LocalCluster
 
+    if not debug_requested():
+        logging.getLogger("distributed.client").setLevel(CLIENT_LOG_LEVEL)
     if scheduler and scheduler_file:
         raise UserError("--scheduler and --scheduler-file were both given: choose one")
     if scheduler or scheduler_file:

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import time
 import uuid
+from concurrent.futures import CancelledError  # the base of distributed's cancellation errors
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from .chain import Continuation, SegmentResult
 from .cluster import Connection
+from .errors import SegmentFailed
 from .plan import SegmentTask
 from .tasks import run_segment
 
@@ -23,27 +25,51 @@ TASK_RETRIES = 3
 
 
 def submit_chains(client, store: Path, chains: Sequence[tuple[Sequence[SegmentTask], Continuation]]) -> list:
-    """Submit each chain (its pending tasks and its start); returns the futures in submission order."""
+    """Submit each chain (its pending tasks and its start); returns (future, task) pairs in submission order."""
     token = uuid.uuid4().hex[:8]
-    futures = []
+    submitted = []
     for tasks, start in chains:
         prev: object = start
         for task in tasks:
             fut = client.submit(run_segment, str(store), task, prev, key=f"segment-{task.name}-{token}",
                                 retries=TASK_RETRIES, pure=False)
-            futures.append(fut)
+            submitted.append((fut, task))
             prev = fut
-    return futures
+    return submitted
 
 
-def follow(futures: list, on_result: Callable[[SegmentResult], None]) -> list[SegmentResult]:
-    """Wait for every future, calling ``on_result`` as each finishes; re-raises a task's error."""
+def describe_segment(task: SegmentTask) -> str:
+    """A segment in words: its name, cell and s-range, e.g. ``z0-p1-seg2 (zeta0 = 0.05, p = 3, s = 1 to 1.5)``."""
+    return (f"{task.name} (zeta0 = {task.cell.zeta0:g}, p = {task.cell.p:g}, "
+            f"s = {task.s[0]:g} to {task.s[-1]:g})")
+
+
+def _culprit(submitted: list, failed) -> SegmentTask:
+    """The task that raised: the first erred one of the failed future's chain (dependents inherit errors)."""
+    task = next(t for f, t in submitted if f.key == failed.key)
+    chain = [(f, t) for f, t in submitted if t.cell == task.cell]
+    return next((t for f, t in chain if f.status == "error"), task)
+
+
+def follow(submitted: list, on_result: Callable[[SegmentResult], None]) -> list[SegmentResult]:
+    """Wait for every future of ``submitted`` (future, task) pairs, calling ``on_result`` as each finishes.
+
+    A task that fails beyond its retries raises :class:`SegmentFailed` naming the
+    segment, with the worker's error as its cause; a lost scheduler's cancellation
+    is re-raised as it is.
+    """
     from distributed import as_completed
 
+    futures = [f for f, _ in submitted]
     results = []
     try:
         for fut in as_completed(futures):
-            res = fut.result()
+            try:
+                res = fut.result()
+            except CancelledError:
+                raise
+            except Exception as exc:
+                raise SegmentFailed(describe_segment(_culprit(submitted, fut)), exc) from exc
             results.append(res)
             on_result(res)
     except BaseException:

@@ -53,9 +53,9 @@ class FaultContext:
     again: str = "resume"
 
 
-def debug_requested(flag: bool = False) -> bool:
-    """True if ``--debug`` was given or ``ROTORPIPE_DEBUG`` is set to anything but "" or "0"."""
-    return flag or os.environ.get(DEBUG_ENV, "") not in ("", "0")
+def debug_requested() -> bool:
+    """True if ``ROTORPIPE_DEBUG`` is set to anything but "" or "0" (``--debug`` sets it)."""
+    return os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
 def _chain(exc: BaseException) -> Iterator[BaseException]:
@@ -130,13 +130,19 @@ def fault_message(exc: BaseException, ctx: FaultContext) -> str | None:
     return None
 
 
-def stored_segments(store: Path) -> str:
-    """What a failed sweep kept, e.g. "4 of 8 segments are stored in DIR"; read from the done flags."""
+def stored_segments(store: Path, report: Path | None = None) -> str:
+    """What a failed run kept, read from the done flags, e.g. "4 of 8 segments are stored in DIR".
+
+    With every segment stored, the failure came after the sweep: the report in ``report``
+    may then be incomplete.
+    """
     import numpy as np
     import zarr
 
     try:
         done = np.asarray(zarr.open_group(str(store), mode="r", zarr_format=3)["done"][...])
-    except Exception:  # the store itself may be what failed: fall back to what is always true
+    except Exception:  # the store itself may be what failed: say what is true of every store
         return f"every segment marked done is stored in {store}"
+    if report is not None and done.all():
+        return f"all {done.size} segments are stored in {store}; the report in {report} may be incomplete"
     return f"{int(done.sum())} of {done.size} segments are stored in {store}"

@@ -1,7 +1,8 @@
 """Interrupt handling: Ctrl-C and SIGTERM end a command cleanly, and never cut a start-up in half.
 
 :func:`guarded` runs a command body: a :class:`~pipeline.errors.UserError` becomes
-one line and exit code 2, an interruption one line and exit code 130.
+one line and exit code 2, an interruption one line and exit code 130, a runtime
+fault one line and exit code 3 (:mod:`pipeline.faults`).
 :class:`DeferredInterrupts` holds the signals back while a cluster starts or
 stops, or while a store is replaced.
 """
@@ -18,6 +19,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from .errors import UserError
+from .faults import EXIT_FAULT, FaultContext, debug_requested, fault_message
 
 #: Exit code of every refusal of bad input or an unusable environment.
 EXIT_USAGE = 2
@@ -35,10 +37,18 @@ def _terminate(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
-def guarded(console: Console, fn: Callable[[], None], interrupted: Callable[[], str] = lambda: "") -> None:
-    """Run a command body: user errors -> one line + exit 2; Ctrl-C or SIGTERM -> a line + exit 130.
+#: Fault context of a command that writes nothing: nothing can have been lost.
+NO_CONTEXT = FaultContext("working", lambda: "nothing was written", "try again")
 
-    ``interrupted`` gives what to add to the interruption message (e.g. how to resume).
+
+def guarded(console: Console, fn: Callable[[], None], interrupted: Callable[[], str] = lambda: "",
+            context: Callable[[], FaultContext] = lambda: NO_CONTEXT) -> None:
+    """Run a command body: user errors -> one line + exit 2; Ctrl-C or SIGTERM -> a line + exit 130;
+    runtime faults (:mod:`pipeline.faults`) -> one line + exit 3, with the traceback when debugging.
+
+    ``interrupted`` gives what to add to the interruption message (e.g. how to resume);
+    ``context`` what the command was doing and what is safe, for a fault's message.
+    Any other exception is a bug and keeps its traceback.
     """
     signal.signal(signal.SIGTERM, _terminate)
     signal.signal(signal.SIGINT, signal.default_int_handler)  # even where the parent ignored it
@@ -49,6 +59,14 @@ def guarded(console: Console, fn: Callable[[], None], interrupted: Callable[[], 
     except KeyboardInterrupt:
         console.print(f"[yellow]interrupted[/]{escape(interrupted())}", soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    except Exception as exc:
+        message = fault_message(exc, context())
+        if message is None:
+            raise
+        if debug_requested():
+            console.print_exception()
+        console.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
+        raise typer.Exit(EXIT_FAULT) from None
 
 
 class DeferredInterrupts:

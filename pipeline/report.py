@@ -26,10 +26,10 @@ from .index_page import index_html
 from .labels_csv import labels_csv
 from .lock import output_lock
 from .manifest import write_manifest, write_text
+from .repair import require_verified
 from .store import open_store, record_study, require_identity, store_path, stored_study
 from .study import Study, study_from_canonical
 from .table import diverged_note, table1, write_table1
-
 
 
 def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
@@ -64,6 +64,7 @@ def report_study(output: Path | str, study: Study | None = None) -> Path:
     open_store(path, mode="r")  # "not a store" before a lock file is made in a directory without one
     with output_lock(output):
         group = open_store(path, mode="r+")
+        require_verified(path, f"rotorpipe run STUDY.yaml --out {output}")  # nothing from a damaged store
         study = study or study_from_canonical(stored_study(group), output)
         require_identity(group, study, where=path,
                          remedy="pass a study file that describes the store's computation")

@@ -22,6 +22,7 @@ from .interrupts import DeferredInterrupts
 from .lock import output_lock
 from .plan import plan
 from .progress import SweepProgress
+from .repair import repaired_store
 from .report import write_report
 from .store import create_store, open_store, record_study, require_study_store, store_path
 from .study import Study
@@ -129,7 +130,11 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
     fresh = opts.overwrite or not path.exists()
     chains = None
     if not fresh:
-        chains = pending_chains(require_study_store(path, study), the_plan)
+        require_study_store(path, study)  # refuses a store made for another study
+        repair = repaired_store(path, study, the_plan)
+        if repair is not None and console is not None:
+            console.print(repair.describe(), soft_wrap=True, highlight=False, markup=False)
+        chains = pending_chains(open_store(path, mode="r"), the_plan)
     n_total = len(the_plan.tasks)
     n_pending = 0
     stats = None

@@ -37,7 +37,7 @@ from rotorkernel import N_STATE, STATE_VARS, SweepResult
 from rotorkernel.status import NOT_RUN, STATUS_NAMES
 
 from .checksums import create_checked_array, for_writing
-from .errors import StoreError
+from .errors import CorruptStore, StoreError
 from .plan import Plan, SegmentTask
 from .study import Study
 from .versions import versions
@@ -45,9 +45,14 @@ from .versions import versions
 #: Name of the store directory inside a study's output directory.
 STORE_NAME = "store.zarr"
 #: Layout version of the store; bump when arrays or their meaning change.
-STORE_FORMAT = 1
+#: 2: every chunk carries a CRC32C (pipeline.checksums) and every written chunk is on disk.
+STORE_FORMAT = 2
+#: The format before chunk checksums: refused, since its data cannot be verified.
+UNCHECKED_FORMAT = 1
 #: Attribute key under which rotorpipe keeps its metadata.
 ATTR = "rotorpipe"
+#: The arrays a segment task writes: its own chunks of each (its cell, its segment's s-range).
+SWEEP_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov", "done", "kernel_seconds")
 
 def store_path(output: Path | str) -> Path:
     """The store directory of an output directory."""
@@ -131,10 +136,20 @@ def open_store(path: Path | str, mode: str = "r") -> zarr.Group:
     if not (path / "zarr.json").is_file():
         raise StoreError(f"{path} is not a zarr store (no zarr.json); run `rotorpipe run` first")
     try:
+        json.loads((path / "zarr.json").read_bytes())
+    except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError: a damaged root document
+        raise CorruptStore(f"{path}/zarr.json is damaged ({type(exc).__name__}): the store's study cannot be "
+                           f"read, so its data cannot be trusted to belong to one; move {path} away, or run "
+                           "with --overwrite to compute everything again") from None
+    try:
         g = zarr.open_group(str(path), mode=mode, zarr_format=3)
     except Exception as exc:  # zarr raises several types for a damaged store
         raise StoreError(f"{path} cannot be opened as a zarr store: {exc}") from None
     meta = g.attrs.get(ATTR)
+    if isinstance(meta, dict) and meta.get("format") == UNCHECKED_FORMAT:
+        raise StoreError(f"{path} was written before rotorpipe checksummed its chunks (store format "
+                         f"{UNCHECKED_FORMAT}), so corruption in it cannot be detected; run with --overwrite "
+                         f"to compute it again with checksums (or use another --out)")
     if not isinstance(meta, dict) or meta.get("format") != STORE_FORMAT:
         raise StoreError(f"{path} was not made by this version of rotorpipe (store format {STORE_FORMAT})")
     return g
@@ -255,8 +270,8 @@ def write_labels(group: zarr.Group, arrays: dict[str, np.ndarray], label_attrs: 
         if name in group:
             del group[name]
         values = arrays[name]
-        a = group.create_array(name, shape=values.shape, chunks=(1, 1, values.shape[2]), dtype=dtype,
-                               fill_value=fill, dimension_names=["zeta0", "p", "s"], attributes=attrs)
+        a = create_checked_array(group, name, shape=values.shape, chunks=(1, 1, values.shape[2]), dtype=dtype,
+                                 fill_value=fill, dimension_names=["zeta0", "p", "s"], attributes=attrs)
         a[...] = values
 
 
@@ -267,8 +282,8 @@ DETAIL_GROUP = "detail"
 
 
 def _vector(group: zarr.Group, name: str, values: np.ndarray, dim: str) -> None:
-    a = group.create_array(name, shape=values.shape, dtype=str if values.dtype.kind == "U" else values.dtype,
-                           dimension_names=[dim])
+    a = create_checked_array(group, name, shape=values.shape,
+                             dtype=str if values.dtype.kind == "U" else values.dtype, dimension_names=[dim])
     a[:] = values
 
 
@@ -276,7 +291,7 @@ def write_details(group: zarr.Group, keys: list[tuple[str, float, float, float]]
                   revs: int, trajectories: list[np.ndarray | None]) -> None:
     """(Re)write the ``detail`` group: one trajectory (rows, var) per key (kind, zeta0, p, s).
 
-    A trajectory of None (its sweep point diverged) stays NaN.
+    A trajectory of None (its sweep point diverged) is written as NaN.
     """
     rows = revs * steps_per_rev + 1
     if DETAIL_GROUP in group:
@@ -289,12 +304,12 @@ def write_details(group: zarr.Group, keys: list[tuple[str, float, float, float]]
     for col, name in enumerate(("kind", "point_zeta0", "point_p", "point_s")):
         values = np.array([k[col] for k in keys], dtype=str if col == 0 else np.float64)
         _vector(d, name, values, "point")
-    traj = d.create_array("trajectory", shape=(len(keys), rows, N_STATE), chunks=(1, rows, N_STATE),
-                          dtype=np.float64, fill_value=np.nan, dimension_names=["point", "step", "var"],
-                          attributes={"long_name": "state at every RK4 step from the sweep's final state"})
+    traj = create_checked_array(d, "trajectory", shape=(len(keys), rows, N_STATE), chunks=(1, rows, N_STATE),
+                                dtype=np.float64, fill_value=np.nan, dimension_names=["point", "step", "var"],
+                                attributes={"long_name": "state at every RK4 step from the sweep's final state"})
     for k, values in enumerate(trajectories):
-        if values is not None:
-            traj[k] = values
+        # a diverged point's NaN row is written too, so every chunk is on disk for verification
+        traj[k] = np.full((rows, N_STATE), np.nan) if values is None else values
 
 
 def detail_row(group: zarr.Group, key: tuple[str, float, float, float], steps_per_rev: int, revs: int) -> int | None:

@@ -230,9 +230,9 @@ def tiny_reference(tmp_path_factory) -> Reference:
 START_TIMEOUT_S = 60.0
 
 
-def _spawn(args: list[str], cwd: Path, log: Path) -> subprocess.Popen:
+def _spawn(args: list[str], cwd: Path, log: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
     with open(log, "wb") as f:
-        return subprocess.Popen([str(DASK), *args], cwd=cwd, env=cli_env(), stdout=f,
+        return subprocess.Popen([str(DASK), *args], cwd=cwd, env={**cli_env(), **(env or {})}, stdout=f,
                                 stderr=subprocess.STDOUT, start_new_session=True)
 
 
@@ -256,8 +256,10 @@ def cluster_logs(logs: list[Path]) -> str:
 
 
 @contextlib.contextmanager
-def dask_processes(root: Path, n_workers: int = 2):
+def dask_processes(root: Path, n_workers: int = 2, env: dict[str, str] | None = None):
     """A real scheduler (random port, no dashboard) and ``n_workers`` single-threaded worker processes.
+
+    ``env`` is added to the scheduler's environment (dask configuration, e.g. allowed failures).
 
     Yields (scheduler file, processes, logs). The workers run from their own
     directory, as on a real cluster; every process group is killed on exit.
@@ -269,7 +271,7 @@ def dask_processes(root: Path, n_workers: int = 2):
     logs = [root / "scheduler.log"] + [root / f"worker-{k}.log" for k in range(1, n_workers + 1)]
     try:
         procs.append(_spawn(["scheduler", "--scheduler-file", str(sched_file), "--port", "0", "--no-dashboard"],
-                            cwd, logs[0]))
+                            cwd, logs[0], env))
         deadline = time.monotonic() + START_TIMEOUT_S
         while not (sched_file.is_file() and sched_file.stat().st_size > 0):
             assert procs[0].poll() is None, "the scheduler exited\n" + cluster_logs(logs)
