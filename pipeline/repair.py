@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import zarr
@@ -98,24 +98,28 @@ REPAIR_ROUNDS = 3
 def repaired_store(store: Path, study: Study, plan: Plan) -> Repair | None:
     """Verify the store and repair what is damaged (see :func:`repair_store`); None if nothing was.
 
-    :class:`CorruptStore` if the store was written without checksums or cannot be repaired.
+    A sweep chunk stays damaged until its withdrawn segment is computed again, so
+    verification is repeated only for damage not yet dealt with. :class:`CorruptStore`
+    if the store was written without checksums or cannot be repaired.
     """
     repairs: list[Repair] = []
+    withdrawn: set[tuple[int, int, int]] = set()
     for _ in range(REPAIR_ROUNDS):
         verification = verify_store(store)
         if verification.unchecked:
             raise unchecked_store(store, verification)
-        if not verification.bad:
+        new = tuple(b for b in verification.bad if b.index is None or b.index not in withdrawn)
+        if not new:
             break
-        repairs.append(repair_store(store, study, plan, verification))
+        repairs.append(repair_store(store, study, plan, replace(verification, bad=new)))
+        withdrawn.update(repairs[-1].withdrawn)
     else:
         raise CorruptStore(f"{store} is still damaged after {REPAIR_ROUNDS} repairs "
-                           f"({verification.bad[0].describe()}); move it away, or run with --overwrite")
+                           f"({new[0].describe()}); move it away, or run with --overwrite")
     if not repairs:
         return None
-    return Repair(tuple(sorted({s for r in repairs for s in r.withdrawn})),
-                  tuple(k for r in repairs for k in r.restored), tuple(n for r in repairs for n in r.removed),
-                  tuple(b for r in repairs for b in r.bad))
+    return Repair(tuple(sorted(withdrawn)), tuple(k for r in repairs for k in r.restored),
+                  tuple(n for r in repairs for n in r.removed), tuple(b for r in repairs for b in r.bad))
 
 
 def unchecked_store(store: Path, verification: Verification) -> CorruptStore:

@@ -79,6 +79,7 @@ def _assert_one_line_fault(rc: int, stdout: str, stderr: str, *phrases: str) -> 
     message = flat(stderr[stderr.index(FAULT_LINE):])
     for phrase in phrases:
         assert phrase in message, f"{phrase!r} missing from: {message}"
+    print(f"fault message: {message}")  # shown with pytest -rP, for the record
     return message
 
 
