@@ -99,6 +99,16 @@ def _killed_worker(exc: BaseException, segment: str | None, ctx: FaultContext) -
             f"check the workers' logs and memory, then run the same command again to {ctx.again}")
 
 
+def _no_workers(exc: BaseException, segment: str | None, ctx: FaultContext) -> str | None:
+    from distributed.scheduler import NoValidWorkerError, NoWorkerError
+
+    if not isinstance(exc, NoWorkerError | NoValidWorkerError):
+        return None
+    return (f"no dask worker was left to run segment {segment or exc.task} for {exc.timeout:g} s (the "
+            f"scheduler's no-workers-timeout; every worker was lost): {ctx.safe()}; start workers "
+            f"(dask worker ADDRESS) and run the same command again to {ctx.again}")
+
+
 def _one(exc: BaseException, ctx: FaultContext, segment: str | None) -> str | None:
     """The message for ``exc`` itself, or None if it is not a known fault."""
     if isinstance(exc, CorruptStore):
@@ -108,7 +118,7 @@ def _one(exc: BaseException, ctx: FaultContext, segment: str | None) -> str | No
     if _scheduler_lost(exc):
         return (f"lost the connection to the dask scheduler: {ctx.safe()}; start the scheduler again "
                 f"(or run without --scheduler) and run the same command again to {ctx.again}")
-    if (msg := _killed_worker(exc, segment, ctx)) is not None:
+    if (msg := _killed_worker(exc, segment, ctx) or _no_workers(exc, segment, ctx)) is not None:
         return msg
     if isinstance(exc, ValueError) and str(exc).startswith(CHECKSUM_MISMATCH):
         return (f"a chunk failed its checksum while {ctx.doing}: the store is damaged; "

@@ -252,3 +252,30 @@ def test_every_worker_of_a_task_killed_names_the_segment_then_resumes(long_refer
     again = run_cli("run", yml, "--out", out, "--workers", "2")
     assert again.returncode == 0, describe(again)
     _assert_store_equal(out / "store.zarr", reference, "after a killed task: ")
+
+
+def test_every_worker_lost_is_one_line_once_the_scheduler_gives_up_then_resumes(long_reference, tmp_path):
+    """Both workers (and their nannies) SIGKILLed: the scheduler fails the waiting tasks after its
+    no-workers-timeout, and the run says so."""
+    yml, reference = long_reference
+    out, log = tmp_path / "out", tmp_path / "run.log"
+    (tmp_path / "dask").mkdir()
+    env = {"DASK_DISTRIBUTED__SCHEDULER__NO_WORKERS_TIMEOUT": "3s"}
+    with dask_processes(tmp_path / "dask", n_workers=2, env=env) as (sched_file, procs, logs):
+        proc = _start_run(yml, out, log, "--scheduler-file", str(sched_file))
+        try:
+            _wait_done(out, 2, proc, log)
+            for worker in procs[1:]:
+                os.killpg(worker.pid, signal.SIGKILL)  # the nanny and its worker process
+            stdout, _ = proc.communicate(timeout=WAIT_S)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+        stderr = log.read_text()
+    message = _assert_one_line_fault(proc.returncode, stdout.decode(), stderr, "no dask worker was left to run "
+                                     "segment z0-p", "every worker was lost", "segments are stored in",
+                                     "start workers (dask worker ADDRESS) and run the same command again to resume")
+    assert f"{LONG_TASKS} of {LONG_TASKS}" not in message, message
+    again = run_cli("run", yml, "--out", out, "--workers", "2")
+    assert again.returncode == 0, describe(again)
+    _assert_store_equal(out / "store.zarr", reference, "after every worker was lost: ")
