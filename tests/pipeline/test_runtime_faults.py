@@ -21,7 +21,7 @@ import pytest
 from conftest import (LONG, LONG_TASKS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, cli_env, cluster_logs,
                       dask_processes, describe, done_count, flat, read_arrays, reference_store, run_cli,
                       study_data, tree_digest)
-from pipeline.execute import connect
+from pipeline.cluster import connect
 from pipeline.faults import EXIT_FAULT
 from pipeline.study import study_from_data
 

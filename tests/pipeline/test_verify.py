@@ -14,7 +14,7 @@ from numcodecs import Zstd
 
 from conftest import TINY, study_data, sweep_only, write_study
 from pipeline.checksums import for_writing
-from pipeline.execute import connect
+from pipeline.cluster import connect
 from pipeline.plan import plan
 from pipeline.store import SWEEP_ARRAYS
 from pipeline.study import load_study
