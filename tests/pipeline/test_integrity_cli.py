@@ -7,15 +7,16 @@ from __future__ import annotations
 import json
 import shutil
 import struct
+import subprocess
 from pathlib import Path
 
 import google_crc32c
 import numpy as np
 import zarr
 
-from conftest import COMPARED_ARRAYS, RESULT_ARRAYS, assert_same_arrays, describe, flat, read_arrays, run_cli, \
-    tree_digest
-from pipeline.faults import EXIT_FAULT
+from conftest import CLI_TIMEOUT_S, COMPARED_ARRAYS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, cli_env, \
+    describe, flat, read_arrays, run_cli, tree_digest
+from pipeline.faults import DEBUG_ENV, EXIT_FAULT
 from pipeline.store import UNCHECKED_FORMAT
 
 #: Seed of the random byte positions flipped.
@@ -168,3 +169,17 @@ def test_a_store_from_before_checksums_is_refused_with_what_to_do(tiny_reference
         assert "was written before rotorpipe checksummed its chunks" in message, message
         assert "--overwrite" in message and len(proc.stderr.strip().splitlines()) <= 3, describe(proc)
     assert tree_digest(out) == before
+
+
+def test_debug_shows_the_traceback_of_a_fault_as_well_as_its_line(tiny_reference, tmp_path):
+    out = _copy(tiny_reference, tmp_path)
+    meta = out / "store.zarr" / "zarr.json"
+    meta.write_bytes(meta.read_bytes()[:200])
+    plain = run_cli("report", out)
+    assert plain.returncode == EXIT_FAULT and "Traceback" not in plain.stderr, describe(plain)
+    for proc in (run_cli("--debug", "report", out),
+                 subprocess.run([str(ROTORPIPE), "report", str(out)], env={**cli_env(), DEBUG_ENV: "1"},
+                                capture_output=True, text=True, timeout=CLI_TIMEOUT_S)):
+        assert proc.returncode == EXIT_FAULT, describe(proc)
+        assert "Traceback" in proc.stderr and "CorruptStore" in proc.stderr, describe(proc)
+        assert flat(proc.stderr).endswith(flat(plain.stderr)), describe(proc)
