@@ -95,7 +95,8 @@ def _killed_worker(exc: BaseException, segment: str | None, ctx: FaultContext) -
     if not isinstance(exc, KilledWorker):
         return None
     return (f"every worker that ran segment {segment or exc.task} died while running it "
-            f"({exc.allowed_failures + 1} attempts, the last on {exc.last_worker.address}): {ctx.safe()}; "
+            f"({exc.allowed_failures + 1} attempt{'s' if exc.allowed_failures else ''}, the last on "
+            f"{exc.last_worker.address}): {ctx.safe()}; "
             f"check the workers' logs and memory, then run the same command again to {ctx.again}")
 
 
@@ -149,6 +150,8 @@ def stored_segments(store: Path, report: Path | None = None) -> str:
     import numpy as np
     import zarr
 
+    if not (store / "zarr.json").exists():
+        return f"nothing was computed yet ({store} does not exist)"
     try:
         done = np.asarray(zarr.open_group(str(store), mode="r", zarr_format=3)["done"][...])
     except Exception:  # the store itself may be what failed: say what is true of every store

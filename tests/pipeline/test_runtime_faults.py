@@ -111,7 +111,8 @@ def test_disk_full_is_one_line_then_the_same_command_resumes(tiny_reference, tmp
                                         "YML": str(tiny_reference.yaml), "KEEP": str(keep), "ROOMY": ROOMY})
     assert proc.returncode == 0, proc.stderr
     n = len(tiny_reference.arrays["done"].ravel())
-    phrases = {"creation": ["no space left on device", "free space and run the same command again to resume"],
+    phrases = {"creation": ["no space left on device", "nothing was computed yet",
+                            "free space and run the same command again to resume"],
                "sweep": ["no space left on device writing", "segments are stored in", "free space and run the same "
                          "command again to resume"],
                "report": ["no space left on device writing", f"all {n} segments are stored in",
