@@ -110,10 +110,10 @@ def execute(conn: Connection, store: Path, chains, on_result: Callable[[SegmentR
 
     t0 = time.perf_counter()
     with get_task_stream(conn.client) as stream:
-        futures = submit_chains(conn.client, store, chains)
-        results = follow(futures, on_result)
+        submitted = submit_chains(conn.client, store, chains)
+        results = follow(submitted, on_result)
     wall = time.perf_counter() - t0
-    keys = {fut.key for fut in futures}
+    keys = {fut.key for fut, _ in submitted}
     took_part = {rec["worker"] for rec in stream.data if rec.get("status") == "OK" and rec.get("key") in keys}
     return RunStats(wall, sum(r.kernel_seconds for r in results), sum(r.steps for r in results),
                     len(took_part), conn.requested)
