@@ -1,0 +1,44 @@
+"""The README's "Python API" example runs as written (from a copy of the repository's layout)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from .conftest import REPO, SMOKE  # noqa: E402
+
+
+def readme_api_example() -> str:
+    """The first Python code block of the README's "## Python API" section."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    section = text.split("\n## Python API\n", 1)[1].split("\n## ", 1)[0]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def test_readme_example_runs(api_run, tmp_path, monkeypatch, capfd):
+    """Run in a directory laid out like the repository, where results/smoke already holds the run.
+
+    So ``rotorpipe.run`` resumes (nothing to compute, report rewritten) and must print nothing itself.
+    """
+    (tmp_path / "jobs").mkdir()
+    shutil.copy(SMOKE, tmp_path / "jobs" / "smoke.yaml")
+    shutil.copytree(api_run.out, tmp_path / "results" / "smoke")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    try:
+        exec(compile(readme_api_example(), "README.md", "exec"), namespace)  # noqa: S102 - the README's own code
+    finally:
+        plt.close("all")
+    out, err = capfd.readouterr()
+    assert out == "0 segments computed, 8 already stored\n"
+    assert err == ""
+    assert isinstance(namespace["ds"], xr.Dataset)
+    assert namespace["ds"].motion.sel(zeta0=0.05, p=1.0, s=0.5).item() == "period-2"
+    assert namespace["orbit"].dims == ("step", "var")
+    assert (tmp_path / "fig03.png").stat().st_size > 0
