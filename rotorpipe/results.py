@@ -21,7 +21,7 @@ from rotorkernel.classify import label_text
 
 from pipeline.errors import UserError
 from pipeline.store import open_store, store_path
-from pipeline.study import grid_index, nearest_text
+from pipeline.grid import grid_index, nearest_text
 from pipeline.table import periodic_intervals, table1
 
 #: Name of the store's sub-group with the detail trajectories (see ``pipeline.detail``).
