@@ -33,11 +33,13 @@ from typing import Any
 import numpy as np
 import zarr
 
-from rotorkernel import N_STATE, STATE_VARS, SweepResult
+from rotorkernel import N_STATE, STATE_VARS, SweepResult, bearing_force
 from rotorkernel.status import NOT_RUN, STATUS_NAMES
 
 from .errors import StoreError
 from .plan import Plan, SegmentTask
+from .store_meta import (DIMENSIONLESS, FORCE_UNITS, STATE_ARRAY_UNITS, consolidate, drop_consolidated,
+                         global_attributes, state_units)
 from .study import Study
 from .versions import versions
 
@@ -64,26 +66,38 @@ def _coord(group: zarr.Group, name: str, values: np.ndarray, **attrs: Any) -> No
     a[:] = values
 
 
+#: Attributes of the arrays that hold whole states: one unit per variable, in the coordinate var_units.
+STATE_ATTRS = {"units": STATE_ARRAY_UNITS, "coordinates": "var_units"}
+
+
+def _var_units(group: zarr.Group) -> None:
+    a = group.create_array("var_units", shape=(len(STATE_VARS),), dtype=str, dimension_names=["var"],
+                           attributes={"long_name": "unit of each state variable"})
+    a[:] = np.array(state_units(), dtype=str)
+
+
 def _create(path: Path, study: Study, plan: Plan) -> None:
     g = zarr.open_group(str(path), mode="w-", zarr_format=3)
     nz, np_, ns = len(study.zeta0), len(study.p), len(study.s)
     rr, sp, nseg = study.numerics.record_revs, study.segment_points, len(plan.segments)
-    _coord(g, "zeta0", np.array(study.zeta0), long_name="suspension damping coefficient zeta0")
-    _coord(g, "p", np.array(study.p), long_name="damping exponent p")
-    _coord(g, "s", np.array(study.s), long_name="speed ratio s = omega/omega_n")
+    _coord(g, "zeta0", np.array(study.zeta0), long_name="suspension damping coefficient zeta0",
+           units=DIMENSIONLESS)
+    _coord(g, "p", np.array(study.p), long_name="damping exponent p", units=DIMENSIONLESS)
+    _coord(g, "s", np.array(study.s), long_name="speed ratio s = omega/omega_n", units=DIMENSIONLESS)
     _coord(g, "revolution", np.arange(1, rr + 1, dtype=np.int32), long_name="recorded revolution n")
     _coord(g, "var", np.array(STATE_VARS, dtype=str), long_name="state variable")
+    _var_units(g)
     _coord(g, "segment", np.arange(nseg, dtype=np.int32), long_name="segment number along s")
     seg = _array(g, "segment_start", (nseg,), (nseg,), np.int32, None, ["segment"],
                  long_name="index of the first s of each segment")
     seg[:] = [x.start for x in plan.segments]
     _array(g, "section", (nz, np_, ns, rr, N_STATE), (1, 1, sp, rr, N_STATE), np.float64, np.nan,
            ["zeta0", "p", "s", "revolution", "var"],
-           long_name="stroboscopic section: state at tau = 2 pi n after the transient")
+           long_name="stroboscopic section: state at tau = 2 pi n after the transient", **STATE_ATTRS)
     for name, meaning in (("final_state", "state at the end of the record"),
                           ("start_state", "state the point started from")):
         _array(g, name, (nz, np_, ns, N_STATE), (1, 1, sp, N_STATE), np.float64, np.nan,
-               ["zeta0", "p", "s", "var"], long_name=meaning)
+               ["zeta0", "p", "s", "var"], long_name=meaning, **STATE_ATTRS)
     _array(g, "status", (nz, np_, ns), (1, 1, sp), np.int8, NOT_RUN, ["zeta0", "p", "s"],
            long_name="integration status", flag_values=list(STATUS_NAMES),
            flag_meanings=" ".join(STATUS_NAMES.values()))
@@ -93,6 +107,7 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
            long_name="1 once the segment's data are written")
     _array(g, "kernel_seconds", (nz, np_, nseg), (1, 1, 1), np.float64, np.nan,
            ["zeta0", "p", "segment"], long_name="time spent in the kernel", units="s")
+    g.attrs.update(global_attributes(study.name, versions()["rotorpipe"]))
     g.attrs[ATTR] = {
         "format": STORE_FORMAT,
         "study": study.canonical(),
@@ -129,7 +144,8 @@ def open_store(path: Path | str, mode: str = "r") -> zarr.Group:
     if not (path / "zarr.json").is_file():
         raise StoreError(f"{path} is not a zarr store (no zarr.json); run `rotorpipe run` first")
     try:
-        g = zarr.open_group(str(path), mode=mode, zarr_format=3)
+        # the store's own metadata, never its consolidated copy (which may predate a resume)
+        g = zarr.open_group(str(path), mode=mode, zarr_format=3, use_consolidated=False)
     except Exception as exc:  # zarr raises several types for a damaged store
         raise StoreError(f"{path} cannot be opened as a zarr store: {exc}") from None
     meta = g.attrs.get(ATTR)
@@ -164,11 +180,16 @@ def require_identity(group: zarr.Group, expected: Study | str, *, where: Path | 
 
 
 def record_study(group: zarr.Group, study: Study) -> None:
-    """Record ``study``'s settings (same identity: classify, report, figures may differ) in the store."""
+    """Record ``study``'s settings (same identity: classify, report, figures may differ) in the store.
+
+    The last write of a run or a report: it also consolidates the store's metadata, so
+    ``xarray.open_zarr(path)`` opens it in one read and without a warning.
+    """
     require_identity(group, study, where="the store", remedy="its study cannot be replaced")
     meta = dict(group.attrs[ATTR])
     meta["study"] = study.canonical()
     group.attrs[ATTR] = meta
+    consolidate(group.store)
 
 
 def require_study_store(path: Path | str, study: Study) -> zarr.Group:
@@ -214,7 +235,7 @@ def prepare_store(path: Path | str, study: Study, plan: Plan, *, overwrite: bool
 
 def write_segment(path: Path | str, task: SegmentTask, result: SweepResult, kernel_seconds: float) -> None:
     """Write one segment's arrays, then its done flag (so a crash never leaves a false done)."""
-    g = zarr.open_group(str(path), mode="r+", zarr_format=3)
+    g = zarr.open_group(str(path), mode="r+", zarr_format=3, use_consolidated=False)
     # a task left running by a dead client must not write into a store replaced since
     require_identity(g, task.identity_hash, where=path,
                      remedy=f"it was replaced since the task started; segment {task.name} not written")
@@ -248,6 +269,7 @@ LABEL_ARRAYS = {
 
 def write_labels(group: zarr.Group, arrays: dict[str, np.ndarray], label_attrs: dict[str, Any]) -> None:
     """(Re)write the :data:`LABEL_ARRAYS`, each (zeta0, p, s); ``label_attrs`` go on ``label``."""
+    drop_consolidated(group)  # until record_study consolidates again
     for name, (dtype, fill, meaning) in LABEL_ARRAYS.items():
         attrs = {"long_name": meaning, **(label_attrs if name == "label" else {})}
         if name in group:
@@ -264,9 +286,18 @@ def write_labels(group: zarr.Group, arrays: dict[str, np.ndarray], label_attrs: 
 DETAIL_GROUP = "detail"
 
 
-def _vector(group: zarr.Group, name: str, values: np.ndarray, dim: str) -> None:
+#: The detail group's coordinates along ``point`` and ``step``, named by each data array's ``coordinates``.
+DETAIL_COORDS = "kind point_zeta0 point_p point_s tau var_units"
+#: Meaning and unit of the point coordinates.
+_POINT_ATTRS = {"kind": {"long_name": "figure family: orbit or forces"},
+                "point_zeta0": {"long_name": "zeta0 of the point", "units": DIMENSIONLESS},
+                "point_p": {"long_name": "p of the point", "units": DIMENSIONLESS},
+                "point_s": {"long_name": "s of the point", "units": DIMENSIONLESS}}
+
+
+def _vector(group: zarr.Group, name: str, values: np.ndarray, dim: str, **attrs: Any) -> None:
     a = group.create_array(name, shape=values.shape, dtype=str if values.dtype.kind == "U" else values.dtype,
-                           dimension_names=[dim])
+                           dimension_names=[dim], attributes=attrs)
     a[:] = values
 
 
@@ -274,25 +305,37 @@ def write_details(group: zarr.Group, keys: list[tuple[str, float, float, float]]
                   revs: int, trajectories: list[np.ndarray | None]) -> None:
     """(Re)write the ``detail`` group: one trajectory (rows, var) per key (kind, zeta0, p, s).
 
-    A trajectory of None (its sweep point diverged) stays NaN.
+    Beside each trajectory its bearing force (rows, component). A trajectory of None
+    (its sweep point diverged) stays NaN.
     """
     rows = revs * steps_per_rev + 1
+    drop_consolidated(group)  # until record_study consolidates again
     if DETAIL_GROUP in group:
         del group[DETAIL_GROUP]
     d = group.create_group(DETAIL_GROUP)
     d.attrs[ATTR] = {"steps_per_rev": steps_per_rev, "revs": revs}
     _vector(d, "point", np.arange(len(keys), dtype=np.int32), "point")
-    _vector(d, "step", np.arange(rows, dtype=np.int32), "step")
-    _vector(d, "var", np.array(STATE_VARS, dtype=str), "var")
+    _vector(d, "step", np.arange(rows, dtype=np.int32), "step", long_name="RK4 step from the section")
+    _vector(d, "tau", np.arange(rows) * (2.0 * np.pi / steps_per_rev), "step",
+            long_name="rotor angle tau since the start of the trajectory", units="rad")
+    _vector(d, "var", np.array(STATE_VARS, dtype=str), "var", long_name="state variable")
+    _var_units(d)
+    _vector(d, "component", np.array(["fx", "fy"], dtype=str), "component", long_name="force component")
     for col, name in enumerate(("kind", "point_zeta0", "point_p", "point_s")):
         values = np.array([k[col] for k in keys], dtype=str if col == 0 else np.float64)
-        _vector(d, name, values, "point")
+        _vector(d, name, values, "point", **_POINT_ATTRS[name])
     traj = d.create_array("trajectory", shape=(len(keys), rows, N_STATE), chunks=(1, rows, N_STATE),
                           dtype=np.float64, fill_value=np.nan, dimension_names=["point", "step", "var"],
-                          attributes={"long_name": "state at every RK4 step from the sweep's final state"})
+                          attributes={"long_name": "state at every RK4 step from the sweep's final state",
+                                      **STATE_ATTRS, "coordinates": DETAIL_COORDS})
+    force = d.create_array("force", shape=(len(keys), rows, 2), chunks=(1, rows, 2), dtype=np.float64,
+                           fill_value=np.nan, dimension_names=["point", "step", "component"],
+                           attributes={"long_name": "oil-film force on one journal", "units": FORCE_UNITS,
+                                       "coordinates": "kind point_zeta0 point_p point_s tau"})
     for k, values in enumerate(trajectories):
         if values is not None:
             traj[k] = values
+            force[k] = bearing_force(values)
 
 
 def detail_row(group: zarr.Group, key: tuple[str, float, float, float], steps_per_rev: int, revs: int) -> int | None:
