@@ -14,15 +14,47 @@ from rich.table import Table
 from .errors import UserError
 from .interrupts import EXIT_INTERRUPTED, guarded
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+# plain click help: flags without a <bool> metavar, -h beside --help, shell completion installable
+app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
+                  context_settings={"help_option_names": ["-h", "--help"]},
                   help="Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers.")
 #: Width for output that goes to a file or pipe (rich would use 80 and cut table cells).
 PIPE_WIDTH = 160
 err = Console(stderr=True, highlight=False, width=None if sys.stderr.isatty() else PIPE_WIDTH)
 out = Console(highlight=False, width=None if sys.stdout.isatty() else PIPE_WIDTH)
+#: Progress and notes on stderr (``--quiet`` silences it; errors always go to ``err``).
+progress = Console(stderr=True, highlight=False, width=None if sys.stderr.isatty() else PIPE_WIDTH)
 
 StudyArg = Annotated[Path, typer.Argument(help="study file (YAML), e.g. jobs/paper.yaml", show_default=False)]
 ForceOpt = Annotated[bool, typer.Option("--force", help="accept a study larger than the sanity limit")]
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from .versions import versions
+
+        out.print(f"rotorpipe {versions()['rotorpipe']}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option("--version", is_eager=True, callback=_print_version,
+                                          help="print rotorpipe's version and exit")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print only errors and results, no progress")] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v", help="also print dask's log messages")] = False,
+) -> None:
+    """Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers."""
+    if quiet and verbose:
+        raise typer.BadParameter("--quiet and --verbose exclude each other")
+    import logging
+
+    if quiet:
+        progress.quiet = True
+        logging.getLogger("distributed").setLevel(logging.ERROR)
+    if verbose:
+        logging.basicConfig(level=logging.INFO)
+        logging.getLogger("distributed").setLevel(logging.INFO)
 
 
 def _positive(name: str, value: int | None, low: int = 1) -> None:
@@ -107,7 +139,7 @@ def run_cmd(
             raise UserError(f"--workers sizes the embedded local cluster; this study runs on a "
                             f"{the_study.execution.cluster.kind} cluster (set execution.cluster.jobs instead)")
         target.append(out_dir or the_study.output)
-        summary = run_study(the_study, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), err)
+        summary = run_study(the_study, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), progress)
         stats = summary.stats
         if stats is None:
             out.print(f"all {summary.skipped} segments were already stored; report rewritten")
@@ -149,7 +181,8 @@ def cell_cmd(
     study: StudyArg,
     zeta0: Annotated[float, typer.Option("--zeta0", help="suspension damping coefficient (on the grid)")],
     p: Annotated[float, typer.Option("--p", help="damping exponent (on the grid)")],
-    s: Annotated[float | None, typer.Option("--s", help="one s-point (on the grid)")] = None,
+    s: Annotated[float | None, typer.Option("--s", help="one s-point (on the grid); without --s and --s-range, "
+                                                        "the whole cell runs")] = None,
     s_range: Annotated[tuple[float, float] | None, typer.Option("--s-range", help="first and last s (on the grid)")] = None,
     store: Annotated[Path | None, typer.Option(help="output directory (or store.zarr) of a run: start each "
                                                     "point from the state the sweep used and compare")] = None,
@@ -158,7 +191,7 @@ def cell_cmd(
     transient_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
     record_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
 ) -> None:
-    """Rerun one cell, or some of its points, in-process (no cluster), and show them closely."""
+    """Rerun one cell (every s, unless --s or --s-range picks points) in-process, and show it closely."""
 
     def body():
         import json
@@ -199,7 +232,7 @@ def cell_cmd(
             out.print(t)
         if plot:
             paths = write_plots(the_study, run, plot)
-            err.print(f"{len(paths)} figure files written to {plot}")
+            progress.print(f"{len(paths)} figure files written to {plot}")
 
     _guard(body)
 
