@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES, SweepResult, trajectory
+from rotorkernel import CONTINUED, DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES, SweepResult, trajectory
 from rotorkernel.classify import classify_section, section_features
 from rotorkernel.params import IEPS
 
@@ -36,6 +36,10 @@ class PointReport:
 
     spread : largest peak-to-peak of x0, y0, x2, y2 over the section (clearance units).
     eps_min, eps_max : range of the eccentricity ratio over the section.
+    steps_per_rev : RK4 steps per revolution the point used (refinement).
+    error_estimate : its one-revolution error estimate, clearance units (None: the point
+        or its error check diverged).
+    refined : it needed more than the study's steps_per_rev.
     bitwise : the rerun equals the stored point bit for bit (None without a store,
         or when numerics were overridden).
     """
@@ -51,6 +55,9 @@ class PointReport:
     spread: float | None
     eps_min: float | None
     eps_max: float | None
+    steps_per_rev: int
+    error_estimate: float | None
+    refined: bool
     bitwise: bool | None
 
     def as_json(self) -> dict:
@@ -80,13 +87,15 @@ def requested_indices(study: Study, s: float | None, s_range: tuple[float, float
     return list(range(len(study.s)))
 
 
-def _sweep(study: Study, u0, s_values, zeta0: float, p: float, restarted: bool) -> SweepResult:
-    start = Continuation(tuple(float(x) for x in u0), restarted)
+def _sweep(study: Study, u0, s_values, zeta0: float, p: float, follows_divergence: bool) -> SweepResult:
+    start = Continuation(tuple(float(x) for x in u0), follows_divergence)
     return sweep_points(study.model, study.numerics, start, s_values, zeta0, p, study.initial_state)
 
 
-def _report(study: Study, zeta0: float, p: float, s: float, section, status: int, lyap: float,
+def _report(study: Study, zeta0: float, p: float, s: float, r: SweepResult, i: int,
             bitwise: bool | None) -> PointReport:
+    section, status, lyap = r.section[i], int(r.status[i]), float(r.lyapunov[i])
+    err = float(r.error_estimate[i])
     c = classify_section(section, lyap, study.classify, diverged=status == DIVERGED)
     finite = status != DIVERGED and bool(np.all(np.isfinite(section)))
     feats = section_features(section) if finite else None
@@ -96,6 +105,7 @@ def _report(study: Study, zeta0: float, p: float, s: float, section, status: int
         float(np.max(np.ptp(feats[:, POSITION_FEATURES], axis=0))) if finite else None,
         float(np.min(section[:, IEPS])) if finite else None,
         float(np.max(section[:, IEPS])) if finite else None,
+        int(r.steps_per_rev[i]), None if not np.isfinite(err) else err, bool(r.refined[i]),
         bitwise,
     )
 
@@ -123,25 +133,27 @@ def _from_store(study: Study, store: Path, iz: int, ip: int, idx: list[int],
             raise StoreError(f"s = {study.s[i]:g} is not run in the store {path} yet; "
                              "run `rotorpipe run` to compute it, or leave out --store")
         start = np.asarray(g["start_state"][iz, ip, i])
-        r = _sweep(study, start, [study.s[i]], study.zeta0[iz], study.p[ip], int(status[i]) == RESTARTED)
+        flagged = int(status[i]) in (RESTARTED, CONTINUED)
+        r = _sweep(study, start, [study.s[i]], study.zeta0[iz], study.p[ip], flagged)
         bitwise = None
         if compare:
             bitwise = bool(
                 np.array_equal(r.section[0], np.asarray(g["section"][iz, ip, i]), equal_nan=True)
+                and int(r.steps_per_rev[0]) == int(g["steps_per_rev"][iz, ip, i])
+                and np.array_equal(r.error_estimate[:1], np.asarray(g["error_estimate"][iz, ip, i:i + 1]),
+                                   equal_nan=True)
                 and np.array_equal(r.final_state[0], np.asarray(g["final_state"][iz, ip, i]), equal_nan=True)
                 and int(r.status[0]) == int(status[i])
                 and np.array_equal(r.lyapunov[:1], np.asarray(g["lyapunov"][iz, ip, i:i + 1]), equal_nan=True)
             )
-        reports.append(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r.section[0],
-                               int(r.status[0]), float(r.lyapunov[0]), bitwise))
+        reports.append(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r, 0, bitwise))
         finals.append(r.final_state[0])
     return CellRun(tuple(reports), tuple(finals))
 
 
 def _from_initial_state(study: Study, iz: int, ip: int, idx: list[int]) -> CellRun:
     r = _sweep(study, study.initial_state, study.s[:max(idx) + 1], study.zeta0[iz], study.p[ip], False)
-    reports = tuple(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r.section[i], int(r.status[i]),
-                            float(r.lyapunov[i]), None) for i in idx)
+    reports = tuple(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r, i, None) for i in idx)
     return CellRun(reports, tuple(r.final_state[i] for i in idx))
 
 
@@ -150,10 +162,14 @@ def run_cell(study: Study, zeta0: float, p: float, *, s: float | None = None,
              changes: dict[str, int] | None = None) -> CellRun:
     """Rerun the requested points of cell (zeta0, p); see the module docstring.
 
-    ``changes`` overrides numerics (``transient_revs``, ``record_revs``) for an
-    experiment: the rerun is then not compared with the store.
+    ``changes`` overrides numerics (``transient_revs``, ``record_revs``,
+    ``steps_per_rev``) for an experiment: the rerun is then not compared with the
+    store. A ``steps_per_rev`` above the study's ``max_steps_per_rev`` raises that
+    cap to it (refinement starts at the override).
     """
-    changes = changes or {}
+    changes = dict(changes or {})
+    if changes.get("steps_per_rev", 0) > study.numerics.max_steps_per_rev:
+        changes["max_steps_per_rev"] = changes["steps_per_rev"]
     iz = on_grid("zeta0", zeta0, study.zeta0)
     ip = on_grid("p", p, study.p)
     idx = requested_indices(study, s, s_range)

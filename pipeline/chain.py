@@ -1,9 +1,12 @@
 """Chains and resume: where each segment of a cell's chain starts, and what is left to compute.
 
 A cell's segments form a chain: segment k starts from the end of segment k-1.
-The one rule (:func:`continuation_after`): after a point that diverged the
-chain restarts from the study's initial state, flagged as restarted; otherwise
-it continues from the point's final state. A task hands its successor a
+The one rule (:func:`continuation_after`), the same the kernel applies between
+the points of one segment: after a point that really diverged (at every step
+count of refinement) the chain goes on from that point's start state, the last
+good state (``numerics.after_divergence = continue``; the next point is flagged
+continued), or from the study's initial state (``initial``; flagged restarted);
+otherwise it continues from the point's final state. A task hands its successor a
 :class:`SegmentResult` whose ``end`` is that continuation; a resumed run reads
 it back from the store (:func:`stored_continuation`).
 """
@@ -19,14 +22,19 @@ from rotorkernel.status import DIVERGED
 
 from .plan import Plan, SegmentTask
 from .store import done_mask
+from .study import Numerics
 
 
 @dataclass(frozen=True)
 class Continuation:
-    """The state a segment starts from, and whether continuation was broken before it."""
+    """The state a segment starts from, and whether the point before it diverged.
+
+    follows_divergence : the first point is flagged (continued or restarted,
+        after ``numerics.after_divergence``).
+    """
 
     state: tuple[float, ...]
-    restarted: bool = False
+    follows_divergence: bool = False
 
 
 @dataclass(frozen=True)
@@ -48,15 +56,23 @@ class SegmentResult:
     n_diverged: int
 
 
-def continuation_after(restart_state: tuple[float, ...], status: int, final_state) -> Continuation:
-    """Where a chain continues after a point that ended with ``status`` and ``final_state``.
+def _state(u) -> tuple[float, ...]:
+    return tuple(float(x) for x in u)
 
-    After a divergence the next point restarts from the study's initial state
-    (flagged), otherwise it continues from the final state.
+
+def continuation_after(numerics: Numerics, restart_state: tuple[float, ...], status: int, start_state,
+                       final_state) -> Continuation:
+    """Where a chain continues after a point that ended with ``status`` (its start and final states).
+
+    After a divergence the next point starts, flagged, from the diverged point's
+    start state (``after_divergence = "continue"``) or from ``restart_state``
+    (``"initial"``); otherwise it continues from the final state.
     """
-    if int(status) == DIVERGED:
-        return Continuation(restart_state, True)
-    return Continuation(tuple(float(x) for x in final_state), False)
+    if int(status) != DIVERGED:
+        return Continuation(_state(final_state), False)
+    if numerics.after_divergence == "continue":
+        return Continuation(_state(start_state), True)
+    return Continuation(restart_state, True)
 
 
 def stored_continuation(group: zarr.Group, task: SegmentTask) -> Continuation:
@@ -64,7 +80,8 @@ def stored_continuation(group: zarr.Group, task: SegmentTask) -> Continuation:
     if task.segment.start == 0:
         return Continuation(task.restart_state, False)
     iz, ip, last = task.cell.iz, task.cell.ip, task.segment.start - 1
-    return continuation_after(task.restart_state, group["status"][iz, ip, last],
+    return continuation_after(task.numerics, task.restart_state, group["status"][iz, ip, last],
+                              np.asarray(group["start_state"][iz, ip, last]),
                               np.asarray(group["final_state"][iz, ip, last]))
 
 

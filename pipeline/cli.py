@@ -1,4 +1,4 @@
-"""The ``rotorpipe`` command line: plan, run, report, cell."""
+"""The ``rotorpipe`` command line: plan, run, report, audit, cell."""
 
 from __future__ import annotations
 
@@ -57,6 +57,15 @@ def _options(
         logging.getLogger("distributed").setLevel(logging.INFO)
 
 
+def refinement_caveat(study) -> str:
+    """What the estimate leaves out: refined points (their count depends on the results)."""
+    n = study.numerics
+    if n.max_steps_per_rev == n.steps_per_rev:
+        return ""
+    return (f"; refinement adds work (up to {n.max_steps_per_rev}): a point refined to m x "
+            f"{n.steps_per_rev} costs about 2m - 1 times its share")
+
+
 def _positive(name: str, value: int | None, low: int = 1) -> None:
     """Refuse an out-of-range integer option with the project's one-line message."""
     if value is not None and value < low:
@@ -100,12 +109,14 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
                      ("s-points per cell", f"{len(the_study.s)} ({the_study.s[0]:g} ... {the_study.s[-1]:g})"),
                      ("segments per cell", f"{len(the_plan.segments)} of <= {the_study.segment_points} points"),
                      ("tasks", str(len(the_plan.tasks))),
-                     ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point)"),
+                     ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point "
+                                   f"at {the_study.numerics.steps_per_rev} steps per revolution)"),
                      ("kernel speed here", f"{ns:.0f} ns per step"),
                      ("critical path", f"{scale.critical_path_seconds:.0f} s (the longest chain of segments)"),
                      ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
                      ("predicted wall time",
-                      f"{scale.wall_seconds:.0f} s on {n_workers} workers (sweep, list-scheduled chains)"),
+                      f"{scale.wall_seconds:.0f} s on {n_workers} workers (sweep, list-scheduled chains)"
+                      + refinement_caveat(the_study)),
                      ("output", str(the_study.output))):
             t.add_row(k, v)
         out.print(t)
@@ -176,6 +187,31 @@ def report_cmd(
     _guard(body, lambda: ": the previous artefacts may be incomplete; run the same command again")
 
 
+@app.command("audit")
+def audit_cmd(
+    study: StudyArg,
+    store: Annotated[Path, typer.Option(help="output directory of a run of the study (holds store.zarr)")],
+    workers: Annotated[int | None, typer.Option(help="worker processes of the local cluster")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="address of a running dask scheduler")] = None,
+    scheduler_file: Annotated[str | None, typer.Option(help="scheduler file of a running dask cluster")] = None,
+) -> None:
+    """Recompute the points next to label changes at a doubled step and transient; write audit.json/md."""
+
+    def body():
+        from .audit_report import audit_study
+
+        _positive("--workers", workers)
+        result = audit_study(_load(study), store, workers=workers, scheduler=scheduler,
+                             scheduler_file=scheduler_file)
+        out.print(result.summary())
+        for pt in result.moved:
+            out.print(f"moved: zeta0 = {pt.zeta0:g}, p = {pt.p:g}, s = {pt.s:g}: {pt.label} -> fine step "
+                      f"{pt.label_fine_step}, long transient {pt.label_long_transient}")
+        out.print(f"written: {store / 'audit.json'}, {store / 'audit.md'}")
+
+    _guard(body)
+
+
 @app.command("cell")
 def cell_cmd(
     study: StudyArg,
@@ -190,6 +226,7 @@ def cell_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
     transient_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
     record_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
+    steps_per_rev: Annotated[int | None, typer.Option(help="override the study's base step count (experiment)")] = None,
 ) -> None:
     """Rerun one cell (every s, unless --s or --s-range picks points) in-process, and show it closely."""
 
@@ -200,8 +237,10 @@ def cell_cmd(
 
         _positive("--transient-revs", transient_revs, 0)
         _positive("--record-revs", record_revs, 1)
+        _positive("--steps-per-rev", steps_per_rev, 4)
         the_study = _load(study)
-        changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs)) if v is not None}
+        changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs),
+                                     ("steps_per_rev", steps_per_rev)) if v is not None}
         if changes:
             note = ", ".join(f"{k} = {v}" for k, v in changes.items())
             err.print(f"[yellow]note:[/] {note} overrides the study: the results no longer match "
@@ -218,7 +257,8 @@ def cell_cmd(
             out.print_json(json.dumps([pt.as_json() for pt in run.points]))
         else:
             t = Table(title=f"cell zeta0 = {zeta0:g}, p = {p:g}")
-            for col in ("s", "status", "label", "period", "lambda", "spread", "eps range", "bitwise"):
+            for col in ("s", "status", "label", "period", "lambda", "spread", "eps range", "steps/rev",
+                        "error", "bitwise"):
                 t.add_column(col, justify="right")
 
             def f(x, fmt):
@@ -228,6 +268,8 @@ def cell_cmd(
                 t.add_row(f"{pt.s:g}", pt.status, pt.label + (" (creeping)" if pt.creeping else ""),
                           str(pt.period), f(pt.lyapunov, "+.4f"), f(pt.spread, ".3g"),
                           "-" if pt.eps_min is None else f"{pt.eps_min:.4f}-{pt.eps_max:.4f}",
+                          f"{pt.steps_per_rev}" + (" (refined)" if pt.refined else ""),
+                          f(pt.error_estimate, ".2g"),
                           "-" if pt.bitwise is None else ("yes" if pt.bitwise else "NO"))
             out.print(t)
         if plot:

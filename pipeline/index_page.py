@@ -1,15 +1,31 @@
-"""``index.html``: Table 1, the diverged-points note and every figure with its caption, on one page."""
+"""``index.html``: Table 1, the numerics note, the audit (if run) and every figure with its caption, on one page."""
 
 from __future__ import annotations
 
 import html
 
+from .audit_report import AuditResult
 from .figures.catalogue import FIGURES_DIR, FigureEntry
 from .study import Study
 from .table import Table1
 
 
-def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry]) -> str:
+def audit_section(audit: AuditResult | None) -> str:
+    """The audit's summary, links and every point that moved ("" without an audit)."""
+    if audit is None:
+        return ""
+    moved = "".join(
+        f"<li>zeta0 = {pt.zeta0:g}, p = {pt.p:g}, s = {pt.s:g}: {html.escape(pt.label)}; fine step "
+        f"{html.escape(pt.label_fine_step)}; long transient {html.escape(pt.label_long_transient)}</li>"
+        for pt in audit.moved)
+    return ("<h2>Convergence audit</h2>\n"
+            f"<p>{html.escape(audit.summary())}. Files: <a href=\"audit.json\">audit.json</a>, "
+            "<a href=\"audit.md\">audit.md</a>.</p>\n"
+            + (f"<p>Boundaries that moved:</p><ul>{moved}</ul>\n" if moved else ""))
+
+
+def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry],
+               audit: AuditResult | None = None) -> str:
     """The report page's HTML (no timestamps: the same inputs give the same bytes)."""
     rows = "".join(
         "<tr><th>{}</th>{}</tr>".format(
@@ -36,5 +52,6 @@ def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry])
         f"<h2>Table 1: periodic ranges of s in [{lo:g}, {hi:g}]</h2>\n"
         f"<table><thead><tr><th>zeta0</th>{head}</tr></thead><tbody>{rows}</tbody></table>\n"
         + (f"<pre>{html.escape(note)}</pre>\n" if note else "")
+        + audit_section(audit)
         + f"<h2>Figures</h2>\n{figs}</body></html>\n"
     )

@@ -7,7 +7,8 @@ trajectories are stored. Each artefact has its own module: the classification
 stage (:mod:`pipeline.classification`), Table 1 (:mod:`pipeline.table`),
 labels.csv (:mod:`pipeline.labels_csv`), the figure catalogue
 (:mod:`pipeline.figures.catalogue`), the page (:mod:`pipeline.index_page`) and
-the manifest (:mod:`pipeline.manifest`). Nothing here integrates.
+the manifest (:mod:`pipeline.manifest`). Nothing here integrates, except the
+convergence audit (:mod:`pipeline.audit`) when the study sets ``report.audit``.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import zarr
 
 from rotorkernel.classify import Label
 
+from .audit_report import audit_store
 from .classification import classify_store
 from .detail import check_details
 from .figures.catalogue import FIGURES_DIR, write_figures
@@ -28,7 +30,8 @@ from .lock import output_lock
 from .manifest import write_manifest, write_text
 from .store import open_store, record_study, require_identity, store_path, stored_study
 from .study import Study, study_from_canonical
-from .table import diverged_note, table1, write_table1
+from .numerics_note import numerics_note
+from .table import table1, write_table1
 
 
 
@@ -41,13 +44,18 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     lyap = np.asarray(group["lyapunov"][...])
     tab = table1(np.array(study.s), np.array(study.zeta0), np.array(study.p),
                  labels.code == Label.PERIODIC, study.s_window)
-    note = diverged_note(np.array(study.s), study.zeta0, study.p, status)
+    steps, err, refined = (np.asarray(group[k][...]) for k in ("steps_per_rev", "error_estimate", "refined"))
+    note = numerics_note(study, status, steps, err)
     paths = write_table1(out, tab, note)
-    paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels)))
+    paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels, steps, err, refined)))
     entries = write_figures(group, study, labels, out)
     for e in entries:
         paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]
-    paths.append(write_text(out / "index.html", index_html(study, note, tab, entries)))
+    audit = None
+    if study.audit:
+        audit, audit_files = audit_store(group, study, out, workers=study.execution.workers)
+        paths += audit_files
+    paths.append(write_text(out / "index.html", index_html(study, note, tab, entries, audit)))
     return write_manifest(out, study, paths)
 
 

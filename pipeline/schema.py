@@ -12,9 +12,13 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from rotorkernel import ModelParams
+from rotorkernel import refine
 
 #: Upper bound of steps_per_rev: 100x the published 600 is far past any accuracy need.
 MAX_STEPS_PER_REV = 100_000
+#: Upper bound of numerics.max_steps_per_rev: 16x the default refinement cap
+#: (rotorkernel.refine.MAX_STEPS_PER_REV); a point that needs more is a real divergence.
+MAX_REFINED_STEPS_PER_REV = 16 * refine.MAX_STEPS_PER_REV
 #: Cluster kinds: the embedded local cluster, and the dask-jobqueue batch systems.
 CLUSTER_KINDS = ("local", "slurm", "pbs", "sge", "lsf", "htcondor", "moab", "oar")
 
@@ -50,6 +54,9 @@ class NumericsIn(_In):
     transient_revs: int = Field(1000, ge=0)
     record_revs: int = Field(100, ge=1)
     lyapunov: bool = True
+    max_steps_per_rev: int = Field(refine.MAX_STEPS_PER_REV, ge=4, le=MAX_REFINED_STEPS_PER_REV)
+    tolerance: float = Field(refine.TOLERANCE, gt=0)
+    after_divergence: Literal["continue", "initial"] = refine.AFTER_DIVERGENCE
 
 
 class ClusterIn(_In):
@@ -88,6 +95,7 @@ class FiguresIn(_In):
 
 class ReportIn(_In):
     s_window: list[float] = Field([2.35, 6.0], min_length=2, max_length=2)
+    audit: bool = False
 
 
 class StudyIn(_In):

@@ -9,6 +9,8 @@ Layout of ``<output>/store.zarr`` (dimension names in brackets; every array has
 - ``section[zeta0, p, s, revolution, var]``: state at the end of each recorded
   revolution; ``final_state`` and ``start_state[zeta0, p, s, var]``;
   ``status[zeta0, p, s]`` (rotorkernel.status, -1 = not run); ``lyapunov``;
+  the numerics each point used: ``steps_per_rev``, ``error_estimate`` and
+  ``refined`` (:data:`POINT_NUMERICS`);
 - ``done[zeta0, p, segment]`` (1 once a segment's data are written) and
   ``kernel_seconds[zeta0, p, segment]``;
 - the classification stage's :data:`LABEL_ARRAYS` (:func:`write_labels`) and the
@@ -46,9 +48,25 @@ from .versions import versions
 #: Name of the store directory inside a study's output directory.
 STORE_NAME = "store.zarr"
 #: Layout version of the store; bump when arrays or their meaning change.
-STORE_FORMAT = 1
+STORE_FORMAT = 2
 #: Attribute key under which rotorpipe keeps its metadata.
 ATTR = "rotorpipe"
+
+#: Per-point numerics of the refinement (rotorkernel.refine), (dtype, fill, attributes):
+#: the SweepResult field of the same name is written into each.
+POINT_NUMERICS = {
+    "steps_per_rev": (np.int32, 0, {
+        "long_name": "RK4 steps per revolution used (for a diverged point: the last tried)",
+        "units": "1/revolution"}),
+    "error_estimate": (np.float64, np.nan, {
+        "long_name": "one revolution at n and 2n steps from the final state: max abs difference "
+                     "of x0, y0, x2, y2, eps (NaN: diverged, inf: the check diverged)",
+        "units": "clearance"}),
+    "refined": (np.bool_, False, {
+        "long_name": "the point needed more than the study's steps_per_rev",
+        "flag_values": [0, 1], "flag_meanings": "base_step refined"}),
+}
+
 
 def store_path(output: Path | str) -> Path:
     """The store directory of an output directory."""
@@ -103,6 +121,8 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
            flag_meanings=" ".join(STATUS_NAMES.values()))
     _array(g, "lyapunov", (nz, np_, ns), (1, 1, sp), np.float64, np.nan, ["zeta0", "p", "s"],
            long_name="largest Lyapunov exponent of the stroboscopic map", units="1/revolution")
+    for name, (dtype, fill, attrs) in POINT_NUMERICS.items():
+        _array(g, name, (nz, np_, ns), (1, 1, sp), dtype, fill, ["zeta0", "p", "s"], **attrs)
     _array(g, "done", (nz, np_, nseg), (1, 1, 1), np.uint8, 0, ["zeta0", "p", "segment"],
            long_name="1 once the segment's data are written")
     _array(g, "kernel_seconds", (nz, np_, nseg), (1, 1, 1), np.float64, np.nan,
@@ -246,6 +266,8 @@ def write_segment(path: Path | str, task: SegmentTask, result: SweepResult, kern
     g["start_state"][iz, ip, a:b] = result.start_state
     g["status"][iz, ip, a:b] = result.status
     g["lyapunov"][iz, ip, a:b] = result.lyapunov
+    for name in POINT_NUMERICS:
+        g[name][iz, ip, a:b] = getattr(result, name)
     g["kernel_seconds"][iz, ip, task.segment.index] = kernel_seconds
     g["done"][iz, ip, task.segment.index] = 1
 

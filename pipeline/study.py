@@ -22,6 +22,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from rotorkernel import N_STATE, ModelParams, static_state
+from rotorkernel import refine
 from rotorkernel.classify import ClassifySettings
 
 from .errors import StudyError
@@ -47,12 +48,23 @@ class Numerics:
     transient_revs : revolutions discarded at each s before recording.
     record_revs : revolutions recorded on the stroboscopic section at each s.
     lyapunov : estimate the largest Lyapunov exponent over the record.
+    max_steps_per_rev : largest step count of per-point refinement: a point that
+        diverges or fails the error check is recomputed from its start state at
+        2x, 4x, ... steps_per_rev up to this (:mod:`rotorkernel.refine`).
+    tolerance : error tolerance of a point, clearance units (one revolution at n
+        and at 2n steps from the final state must agree within it).
+    after_divergence : where a chain goes on after a point that diverged at every
+        step count: ``continue`` from that point's start state (status continued)
+        or ``initial``: restart from the initial state (status restarted).
     """
 
     steps_per_rev: int = 600
     transient_revs: int = 1000
     record_revs: int = 100
     lyapunov: bool = True
+    max_steps_per_rev: int = refine.MAX_STEPS_PER_REV
+    tolerance: float = refine.TOLERANCE
+    after_divergence: str = refine.AFTER_DIVERGENCE
 
     @property
     def steps_per_point(self) -> int:
@@ -130,6 +142,8 @@ class Study:
     ``s`` is the speed-ratio grid, swept upward with continuation in every cell.
     ``initial_state`` is the state at the first s of every cell (10 values).
     ``segment_points`` s-points per task; never changes a computed number.
+    ``audit`` (``report.audit``): the report stage also runs the convergence
+    audit (:mod:`pipeline.audit`) and links audit.json and audit.md.
     """
 
     name: str
@@ -145,6 +159,7 @@ class Study:
     classify: ClassifySettings = ClassifySettings()
     s_window: tuple[float, float] = (2.35, 6.0)
     figures: Figures = Figures()
+    audit: bool = False
 
     @property
     def n_points(self) -> int:
@@ -177,7 +192,7 @@ class Study:
             "name": self.name,
             **self.identity(),
             "classify": asdict(self.classify),
-            "report": {"s_window": list(self.s_window)},
+            "report": {"s_window": list(self.s_window), "audit": self.audit},
             "figures": {
                 "bifurcation": [fig.bifurcation.zeta0, fig.bifurcation.p],
                 "detail": [fig.detail.zeta0, fig.detail.p, list(fig.detail.s)],
@@ -186,7 +201,7 @@ class Study:
             },
         }
 
-    def with_numerics(self, **changes: int) -> Study:
+    def with_numerics(self, **changes: Any) -> Study:
         """A copy with some numerics replaced (for experiments)."""
         return Study(**{**{f.name: getattr(self, f.name) for f in fields(self)},
                         "numerics": Numerics(**{**asdict(self.numerics), **changes})})
@@ -286,6 +301,11 @@ def _check_numerics(raw: StudyIn, model: ModelParams, s: tuple[float, ...]) -> N
             f"numerics.steps_per_rev = {n.steps_per_rev}: must be >= {need} for RK4 to be stable "
             f"at the lowest s = {s[0]:g}"
         )
+    if n.max_steps_per_rev < n.steps_per_rev:
+        raise StudyError(
+            f"numerics.max_steps_per_rev = {n.max_steps_per_rev}: must be >= numerics.steps_per_rev = "
+            f"{n.steps_per_rev} (refinement only doubles the step count)"
+        )
     lo, hi = raw.report.s_window
     if not lo <= hi:
         raise StudyError(f"report.s_window = {[lo, hi]}: the first value must be <= the second")
@@ -326,6 +346,7 @@ def study_from_data(data: Any, *, force: bool = False) -> Study:
         classify=_classify(raw.classify),
         s_window=(float(raw.report.s_window[0]), float(raw.report.s_window[1])),
         figures=_figures(raw.figures, zeta0, p, s),
+        audit=raw.report.audit,
     )
     if study.total_steps > MAX_STEPS_WITHOUT_FORCE and not force:
         raise StudyError(

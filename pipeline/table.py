@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from rotorkernel.status import DIVERGED
 
 #: Relative tolerance of window-edge comparisons: grid values such as 2.35 are computed
 #: by rounding 0.05 * k and may differ from the window's literal by a few ulps.
@@ -218,21 +217,6 @@ def table1_json(t: Table1) -> str:
         for j, v in enumerate(t.p)
     ]
     return json.dumps({"s_window": [t.s_window[0], t.s_window[1]], "rows": rows}, indent=2)
-
-
-def diverged_note(s: np.ndarray, zeta0: tuple[float, ...], p: tuple[float, ...], status: np.ndarray) -> str:
-    """One line per cell listing its diverged s-points ("" if none): they break Table 1's intervals."""
-    d = grid_decimals(np.asarray(s))
-    lines = []
-    for iz, z in enumerate(zeta0):
-        for ip, v in enumerate(p):
-            bad = [f"{s[i]:.{d}f}" for i in np.flatnonzero(status[iz, ip] == DIVERGED)]
-            if bad:
-                lines.append(f"zeta0 = {z:g}, p = {v:g}: s = {', '.join(bad)}")
-    if not lines:
-        return ""
-    return ("Diverged points (eps left (0, 1), the oil-film model's domain; not periodic, so they end "
-            "intervals):\n" + "\n".join(f"- {line}" for line in lines) + "\n")
 
 
 def write_table1(out: Path, t: Table1, note: str = "") -> list[Path]:

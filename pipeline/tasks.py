@@ -26,7 +26,9 @@ def sweep_points(model: ModelParams, numerics: Numerics, start: Continuation, s,
     n = numerics
     return sweep(np.array(start.state), s, zeta0, p, model, steps_per_rev=n.steps_per_rev,
                  transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
-                 restart_state=np.array(restart_state), restarted=start.restarted)
+                 restart_state=np.array(restart_state), restarted=start.follows_divergence,
+                 max_steps_per_rev=n.max_steps_per_rev, tolerance=n.tolerance,
+                 after_divergence=n.after_divergence)
 
 
 def compute_segment(task: SegmentTask, start: Continuation) -> tuple[SweepResult, float]:
@@ -42,6 +44,7 @@ def run_segment(store: str, task: SegmentTask, start: Continuation | SegmentResu
     begin = start.end if isinstance(start, SegmentResult) else start
     result, seconds = compute_segment(task, begin)
     write_segment(store, task, result, seconds)
-    end = continuation_after(task.restart_state, result.status[-1], result.final_state[-1])
+    end = continuation_after(task.numerics, task.restart_state, result.status[-1], result.start_state[-1],
+                             result.final_state[-1])
     return SegmentResult(task.name, end, seconds, result.steps,
                          task.segment.size, int(np.sum(result.status == DIVERGED)))

@@ -12,7 +12,8 @@ Conventions (see ``docs/model.md``):
 - the journal centre is ``x1 = x0 + eps sin(phi)``, ``y1 = y0 - eps cos(phi)``;
 - the oil-film force on one journal, in units of ``k2 delta``, is
   ``f = ((x1 - x2) / 2, (y1 - y2) / 2)``;
-- sweep point status codes (rotorkernel.status): 0 OK, 1 DIVERGED, 2 RESTARTED, -1 NOT_RUN.
+- sweep point status codes (rotorkernel.status): 0 OK, 1 DIVERGED, 2 RESTARTED,
+  3 CONTINUED, -1 NOT_RUN.
 """
 
 from .bifurcation import BIFURCATION_VARS, bifurcation_figure, bifurcation_grid_figure

@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from rotorkernel import journal_position
 from rotorkernel.params import STATE_VARS
-from rotorkernel.status import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES
+from rotorkernel.status import CONTINUED, DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES
 
 from .style import (BIFURCATION_FIGSIZE, BIFURCATION_VARS, S_LABEL, STATE_INDEX, SYMBOL, new_figure,
                     param_title, style)
@@ -49,20 +49,19 @@ def _check_bifurcation_inputs(s, section, status):
     return s, sec, st.astype(np.int64)
 
 
+def _dotted(ax, xs, colour: str, code) -> None:
+    """Dotted vertical lines at ``xs`` labelled with the status ``code``'s name."""
+    if xs.size:
+        ax.vlines(xs, 0.0, 1.0, transform=ax.get_xaxis_transform(), colors=colour, linestyles="dotted",
+                  linewidth=0.7, label=STATUS_NAMES[code])
+
+
 def _mark_points(ax, s, status) -> None:
-    """Mark restarted (dotted lines), diverged (red crosses) and not-run (grey ticks) points, with a legend."""
+    """Mark restarted and continued (dotted lines), diverged (red crosses) and not-run (grey ticks) points."""
     restarted = s[status == RESTARTED]
-    if restarted.size:
-        ax.vlines(
-            restarted,
-            0.0,
-            1.0,
-            transform=ax.get_xaxis_transform(),
-            colors="tab:blue",
-            linestyles="dotted",
-            linewidth=0.7,
-            label=STATUS_NAMES[RESTARTED],
-        )
+    continued = s[status == CONTINUED]
+    _dotted(ax, restarted, "tab:blue", RESTARTED)
+    _dotted(ax, continued, "tab:green", CONTINUED)
     diverged = s[status == DIVERGED]
     if diverged.size:
         ax.plot(
@@ -90,7 +89,7 @@ def _mark_points(ax, s, status) -> None:
             clip_on=False,
             label=STATUS_NAMES[NOT_RUN],
         )
-    if restarted.size or diverged.size or missing.size:
+    if restarted.size or continued.size or diverged.size or missing.size:
         # Above the panel, outside the data (titles of grid panels sit on the left).
         ax.legend(
             loc="lower right",

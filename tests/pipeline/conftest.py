@@ -39,7 +39,8 @@ DASK = BIN / "dask"
 SMOKE = REPO / "jobs" / "smoke.yaml"
 
 #: The arrays the sweep computes; equal studies must give them bit for bit.
-RESULT_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov")
+RESULT_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov", "steps_per_rev",
+                 "error_estimate", "refined")
 #: ... plus the bookkeeping array that must agree once a run is complete.
 COMPARED_ARRAYS = RESULT_ARRAYS + ("done",)
 #: Wall-clock bound of one CLI subprocess (a hang fails the test instead of the session).
@@ -49,12 +50,15 @@ CLI_TIMEOUT_S = 240
 #: some points diverge and the next ones restart (p = 1: s = 0.8 diverges at the
 #: end of segment 1 when segment_points is 3, so segment 2 starts RESTARTED; p = 3:
 #: s = 1.0 and 1.2 diverge inside segment 2), so continuation across segment
-#: boundaries is exercised on every status, not only on OK.
+#: boundaries is exercised on every status, not only on OK. It runs at a fixed step
+#: (max_steps_per_rev = steps_per_rev) and restarts from the initial state after a
+#: divergence, the behaviour before refinement; TINY_REFINED exercises refinement.
 TINY: dict[str, Any] = {
     "name": "tiny",
     "model": {"b": 3000.0},
     "grid": {"zeta0": [0.05], "p": [1, 3], "s": [0.05, 0.1, 0.2, 0.3, 0.5, 0.8, 1.0, 1.2, 1.5]},
-    "numerics": {"steps_per_rev": 200, "transient_revs": 20, "record_revs": 10, "lyapunov": True},
+    "numerics": {"steps_per_rev": 200, "transient_revs": 20, "record_revs": 10, "lyapunov": True,
+                 "max_steps_per_rev": 200, "after_divergence": "initial"},
     "segment_points": 3,
     "report": {"s_window": [0.5, 1.5]},
     "figures": {
@@ -77,6 +81,15 @@ def study_data(base: dict[str, Any] = TINY, **changes: Any) -> dict[str, Any]:
     return data
 
 
+#: The tiny study with refinement up to 400 steps per revolution and the study default
+#: after_divergence = continue: p = 1 refines s = 0.5 and 0.8 to 400 and passes; p = 3
+#: still diverges at 400 at s = 1.0, the last point of the first segment of 7, so the
+#: second segment starts CONTINUED from s = 1.0's start state.
+TINY_REFINED: dict[str, Any] = study_data(
+    TINY, name="tiny-refined", segment_points=7,
+    numerics={"max_steps_per_rev": 400, "after_divergence": "continue"})
+
+
 #: 2 cells x 16 s-points in segments of 2: 16 tasks of ~0.3 s each, a few seconds on 2 workers,
 #: long enough for faults to land mid-run. With the tiny study's huge unbalance, p = 3 diverges
 #: at s = 1.0, 1.1, 1.2 (indices 11-13) and restarts at s = 1.35: segment 5 ends on a diverged point.
@@ -85,7 +98,7 @@ LONG: dict[str, Any] = study_data(
     name="long",
     grid={"zeta0": [0.05], "p": [1, 3],
           "s": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5]},
-    numerics={"steps_per_rev": 400, "transient_revs": 3000, "record_revs": 10},
+    numerics={"steps_per_rev": 400, "transient_revs": 3000, "record_revs": 10, "max_steps_per_rev": 400},
     segment_points=2,
 )
 LONG_TASKS = 16

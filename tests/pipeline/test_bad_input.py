@@ -24,6 +24,7 @@ import pytest
 import yaml
 
 from pipeline.cluster import CONNECT_TIMEOUT_S
+from pipeline.schema import MAX_REFINED_STEPS_PER_REV
 
 ROTORPIPE = Path(sys.executable).parent / "rotorpipe"
 SMOKE = Path(__file__).resolve().parents[2] / "jobs" / "smoke.yaml"
@@ -249,6 +250,24 @@ CASES = [
                  id="record_revs-zero"),
     pytest.param(Case(setv("numerics.transient_revs", -1), ("numerics.transient_revs", "-1", "must be >= 0")),
                  id="transient_revs-negative"),
+    pytest.param(Case(setv("numerics.max_steps_per_rev", 300), ("numerics.max_steps_per_rev", "300",
+                                                                "must be >= numerics.steps_per_rev", "600")),
+                 id="max_steps_per_rev-below-steps_per_rev"),
+    pytest.param(Case(setv("numerics.max_steps_per_rev", 10**8), ("numerics.max_steps_per_rev", "100000000",
+                                                                  f"<= {MAX_REFINED_STEPS_PER_REV}")),
+                 id="max_steps_per_rev-too-large"),
+    pytest.param(Case(setv("numerics.max_steps_per_rev", 1.5e4), ("numerics.max_steps_per_rev", "15000.0",
+                                                                  "integer")),
+                 id="max_steps_per_rev-float"),
+    pytest.param(Case(setv("numerics.tolerance", 0), ("numerics.tolerance", "0", "must be > 0")),
+                 id="tolerance-zero"),
+    pytest.param(Case(setv("numerics.tolerance", -1e-4), ("numerics.tolerance", "-0.0001", "must be > 0")),
+                 id="tolerance-negative"),
+    pytest.param(Case(setv("numerics.tolerance", "1e-4"), ("numerics.tolerance", "'1e-4'", "number")),
+                 id="tolerance-string"),
+    pytest.param(Case(setv("numerics.after_divergence", "restart"), ("numerics.after_divergence", "'restart'",
+                                                                     "'continue'", "'initial'")),
+                 id="after_divergence-unknown"),
     pytest.param(Case(setv("initial_state", [0.1, 0.2, 0.3]), ("initial_state", "3 values", "10 numbers")),
                  id="initial_state-short"),
     pytest.param(Case(setv("initial_state", "resting"), ("initial_state", "'resting'", "'static'")),

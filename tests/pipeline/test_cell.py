@@ -38,6 +38,9 @@ def test_rerun_from_store_is_bitwise_and_agrees_with_store(smoke_run):
         assert pt["label"] == label_text(int(label[i]), int(period[i]))
         sec = g["section"][0, ip, i]
         assert pt["eps_min"] == float(np.min(sec[:, 8])) and pt["eps_max"] == float(np.max(sec[:, 8]))
+        assert pt["steps_per_rev"] == int(g["steps_per_rev"][0, ip, i])
+        assert pt["error_estimate"] == float(g["error_estimate"][0, ip, i])
+        assert pt["refined"] is bool(g["refined"][0, ip, i])
 
 
 def test_without_store_continuation_reproduces_the_distributed_run(smoke_run):
@@ -101,11 +104,24 @@ def test_override_says_it_no_longer_matches_the_store(smoke_run):
     assert json.loads(res.stdout)[0]["bitwise"] is None
 
 
+def test_steps_per_rev_override_uses_that_step_and_is_not_compared(smoke_run):
+    """--steps-per-rev 1200 integrates at 1200 (the error estimate of a smooth point shrinks) and says so."""
+    base = cell("--zeta0", "0.05", "--p", "3", "--s", "0.5", "--store", str(smoke_run), "--json")
+    res = cell("--zeta0", "0.05", "--p", "3", "--s", "0.5", "--store", str(smoke_run), "--steps-per-rev", "1200",
+               "--json")
+    assert base.returncode == 0 and res.returncode == 0, res.stderr
+    assert "steps_per_rev = 1200 overrides the study" in res.stderr
+    before, after = json.loads(base.stdout)[0], json.loads(res.stdout)[0]
+    assert before["steps_per_rev"] == 600 and after["steps_per_rev"] == 1200 and after["refined"] is False
+    assert after["bitwise"] is None
+    assert after["error_estimate"] < before["error_estimate"] / 4  # RK4: ~16x smaller per halving of the step
+
+
 def test_table_output_lists_every_requested_point(smoke_run):
     res = cell("--zeta0", "0.05", "--p", "3", "--s-range", "2.3", "2.9", "--store", str(smoke_run))
     assert res.returncode == 0, res.stderr
     text = res.stdout
-    for column in ("status", "label", "period", "lambda", "spread", "eps range", "bitwise"):
+    for column in ("status", "label", "period", "lambda", "spread", "eps range", "steps/rev", "error", "bitwise"):
         assert column in text
     rows = [line for line in text.splitlines() if line.strip("│ ").startswith(("2.3 ", "2.6 ", "2.9 "))]
     assert len(rows) == 3 and all("yes" in r for r in rows), text

@@ -15,7 +15,7 @@ from pipeline.figures import (
     param_title,
     save_figure,
 )
-from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, bearing_force, journal_position
+from rotorkernel import CONTINUED, DIVERGED, NOT_RUN, RESTARTED, bearing_force, journal_position
 from rotorkernel.params import STATE_VARS
 
 I = {name: i for i, name in enumerate(STATE_VARS)}
@@ -112,13 +112,16 @@ def test_bifurcation_figure_marks_diverged_and_restarted(tmp_path):
     status[10] = DIVERGED
     sec[10, 3:, :] = np.nan  # partial samples before the divergence
     status[12] = RESTARTED
+    status[14] = CONTINUED
     status[-2:] = NOT_RUN
     sec[-2:] = np.nan
     fig = bifurcation_figure(s, sec, status, ("x2", "y2"), "t")
     assert len(fig.axes) == 2
     for ax in fig.axes:
         legend = [t.get_text() for t in ax.get_legend().get_texts()]
-        assert "diverged" in legend and "restarted" in legend and "not-run" in legend
+        assert "diverged" in legend and "restarted" in legend and "not-run" in legend and "continued" in legend
+        marks = {c.get_label(): c.get_segments() for c in ax.collections if c.get_label() in ("restarted", "continued")}
+        assert marks["continued"][0][0][0] == s[14] and marks["restarted"][0][0][0] == s[12]
         div = [ln for ln in ax.lines if ln.get_label() == "diverged"][0]
         np.testing.assert_array_equal(div.get_xdata(), [s[10]])
         # finite samples of the diverged point are still drawn

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
+import zarr
 
-from conftest import RESULT_ARRAYS, TINY, assert_same_arrays, read_arrays, study_data, sweep_only
+from conftest import RESULT_ARRAYS, TINY, TINY_REFINED, assert_same_arrays, read_arrays, study_data, sweep_only
+from pipeline.chain import pending_chains
 from pipeline.cluster import connect
+from pipeline.plan import plan
+from pipeline.store import store_path
 from pipeline.study import study_from_data
-from rotorkernel import DIVERGED, RESTARTED
+from rotorkernel import CONTINUED, DIVERGED, NOT_RUN, OK, RESTARTED
 
 
 def test_reference_exercises_divergence_and_restart(tiny_reference):
@@ -40,3 +46,41 @@ def test_segmentation_and_workers_do_not_change_results(tiny_reference, tmp_path
             assert np.all(got["done"] == 1) and got["done"].shape[-1] == -(-n_s // effective)
             assert_same_arrays({k: got[k] for k in RESULT_ARRAYS}, want,
                                f"segment_points={requested}, workers={workers}: ")
+
+
+def test_refinement_and_continuation_do_not_depend_on_segmentation(tmp_path):
+    """With refinement and after_divergence = continue, segment_points 7, 1 and 9, and a resume, give the same bits.
+
+    The reference must refine some points, end a segment on a real divergence and
+    start the next segment CONTINUED from the diverged point's start state.
+    """
+    n_s = len(TINY_REFINED["grid"]["s"])
+    ip = TINY_REFINED["grid"]["p"].index(3)
+    with connect(study_from_data(TINY_REFINED), workers=2) as conn:
+        stores = {sp: read_arrays(sweep_only(study_from_data(study_data(TINY_REFINED, segment_points=sp)),
+                                             tmp_path / f"sp{sp}", conn))
+                  for sp in (7, 1, n_s)}
+        # resume: forget p = 3's second segment; it must start again from the stored start state of s = 1.0
+        study = study_from_data(TINY_REFINED)
+        shutil.copytree(tmp_path / "sp7", tmp_path / "resumed")
+        g = zarr.open_group(str(store_path(tmp_path / "resumed")), mode="r+", zarr_format=3)
+        g["done"][0, ip, 1] = 0
+        g["status"][0, ip, 7:] = NOT_RUN
+        for name in ("section", "final_state", "start_state", "lyapunov", "error_estimate"):
+            g[name][0, ip, 7:] = np.nan
+        (tasks, start), = pending_chains(g, plan(study))
+        assert start.follows_divergence and start.state == tuple(stores[7]["start_state"][0, ip, 6])
+        stores["resumed"] = read_arrays(sweep_only(study, tmp_path / "resumed", conn))
+    ref = stores[7]
+    status, start = ref["status"], ref["start_state"]
+    assert np.any(ref["refined"] & (status == OK)), ref["steps_per_rev"]
+    assert np.all(ref["steps_per_rev"][ref["refined"]] == 400)
+    assert np.all(ref["steps_per_rev"][~ref["refined"]] == 200)
+    assert status[0, ip, 6] == DIVERGED and status[0, ip, 7] == CONTINUED, status
+    assert np.array_equal(start[0, ip, 7], start[0, ip, 6])  # the last good state, not the initial one
+    assert not np.any(status == RESTARTED)
+    assert np.isnan(ref["error_estimate"][status == DIVERGED]).all()
+    assert np.all(ref["error_estimate"][status == OK] >= 0)
+    for sp in (1, n_s, "resumed"):
+        assert_same_arrays({k: stores[sp][k] for k in RESULT_ARRAYS}, {k: ref[k] for k in RESULT_ARRAYS},
+                           f"segment_points={sp}: ")

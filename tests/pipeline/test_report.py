@@ -90,7 +90,8 @@ def test_diverged_points_are_recorded_shown_and_the_study_goes_on(tmp_path):
     data = yaml.safe_load(SMOKE.read_text())
     data.update(name="diverging", model={"b": 1e5}, segment_points=2,
                 grid={"zeta0": [0.05], "p": [1], "s": [0.05, 0.1, 1.0, 1.1, 1.2]},
-                numerics={"steps_per_rev": 600, "transient_revs": 5, "record_revs": 4},
+                # capped at 2400 steps, s = 1.0 to 1.2 still diverge (the default cap rescues every point)
+                numerics={"steps_per_rev": 600, "transient_revs": 5, "record_revs": 4, "max_steps_per_rev": 2400},
                 report={"s_window": [0.05, 1.2]},
                 figures={"bifurcation": {"zeta0": 0.05, "p": 1}, "detail": {"zeta0": 0.05, "p": 1, "s": [1.0]},
                          "forces": {"zeta0": 0.05, "s": 0.1}, "detail_revs": 1})
@@ -106,6 +107,12 @@ def test_diverged_points_are_recorded_shown_and_the_study_goes_on(tmp_path):
     assert [r["label"] for r in rows if r["status"] == "diverged"] == ["diverged"] * int(np.sum(status == 1))
     assert "diverged" in (out / "figures" / "fig03.svg").read_text()
     assert "diverged" in (out / "figures" / "fig04.svg").read_text()  # the detail point diverged
+    i = int(np.flatnonzero(status == 1)[0])
+    assert status[i + 1] in (1, 3)  # the next point goes on from the diverged point's start state
+    assert ds.steps_per_rev.values[0, 0, i] == 2400 and ds.refined.values[0, 0, i]
+    note = (out / "table1.md").read_text()
+    assert "Diverged points" in note and "2400 per revolution" in note
+    assert "Diverged points" in (out / "index.html").read_text()
 
 
 def test_lyapunov_switched_off_gives_nonperiodic_not_quasi_or_chaotic(tmp_path):
