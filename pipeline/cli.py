@@ -58,12 +58,12 @@ def _options(
 
 
 def refinement_caveat(study) -> str:
-    """What the estimate leaves out: refined points (their count depends on the results)."""
+    """What the estimate leaves out: refined points (their count depends on the results); "" at a fixed step."""
     n = study.numerics
     if n.max_steps_per_rev == n.steps_per_rev:
         return ""
-    return (f"; refinement adds work (up to {n.max_steps_per_rev}): a point refined to m x "
-            f"{n.steps_per_rev} costs about 2m - 1 times its share")
+    return (f"adds work, not in the estimate: a point refined to m x {n.steps_per_rev} "
+            f"(up to {n.max_steps_per_rev}) costs about 2m - 1 times as much")
 
 
 def _positive(name: str, value: int | None, low: int = 1) -> None:
@@ -115,10 +115,11 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
                      ("critical path", f"{scale.critical_path_seconds:.0f} s (the longest chain of segments)"),
                      ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
                      ("predicted wall time",
-                      f"{scale.wall_seconds:.0f} s on {n_workers} workers (sweep, list-scheduled chains)"
-                      + refinement_caveat(the_study)),
+                      f"{scale.wall_seconds:.0f} s on {n_workers} workers (sweep, list-scheduled chains)"),
+                     ("refinement", refinement_caveat(the_study)),
                      ("output", str(the_study.output))):
-            t.add_row(k, v)
+            if v:
+                t.add_row(k, v)
         out.print(t)
 
     _guard(body)

@@ -55,7 +55,7 @@ def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
     text = flat(res.stdout)
     for expected in ("20 = 5 x 4", "120 (0.05 ... 6)", "12 of <= 10 points", "tasks │ 240", "1.584e+09",
                      "ns per step", "on 4 workers", "largest useful worker count │ 20 (20 independent chains)",
-                     "refinement adds work (up to 76800)"):
+                     "refinement │ adds work, not in the estimate", "(up to 76800)"):
         assert expected in text, text
     assert list(tmp_path.iterdir()) == []
     # 20 equal chains on 4 workers: 5 chains each, so the sweep takes 5 critical paths
