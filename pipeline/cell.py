@@ -181,14 +181,16 @@ def run_cell(study: Study, zeta0: float, p: float, *, s: float | None = None,
 def write_plots(study: Study, run: CellRun, plot_dir: Path) -> list[Path]:
     """Six-panel detail figure and force figure of each point, from the state the rerun reached."""
     paths: list[Path] = []
-    n = study.numerics.steps_per_rev
+    revs = study.figures.detail_revs
     for pt, u in zip(run.points, run.final_states):
         stem = f"cell_z{pt.zeta0:g}_p{pt.p:g}_s{pt.s:g}"
         title = f"{fg.param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {pt.label}"
         if np.all(np.isfinite(u)):
-            traj = trajectory(u, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=study.figures.detail_revs).states
+            n = pt.steps_per_rev  # the step the point itself needed (refinement), so a refined point is drawn
+            traj = trajectory(u, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=revs).states
         else:
-            traj = np.full((study.figures.detail_revs * n + 1, len(u)), np.nan)
+            n = study.numerics.steps_per_rev
+            traj = np.full((revs * n + 1, len(u)), np.nan)
         paths += fg.save_figure(fg.detail_figure(traj, n, title), Path(plot_dir) / f"{stem}_detail")
         paths += fg.save_figure(fg.force_figure(traj, title), Path(plot_dir) / f"{stem}_forces")
     return paths

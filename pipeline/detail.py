@@ -5,6 +5,12 @@ the sweep reached at that (zeta0, p, s) (its ``final_state``, on the section
 tau = 0 mod 2 pi), so the figures show the attractor of the bifurcation diagram.
 The trajectories live in the store's ``detail`` group so ``rotorpipe report``
 can redraw every figure without integrating.
+
+A point the sweep refined is integrated at the steps per revolution it used
+(a power-of-two multiple of the study's), and every stored row is still one
+study step ``2 pi / steps_per_rev`` apart: the refined path is subsampled, so
+the figures show the motion the sweep computed instead of a divergence of the
+coarser step.
 """
 
 from __future__ import annotations
@@ -47,6 +53,25 @@ def _index(study: Study, pt: DetailPoint) -> tuple[int, int, int]:
     return study.zeta0.index(pt.zeta0), study.p.index(pt.p), study.s.index(pt.s)
 
 
+def detail_states(u0: np.ndarray, pt: DetailPoint, study: Study, point_steps_per_rev: int) -> np.ndarray:
+    """States every study step over ``figures.detail_revs`` revolutions from ``u0``.
+
+    Integrated at ``point_steps_per_rev`` (the steps the sweep used at this point,
+    a multiple of the study's ``steps_per_rev``), returned at the study's step:
+    an array (detail_revs * steps_per_rev + 1, 10), NaN rows after a divergence
+    and everywhere when ``u0`` is not finite.
+    """
+    n = study.numerics.steps_per_rev
+    revs = study.figures.detail_revs
+    if not np.all(np.isfinite(u0)):
+        return np.full((revs * n + 1, len(u0)), np.nan)
+    fine = max(int(point_steps_per_rev), n)
+    if fine % n:
+        raise ValueError(f"steps_per_rev {fine} of the point is not a multiple of the study's {n}")
+    states = trajectory(u0, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=fine, revs=revs).states
+    return states[:: fine // n]
+
+
 def compute_details(group: zarr.Group, study: Study) -> int:
     """Integrate every detail point from its stored final state and write the ``detail`` group.
 
@@ -56,13 +81,13 @@ def compute_details(group: zarr.Group, study: Study) -> int:
     n = study.numerics.steps_per_rev
     revs = study.figures.detail_revs
     final = group["final_state"]
+    used = group["steps_per_rev"]
     trajectories = []
     for pt in pts:
         iz, ip, i_s = _index(study, pt)
         u0 = np.asarray(final[iz, ip, i_s])
         finite = bool(np.all(np.isfinite(u0)))
-        trajectories.append(trajectory(u0, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=revs).states
-                            if finite else None)
+        trajectories.append(detail_states(u0, pt, study, int(used[iz, ip, i_s])) if finite else None)
     write_details(group, [pt.key for pt in pts], n, revs, trajectories)
     return len(pts)
 
