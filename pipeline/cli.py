@@ -1,4 +1,4 @@
-"""The ``rotorpipe`` command line: plan, run, report, verify, cell."""
+"""The ``rotorpipe`` command line: plan, run, report, verify, audit, cell."""
 
 from __future__ import annotations
 
@@ -17,15 +17,56 @@ from .errors import UserError
 from .faults import DEBUG_ENV, FaultContext, stored_segments
 from .interrupts import EXIT_INTERRUPTED, NO_CONTEXT, guarded
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+# plain click help: flags without a <bool> metavar, -h beside --help, shell completion installable
+app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
+                  context_settings={"help_option_names": ["-h", "--help"]},
                   help="Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers.")
 #: Width for output that goes to a file or pipe (rich would use 80 and cut table cells).
 PIPE_WIDTH = 160
 err = Console(stderr=True, highlight=False, width=None if sys.stderr.isatty() else PIPE_WIDTH)
 out = Console(highlight=False, width=None if sys.stdout.isatty() else PIPE_WIDTH)
+#: Progress and notes on stderr (``--quiet`` silences it; errors always go to ``err``).
+progress = Console(stderr=True, highlight=False, width=None if sys.stderr.isatty() else PIPE_WIDTH)
 
 StudyArg = Annotated[Path, typer.Argument(help="study file (YAML), e.g. jobs/paper.yaml", show_default=False)]
 ForceOpt = Annotated[bool, typer.Option("--force", help="accept a study larger than the sanity limit")]
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from .versions import versions
+
+        out.print(f"rotorpipe {versions()['rotorpipe']}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option("--version", is_eager=True, callback=_print_version,
+                                          help="print rotorpipe's version and exit")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print only errors and results, no progress")] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v", help="also print dask's log messages")] = False,
+) -> None:
+    """Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers."""
+    if quiet and verbose:
+        raise typer.BadParameter("--quiet and --verbose exclude each other")
+    import logging
+
+    if quiet:
+        progress.quiet = True
+        logging.getLogger("distributed").setLevel(logging.ERROR)
+    if verbose:
+        logging.basicConfig(level=logging.INFO)
+        logging.getLogger("distributed").setLevel(logging.INFO)
+
+
+def refinement_caveat(study) -> str:
+    """What the estimate leaves out: refined points (their count depends on the results); "" at a fixed step."""
+    n = study.numerics
+    if n.max_steps_per_rev == n.steps_per_rev:
+        return ""
+    return (f"adds work, not in the estimate: a point refined to m x {n.steps_per_rev} "
+            f"(up to {n.max_steps_per_rev}) costs about 2m - 1 times as much")
 
 
 def _positive(name: str, value: int | None, low: int = 1) -> None:
@@ -79,14 +120,17 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
                      ("s-points per cell", f"{len(the_study.s)} ({the_study.s[0]:g} ... {the_study.s[-1]:g})"),
                      ("segments per cell", f"{len(the_plan.segments)} of <= {the_study.segment_points} points"),
                      ("tasks", str(len(the_plan.tasks))),
-                     ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point)"),
+                     ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point "
+                                   f"at {the_study.numerics.steps_per_rev} steps per revolution)"),
                      ("kernel speed here", f"{ns:.0f} ns per step"),
                      ("critical path", f"{scale.critical_path_seconds:.0f} s (the longest chain of segments)"),
                      ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
                      ("predicted wall time",
                       f"{scale.wall_seconds:.0f} s on {n_workers} workers (sweep, list-scheduled chains)"),
+                     ("refinement", refinement_caveat(the_study)),
                      ("output", str(the_study.output))):
-            t.add_row(k, v)
+            if v:
+                t.add_row(k, v)
         out.print(t)
 
     _guard(body)
@@ -118,7 +162,7 @@ def run_cmd(
             raise UserError(f"--workers sizes the embedded local cluster; this study runs on a "
                             f"{the_study.execution.cluster.kind} cluster (set execution.cluster.jobs instead)")
         target.append(out_dir or the_study.output)
-        summary = run_study(the_study, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), err)
+        summary = run_study(the_study, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), progress)
         stats = summary.stats
         if stats is None:
             out.print(f"all {summary.skipped} segments were already stored; report rewritten")
@@ -196,12 +240,38 @@ def verify_cmd(
     _guard(body)
 
 
+@app.command("audit")
+def audit_cmd(
+    study: StudyArg,
+    store: Annotated[Path, typer.Option(help="output directory of a run of the study (holds store.zarr)")],
+    workers: Annotated[int | None, typer.Option(help="worker processes of the local cluster")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="address of a running dask scheduler")] = None,
+    scheduler_file: Annotated[str | None, typer.Option(help="scheduler file of a running dask cluster")] = None,
+) -> None:
+    """Recompute the points next to label changes at a doubled step and transient; write audit.json/md."""
+
+    def body():
+        from .audit_report import audit_study
+
+        _positive("--workers", workers)
+        result = audit_study(_load(study), store, workers=workers, scheduler=scheduler,
+                             scheduler_file=scheduler_file)
+        out.print(result.summary())
+        for pt in result.moved:
+            out.print(f"moved: zeta0 = {pt.zeta0:g}, p = {pt.p:g}, s = {pt.s:g}: {pt.label} -> fine step "
+                      f"{pt.label_fine_step}, long transient {pt.label_long_transient}")
+        out.print(f"written: {store / 'audit.json'}, {store / 'audit.md'}")
+
+    _guard(body)
+
+
 @app.command("cell")
 def cell_cmd(
     study: StudyArg,
     zeta0: Annotated[float, typer.Option("--zeta0", help="suspension damping coefficient (on the grid)")],
     p: Annotated[float, typer.Option("--p", help="damping exponent (on the grid)")],
-    s: Annotated[float | None, typer.Option("--s", help="one s-point (on the grid)")] = None,
+    s: Annotated[float | None, typer.Option("--s", help="one s-point (on the grid); without --s and --s-range, "
+                                                        "the whole cell runs")] = None,
     s_range: Annotated[tuple[float, float] | None, typer.Option("--s-range", help="first and last s (on the grid)")] = None,
     store: Annotated[Path | None, typer.Option(help="output directory (or store.zarr) of a run: start each "
                                                     "point from the state the sweep used and compare")] = None,
@@ -209,8 +279,9 @@ def cell_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
     transient_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
     record_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
+    steps_per_rev: Annotated[int | None, typer.Option(help="override the study's base step count (experiment)")] = None,
 ) -> None:
-    """Rerun one cell, or some of its points, in-process (no cluster), and show them closely."""
+    """Rerun one cell (every s, unless --s or --s-range picks points) in-process, and show it closely."""
 
     def body():
         import json
@@ -219,8 +290,10 @@ def cell_cmd(
 
         _positive("--transient-revs", transient_revs, 0)
         _positive("--record-revs", record_revs, 1)
+        _positive("--steps-per-rev", steps_per_rev, 4)
         the_study = _load(study)
-        changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs)) if v is not None}
+        changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs),
+                                     ("steps_per_rev", steps_per_rev)) if v is not None}
         if changes:
             note = ", ".join(f"{k} = {v}" for k, v in changes.items())
             err.print(f"[yellow]note:[/] {note} overrides the study: the results no longer match "
@@ -237,7 +310,8 @@ def cell_cmd(
             out.print_json(json.dumps([pt.as_json() for pt in run.points]))
         else:
             t = Table(title=f"cell zeta0 = {zeta0:g}, p = {p:g}")
-            for col in ("s", "status", "label", "period", "lambda", "spread", "eps range", "bitwise"):
+            for col in ("s", "status", "label", "period", "lambda", "spread", "eps range", "steps/rev",
+                        "error", "bitwise"):
                 t.add_column(col, justify="right")
 
             def f(x, fmt):
@@ -247,11 +321,13 @@ def cell_cmd(
                 t.add_row(f"{pt.s:g}", pt.status, pt.label + (" (creeping)" if pt.creeping else ""),
                           str(pt.period), f(pt.lyapunov, "+.4f"), f(pt.spread, ".3g"),
                           "-" if pt.eps_min is None else f"{pt.eps_min:.4f}-{pt.eps_max:.4f}",
+                          f"{pt.steps_per_rev}" + (" (refined)" if pt.refined else ""),
+                          f(pt.error_estimate, ".2g"),
                           "-" if pt.bitwise is None else ("yes" if pt.bitwise else "NO"))
             out.print(t)
         if plot:
             paths = write_plots(the_study, run, plot)
-            err.print(f"{len(paths)} figure files written to {plot}")
+            progress.print(f"{len(paths)} figure files written to {plot}")
 
     _guard(body)
 

@@ -17,7 +17,7 @@ import zarr
 from conftest import CLI_TIMEOUT_S, COMPARED_ARRAYS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, cli_env, \
     describe, flat, read_arrays, run_cli, tree_digest
 from pipeline.faults import DEBUG_ENV, EXIT_FAULT
-from pipeline.store import UNCHECKED_FORMAT
+from pipeline.store import UNCHECKED_FORMATS
 
 #: Seed of the random byte positions flipped.
 SEED = 20261215
@@ -140,7 +140,7 @@ def test_a_truncated_root_zarr_json_is_refused_in_one_line(tiny_reference, tmp_p
 
 
 def _strip_checksums(store: Path) -> None:
-    """Turn a store into what rotorpipe wrote before checksums: the same zstd frames, no CRC, format 1."""
+    """Turn a store into what rotorpipe wrote before checksums: the same zstd frames, no CRC, format 2."""
     for meta_path in store.rglob("zarr.json"):
         meta = json.loads(meta_path.read_text())
         if meta["node_type"] == "array":
@@ -152,7 +152,7 @@ def _strip_checksums(store: Path) -> None:
                 assert struct.unpack("<I", raw[-4:])[0] == google_crc32c.value(raw[:-4])
                 chunk.write_bytes(raw[:-4])
         elif meta_path.parent == store:
-            meta["attributes"]["rotorpipe"]["format"] = UNCHECKED_FORMAT
+            meta["attributes"]["rotorpipe"]["format"] = UNCHECKED_FORMATS[-1]
         meta_path.write_text(json.dumps(meta, indent=2))
 
 
