@@ -153,6 +153,10 @@ def _strip_checksums(store: Path) -> None:
                 chunk.write_bytes(raw[:-4])
         elif meta_path.parent == store:
             meta["attributes"]["rotorpipe"]["format"] = UNCHECKED_FORMATS[-1]
+            consolidated = (meta.get("consolidated_metadata") or {}).get("metadata", {})
+            for node in consolidated.values():  # the root's consolidated copy of every array's codecs
+                if node.get("node_type") == "array":
+                    node["codecs"] = [c for c in node["codecs"] if c != {"name": "crc32c"}]
         meta_path.write_text(json.dumps(meta, indent=2))
 
 
