@@ -1,0 +1,293 @@
+"""Distinct attractors among the recorded sections of several starts at one point.
+
+Several starts at one (zeta0, p, s) (the upward sweep, the downward sweep, an ensemble of random
+starts) each end in a recorded section of ``R`` revolutions. This module groups those records into
+distinct attractors by comparing the sections themselves, not only their labels: two period-2
+orbits of different size are two attractors, and a torus and a k-cycle near it are two attractors.
+
+Rule
+----
+Each record is reduced to the classifier's features ``x0, y0, x2, y2, eps, cos(phi), sin(phi)``
+(:func:`rotorkernel.classify.section_features`; the unbounded attitude angle is compared only
+through its cosine and sine). Two records ``A`` and ``B`` belong to the same attractor when
+
+1. their classifications agree on the period: both period-k with the same k, or both
+   non-periodic (a periodic record never joins a non-periodic one, so a torus hugging a k-cycle
+   stays apart from the cycle). Non-periodic labels (quasi-periodic, chaotic, undetermined,
+   nonperiodic) are not told apart here: they rest on a finite-time Lyapunov estimate that
+   scatters between starts on the same torus by more than its zero tolerance, and
+2. their point sets are close: the symmetric Hausdorff distance ``H(A, B)`` (max norm over
+   features) is at most ``tolerance(A, B)``.
+
+The tolerance depends on what kind of record is compared:
+
+*Periodic records* are k points visited in turn; records of the same cycle differ only by what is
+left of their transients. The classifier accepts a record as period-k while it is within
+``creep_rtol`` (5 %) of its cycle (:class:`rotorkernel.classify.ClassifySettings`), so
+``tolerance = atol + periodic_rtol * max(size_A, size_B)`` with ``periodic_rtol`` = 2 x 5 % (each
+record may sit up to 5 % from the common cycle). Two period-2 orbits whose sizes differ by more
+than 10 % are therefore different attractors.
+
+*Non-periodic records* (tori, chaos, undetermined, nonperiodic) sample an invariant set at ``R``
+points; two samplings of the same set do not share points, and their Hausdorff distance is of the
+order of the sampling gap. The gap is measured on the records themselves: ``gap(A)`` is the
+largest distance from a point of ``A`` to its nearest other point of ``A``. Then
+``tolerance = atol + gap_factor * max(gap_A, gap_B)``, where ``gap_factor`` = 2 covers that a
+point of one sampling can lie anywhere within a gap of the other (at most one gap away; the
+factor 2 allows for the largest gap of a rotation being up to twice the nearest-neighbour gap,
+three-gap theorem) -- and never more than ``max_rtol`` (25 %) of the larger size, so that a
+sparse record cannot swallow a different attractor.
+
+*Slow k-band tori.* A record can meet the strict period-k rule over its ``R`` revolutions and
+still drift: at zeta0 = 0.05, p = 2, s = 3.0 (600 steps per revolution) the 2-step return
+distance stays at 4e-4 of the size for thousands of revolutions while the size of successive
+100-revolution windows wanders between 1.48 and 2.0; five such records from different random
+starts are 0.37..1.27 apart (Hausdorff), yet every point of each lies within 3.1e-4 of one
+8000-revolution orbit of the first. They are arcs of one slowly rotating 2-band torus. So when
+the caller supplies an ``extension`` (the record continued for ``extend_revs`` revolutions from
+its final state), two same-period groups that fail the direct test are merged if every point of
+one lies within ``atol + gap_factor * r`` of the other's extended orbit, ``r`` being the largest
+k-step return distance along that extension (its sampling scale along the band). Without an
+extension such records stay separate attractors (a conservative over-count).
+
+Records that diverged (non-finite rows) are not attractors; they are counted separately.
+
+Grouping is the transitive closure of "same attractor" over all pairs (connected components), so it
+does not depend on the order of the starts. An attractor's representative is its first member in
+input order (the caller lists up, then down, then ensemble members), whose section, label and size
+it reports.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .classify import DEFAULT_SETTINGS, DIVERGED, NOT_COMPUTED, Classification, section_features
+from .integrate import sweep
+from .params import ModelParams
+
+#: Where a start came from: the upward sweep, the downward sweep, or a random ensemble member.
+SOURCES = ("up", "down", "ensemble")
+#: Revolutions a periodic record is continued to see whether it visits another record of the same
+#: period. 8000: the slow 2-band torus at zeta0 = 0.05, p = 2, s = 3.0 (module docstring) changes
+#: the size of its 100-revolution windows over ~1000-2000 revolutions, and an 8000-revolution
+#: orbit of one start passes within 3.1e-4 of all four others.
+DEFAULT_EXTEND_REVS = 8000
+
+
+@dataclass(frozen=True)
+class GroupingSettings:
+    """Tolerances of :func:`group_attractors` (see the module docstring for their origin).
+
+    Attributes
+    ----------
+    periodic_rtol : largest Hausdorff distance between two records of the same periodic
+        attractor, relative to the larger size. 0.1 = 2 x the classifier's ``creep_rtol``.
+    gap_factor : largest Hausdorff distance between two samplings of the same non-periodic
+        attractor, in units of the larger of their nearest-neighbour gaps. 2 (three-gap theorem).
+    max_rtol : cap on the non-periodic tolerance, relative to the larger size. 0.25.
+    atol : absolute floor (clearance units), the classifier's ``atol`` (1e-6).
+    """
+
+    periodic_rtol: float = 2 * DEFAULT_SETTINGS.creep_rtol
+    gap_factor: float = 2.0
+    max_rtol: float = 0.25
+    atol: float = DEFAULT_SETTINGS.atol
+
+    def __post_init__(self) -> None:
+        for name in ("periodic_rtol", "gap_factor", "max_rtol", "atol"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+                raise ValueError(f"GroupingSettings.{name} = {value!r}: must be a finite number > 0")
+
+
+DEFAULT_GROUPING = GroupingSettings()
+
+
+@dataclass(frozen=True)
+class Attractor:
+    """One distinct attractor at a point.
+
+    Attributes
+    ----------
+    code, period : the representative's label (:mod:`rotorkernel.classify` codes).
+    lyapunov : the representative's largest Lyapunov exponent (per revolution; NaN if none).
+    size : the representative's size (classifier ``spread``, clearance units).
+    members : indices (into the caller's list of starts) of the records in this attractor.
+    sources : the source (:data:`SOURCES`) of each member, same order.
+    section : (R, 10) the representative's recorded section.
+    """
+
+    code: int
+    period: int
+    lyapunov: float
+    size: float
+    members: tuple[int, ...]
+    sources: tuple[str, ...]
+    section: np.ndarray
+
+    @property
+    def reached_by(self) -> tuple[str, ...]:
+        """The distinct sources that reached it, in :data:`SOURCES` order."""
+        return tuple(s for s in SOURCES if s in self.sources)
+
+    def share(self, n_ensemble: int) -> float:
+        """Fraction of the ``n_ensemble`` ensemble starts that reached it (NaN if there were none)."""
+        if n_ensemble <= 0:
+            return math.nan
+        return self.sources.count("ensemble") / n_ensemble
+
+
+@dataclass(frozen=True)
+class PointAttractors:
+    """The distinct attractors of one point and the starts that diverged."""
+
+    attractors: tuple[Attractor, ...]
+    diverged: tuple[int, ...]
+    n_ensemble: int
+
+    @property
+    def count(self) -> int:
+        return len(self.attractors)
+
+
+def hausdorff(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric Hausdorff distance (max norm) between point sets ``a`` (n, m) and ``b`` (l, m)."""
+    d = np.max(np.abs(a[:, None, :] - b[None, :, :]), axis=2)
+    return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
+
+
+def sampling_gap(a: np.ndarray) -> float:
+    """Largest distance (max norm) from a point of ``a`` to its nearest other point of ``a``."""
+    d = np.max(np.abs(a[:, None, :] - a[None, :, :]), axis=2)
+    np.fill_diagonal(d, np.inf)
+    return float(d.min(axis=1).max())
+
+
+def _tolerance(ca: Classification, cb: Classification, gap_a: float, gap_b: float,
+               settings: GroupingSettings) -> float:
+    size = max(ca.spread, cb.spread)
+    if ca.period > 0:
+        return settings.atol + settings.periodic_rtol * size
+    return settings.atol + min(settings.gap_factor * max(gap_a, gap_b), settings.max_rtol * size)
+
+
+def same_attractor(za: np.ndarray, zb: np.ndarray, ca: Classification, cb: Classification,
+                   settings: GroupingSettings = DEFAULT_GROUPING) -> bool:
+    """Whether two feature records (n, 7) with their classifications are one attractor."""
+    if ca.period != cb.period:
+        return False
+    gaps = (0.0, 0.0) if ca.period > 0 else (sampling_gap(za), sampling_gap(zb))
+    return hausdorff(za, zb) <= _tolerance(ca, cb, *gaps, settings)
+
+
+def _components(n: int, linked) -> list[list[int]]:
+    """Connected components of the graph on 0..n-1 with edges ``linked(i, j)``, by first member."""
+    root = list(range(n))
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            if find(i) != find(j) and linked(i, j):
+                root[find(j)] = find(i)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values(), key=lambda g: g[0])
+
+
+def visited_by(record: np.ndarray, orbit: np.ndarray, k: int, settings: GroupingSettings = DEFAULT_GROUPING) -> bool:
+    """Whether every point of feature ``record`` lies near the long feature ``orbit`` of a period-k group.
+
+    Near: within ``atol + gap_factor * r``, ``r`` the largest k-step return distance along ``orbit``.
+    """
+    if orbit.shape[0] <= k or not np.all(np.isfinite(orbit)):
+        return False
+    r = float(np.max(np.abs(orbit[k:] - orbit[:-k])))
+    limit = settings.atol + settings.gap_factor * r
+    nearest = np.array([np.max(np.abs(orbit - x), axis=1).min() for x in record])
+    return bool(nearest.max() <= limit)
+
+
+def _merge_extended(groups, feats, classifications, live, extension, settings) -> list[list[int]]:
+    """Merge same-period periodic groups whose records the extension of an earlier one visits."""
+    merged: list[list[int]] = []
+    orbits: list[np.ndarray | None] = []
+    for g in groups:
+        k = classifications[live[g[0]]].period
+        target = None
+        if k > 0:
+            for m, h in enumerate(merged):
+                if classifications[live[h[0]]].period != k:
+                    continue
+                if orbits[m] is None:
+                    orbits[m] = section_features(np.asarray(extension(live[h[0]]), dtype=np.float64))
+                if visited_by(feats[g[0]], orbits[m], k, settings):
+                    target = m
+                    break
+        if target is None:
+            merged.append(list(g))
+            orbits.append(None)
+        else:
+            merged[target] = sorted(merged[target] + g)
+    return merged
+
+
+def group_attractors(sections, classifications, sources, settings: GroupingSettings = DEFAULT_GROUPING,
+                     extension=None) -> PointAttractors:
+    """Group the records of several starts at one point into distinct attractors.
+
+    Parameters
+    ----------
+    sections : (n, R, 10) recorded section of each start.
+    classifications : n :class:`Classification` of those records (same settings for all).
+    sources : n entries of :data:`SOURCES`.
+    settings : tolerances.
+    extension : optional callable ``extension(i) -> (L, 10)`` giving record ``i`` continued for
+        L revolutions from its final state (see "Slow k-band tori" in the module docstring).
+
+    Returns
+    -------
+    PointAttractors, attractors ordered by their first member.
+    """
+    sections = np.asarray(sections, dtype=np.float64)
+    n = len(classifications)
+    if sections.ndim != 3 or sections.shape[0] != n or len(sources) != n:
+        raise ValueError(f"sections {sections.shape}, {n} classifications and {len(sources)} sources: "
+                         "need (n, R, 10) sections with one classification and one source per start")
+    bad = sorted(set(sources) - set(SOURCES))
+    if bad:
+        raise ValueError(f"sources {bad}: each must be one of {SOURCES}")
+    live = [i for i in range(n) if classifications[i].code not in (DIVERGED, NOT_COMPUTED)
+            and np.all(np.isfinite(sections[i]))]
+    feats = [section_features(sections[i]) for i in live]
+    groups = _components(len(live), lambda a, b: same_attractor(
+        feats[a], feats[b], classifications[live[a]], classifications[live[b]], settings))
+    if extension is not None:
+        groups = _merge_extended(groups, feats, classifications, live, extension, settings)
+    found = []
+    for g in groups:
+        members = tuple(live[k] for k in g)
+        c = classifications[members[0]]
+        found.append(Attractor(int(c.code), int(c.period), float(c.lyapunov), float(c.spread), members,
+                               tuple(sources[m] for m in members), sections[members[0]].copy()))
+    diverged = tuple(i for i in range(n) if i not in set(live))
+    return PointAttractors(tuple(found), diverged, list(sources).count("ensemble"))
+
+
+def sweep_extension(final_states, s: float, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
+                    steps_per_rev: int, extend_revs: int = DEFAULT_EXTEND_REVS):
+    """An ``extension`` for :func:`group_attractors`: record ``extend_revs`` revolutions from a final state."""
+    def extension(i: int) -> np.ndarray:
+        r = sweep(final_states[i], [s], zeta0, p, params, steps_per_rev=steps_per_rev,
+                  transient_revs=0, record_revs=extend_revs, lyapunov=False)
+        return r.section[0]
+    return extension
