@@ -1,0 +1,118 @@
+"""The census tasks: plain functions a dask worker runs (they know nothing of dask).
+
+``run_down_segment`` integrates one segment of a downward chain and writes it;
+``run_ensemble_segment`` integrates the random starts of one segment's points, groups every
+record of each point into attractors and writes them. Both are idempotent.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import zarr
+
+from rotorkernel import DIVERGED, NOT_RUN, ModelParams, sweep
+from rotorkernel.attractors import PointAttractors, group_attractors, sweep_extension
+from rotorkernel.classify import ClassifySettings, classify_section
+from rotorkernel.starts import ensemble_starts
+
+from .census import Census, DownTask, EnsembleTask
+from .census_store import census_group, write_down_segment, write_ensemble_segment
+from .store import SegmentResult, start_after
+from .study import Numerics
+
+
+@dataclass(frozen=True)
+class CensusContext:
+    """What every census task of a study needs besides its own points."""
+
+    model: ModelParams
+    numerics: Numerics
+    classify: ClassifySettings
+    restart_state: tuple[float, ...]
+    census: Census
+
+
+@dataclass(frozen=True)
+class EnsembleResult:
+    """What a finished ensemble task reports back (its arrays are in the store)."""
+
+    name: str
+    kernel_seconds: float
+    steps: int
+    n_points: int
+    max_attractors: int
+
+
+def _sweep(ctx: CensusContext, u0, s_values, zeta0: float, p: float, restarted: bool = False):
+    n = ctx.numerics
+    return sweep(np.asarray(u0, dtype=np.float64), s_values, zeta0, p, ctx.model, steps_per_rev=n.steps_per_rev,
+                 transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
+                 restart_state=np.array(ctx.restart_state), restarted=restarted)
+
+
+def run_down_segment(store: str, ctx: CensusContext, task: DownTask, start) -> SegmentResult:
+    """Compute and store one downward segment; ``start`` is a SegmentStart or the previous result."""
+    begin = start.end if isinstance(start, SegmentResult) else start
+    t0 = time.perf_counter()
+    result = _sweep(ctx, begin.state, task.s, task.cell.zeta0, task.cell.p, begin.restarted)
+    seconds = time.perf_counter() - t0
+    write_down_segment(store, task, result)
+    end = start_after(ctx.restart_state, result.status[-1], result.final_state[-1])
+    return SegmentResult(task.name, end, seconds, result.steps, len(task.s), int(np.sum(result.status == DIVERGED)))
+
+
+def _record(g, prefix: str, iz: int, ip: int, i: int) -> tuple[np.ndarray, np.ndarray, int, float]:
+    return (np.asarray(g[f"{prefix}section"][iz, ip, i]), np.asarray(g[f"{prefix}final_state"][iz, ip, i]),
+            int(g[f"{prefix}status"][iz, ip, i]), float(g[f"{prefix}lyapunov"][iz, ip, i]))
+
+
+def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float):
+    """Integrate ``starts`` at one point and group them with ``records`` [(source, section, final, status, lyap)].
+
+    Returns (PointAttractors, member statuses, index of the first member record).
+    """
+    sources, sections, finals, labels = [], [], [], []
+    for source, section, final, status, lyap in records:
+        if status == NOT_RUN:
+            continue
+        sources.append(source)
+        sections.append(section)
+        finals.append(final)
+        labels.append(classify_section(section, lyap, ctx.classify, diverged=status == DIVERGED))
+    first = len(sources)
+    member_status = np.empty(len(starts), np.int8)
+    for m, u0 in enumerate(starts):
+        r = _sweep(ctx, u0, [s], zeta0, p)
+        member_status[m] = r.status[0]
+        sources.append("ensemble")
+        sections.append(r.section[0])
+        finals.append(r.final_state[0])
+        labels.append(classify_section(r.section[0], r.lyapunov[0], ctx.classify, diverged=r.status[0] == DIVERGED))
+    ext = sweep_extension(finals, s, zeta0, p, ctx.model, steps_per_rev=ctx.numerics.steps_per_rev,
+                          extend_revs=ctx.census.extend_revs)
+    found: PointAttractors = group_attractors(np.stack(sections), labels, sources, extension=ext)
+    return found, member_status, first
+
+
+def run_ensemble_segment(store: str, ctx: CensusContext, task: EnsembleTask, *after) -> EnsembleResult:
+    """Census of each point of one segment; ``after``: results of the tasks it waits for (not used)."""
+    root = zarr.open_group(store, mode="r", zarr_format=3)
+    down = census_group(store) if ctx.census.down else None
+    iz, ip = task.cell.iz, task.cell.ip
+    t0 = time.perf_counter()
+    points = []
+    for i, s in zip(range(task.segment.start, task.segment.stop), task.s):
+        records = [("up", *_record(root, "", iz, ip, i))]
+        if down is not None:
+            records.append(("down", *_record(down, "down_", iz, ip, i)))
+        start = np.asarray(root["start_state"][iz, ip, i])
+        starts = ensemble_starts(ctx.census.ensemble_size, ctx.census.seed, (iz, ip, i), continuation=start,
+                                 box=ctx.census.box)
+        points.append(point_census(ctx, records, starts, s, task.cell.zeta0, task.cell.p))
+    seconds = time.perf_counter() - t0
+    write_ensemble_segment(store, task, ctx.census, points, seconds)
+    steps = len(task.s) * ctx.census.ensemble_size * ctx.numerics.steps_per_point
+    return EnsembleResult(task.name, seconds, steps, len(task.s), max(f.count for f, _, _ in points))

@@ -1,0 +1,94 @@
+"""Census tasks on a real store: downward chain, ensembles, attractors; segmentation invariance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import zarr
+
+from pipeline.census import Census, census_plan
+from pipeline.census_store import MEMBER_DIVERGED, REACHED_BITS, census_group, create_census
+from pipeline.census_tasks import CensusContext, run_down_segment, run_ensemble_segment
+from pipeline.plan import plan
+from pipeline.run import pending_chains
+from pipeline.store import SegmentStart, open_store, prepare_store, start_after, store_path
+from pipeline.study import study_from_data
+from pipeline.tasks import run_segment
+from rotorkernel.starts import StartBox
+
+from tests.pipeline.conftest import study_data
+
+CENSUS = Census(directions=("up", "down"), ensemble_size=3, seed=5, box=StartBox(perturbed=1), extend_revs=300)
+DATA = study_data(name="census-tiny", model={}, grid={"zeta0": [0.05], "p": [2, 3], "s": [2.9, 3.0, 3.1]},
+                  numerics={"steps_per_rev": 300, "transient_revs": 60, "record_revs": 20},
+                  report={"s_window": [2.9, 3.1]},
+                  figures={"bifurcation": {"zeta0": 0.05, "p": 3}, "detail": {"zeta0": 0.05, "p": 3, "s": [3.0]},
+                           "forces": {"zeta0": 0.05, "s": 3.0}, "detail_revs": 2})
+CENSUS_ARRAYS = ("down_section", "down_final_state", "down_start_state", "down_status", "down_lyapunov",
+                 "member_attractor", "member_status", "n_attractors", "n_diverged", "attractor_label",
+                 "attractor_period", "attractor_lyapunov", "attractor_size", "attractor_share",
+                 "attractor_reached", "attractor_section")
+
+
+def serial_census(tmp, segment_points: int) -> tuple:
+    """Up chains, then down chains, then ensembles, in-process, on a fresh store."""
+    study = study_from_data(study_data(DATA, segment_points=segment_points))
+    the_plan = plan(study)
+    path = store_path(tmp)
+    prepare_store(path, study, the_plan)
+    create_census(zarr.open_group(str(path), mode="r+", zarr_format=3), study, CENSUS, len(the_plan.segments))
+    ups = {}
+    for tasks, start in pending_chains(open_store(path), the_plan):
+        for t in tasks:
+            start = run_segment(str(path), t, start)
+        ups[tasks[0].cell] = start
+    ctx = CensusContext(study.model, study.numerics, study.classify, study.initial_state, CENSUS)
+    cp = census_plan(study, CENSUS)
+    for chain in cp.down_chains:
+        start = ups[chain[0].cell]
+        for t in chain:
+            start = run_down_segment(str(path), ctx, t, start)
+    for tasks in cp.ensembles:
+        for t in tasks:
+            run_ensemble_segment(str(path), ctx, t)
+    g = census_group(path)
+    return study, path, {name: np.asarray(g[name][...]) for name in CENSUS_ARRAYS}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    return [serial_census(tmp_path_factory.mktemp(f"census-{sp}"), sp) for sp in (1, 3)]
+
+
+def test_census_does_not_depend_on_segmentation(runs):
+    (_, _, a), (_, _, b) = runs
+    for name in CENSUS_ARRAYS:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+def test_down_chain_starts_from_the_top_of_the_up_sweep(runs):
+    study, path, c = runs[0]
+    up_final = np.asarray(open_store(path)["final_state"][...])
+    np.testing.assert_array_equal(c["down_start_state"][:, :, -1], up_final[:, :, -1])
+    # and continues downward: each point starts from the final state of the point above it
+    np.testing.assert_array_equal(c["down_start_state"][:, :, :-1], c["down_final_state"][:, :, 1:])
+    assert np.all(c["down_status"] >= 0)
+
+
+def test_every_start_is_accounted_for(runs):
+    _, path, c = runs[0]
+    n = c["n_attractors"]
+    assert np.all(n >= 1)
+    share = np.nansum(c["attractor_share"], axis=-1)
+    diverged = np.sum(c["member_attractor"] == MEMBER_DIVERGED, axis=-1)
+    np.testing.assert_allclose(share + diverged / CENSUS.ensemble_size, 1.0)
+    slots = c["member_attractor"]
+    assert np.all((slots == MEMBER_DIVERGED) | ((slots >= 0) & (slots < n[..., None])))
+    reached = c["attractor_reached"]
+    # the up sweep reaches exactly one attractor per point, which is the first slot
+    assert np.all(reached[..., 0] & REACHED_BITS["up"])
+    assert np.all(np.sum((reached & REACHED_BITS["up"]) > 0, axis=-1) == 1)
+    np.testing.assert_array_equal(c["attractor_section"][..., 0, :, :],
+                                  np.asarray(open_store(path)["section"][...]))
+    used = np.arange(reached.shape[-1]) < n[..., None]
+    assert np.all((c["attractor_label"] >= 0) == used)
