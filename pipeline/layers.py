@@ -1,0 +1,77 @@
+"""Table 1 in layers, and the per-point evidence the comparison explains differences with.
+
+Layers (each a periodic mask over ``(zeta0, p, s)``):
+
+- ``upward, strict``: today's Table 1, the upward sweep's label is periodic (strict 0.1 % rule);
+- ``coast-down, strict``: the downward sweep's label is periodic;
+- ``any start, strict``: at least one attractor found at the point (any start) is periodic;
+- ``upward, periodic or k-band``: the upward record is periodic or a k-band quasi-periodic torus
+  (what a bifurcation diagram of the upward sweep shows as k dots).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rotorkernel.bands import BandSettings, band_widths
+from rotorkernel.classify import CHAOTIC, NONPERIODIC, PERIODIC, QUASI_PERIODIC, UNDETERMINED, section_features
+
+from .compare import CellEvidence
+
+STRICT = "upward, strict"
+DOWN = "coast-down, strict"
+ANY = "any start, strict"
+BAND = "upward, periodic or k-band"
+#: Layer names in the order tables are written.
+LAYERS = (STRICT, DOWN, ANY, BAND)
+#: Label codes of attractors that are not periodic (diverged and not computed are no attractor).
+NONPERIODIC_CODES = (UNDETERMINED, QUASI_PERIODIC, CHAOTIC, NONPERIODIC)
+
+
+def band_arrays(sections: np.ndarray, codes: np.ndarray, settings: BandSettings) -> tuple[np.ndarray, np.ndarray]:
+    """(k, width) of the k-band of each quasi-periodic record of ``sections`` (..., R, 10); 0 / NaN elsewhere."""
+    k = np.zeros(codes.shape, np.int16)
+    width = np.full(codes.shape, np.nan)
+    for idx in zip(*np.nonzero(codes == QUASI_PERIODIC)):
+        w = band_widths(section_features(sections[idx]), settings)
+        inside = np.flatnonzero(w <= settings.fraction)
+        if inside.size:
+            k[idx], width[idx] = inside[0] + 1, w[inside[0]]
+    return k, width
+
+
+def layer_masks(up_code: np.ndarray, band_k: np.ndarray, down_code: np.ndarray | None = None,
+                attractor_label: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The periodic masks of the layers the data allow (``down`` / ``any`` need a census)."""
+    masks = {STRICT: up_code == PERIODIC}
+    if down_code is not None:
+        masks[DOWN] = down_code == PERIODIC
+    if attractor_label is not None:
+        masks[ANY] = np.any(attractor_label == PERIODIC, axis=-1)
+    masks[BAND] = (up_code == PERIODIC) | (band_k > 0)
+    return masks
+
+
+def _share(labels: np.ndarray, shares: np.ndarray, codes) -> np.ndarray:
+    hit = np.isin(labels, codes)
+    return np.where(np.isfinite(shares) & hit, shares, 0.0).sum(axis=-1)
+
+
+def cell_evidence(s: np.ndarray, inside: np.ndarray, published: np.ndarray, up_code: np.ndarray,
+                  band_k: np.ndarray, band_width: np.ndarray, down_code: np.ndarray | None,
+                  attractor_label: np.ndarray | None, attractor_share: np.ndarray | None,
+                  refined: np.ndarray) -> CellEvidence:
+    """The evidence of one cell at its grid points ``inside`` the window (arrays over s of that cell)."""
+    n = int(np.count_nonzero(inside))
+    nan = np.full(n, np.nan)
+    if attractor_label is not None:
+        periodic = _share(attractor_label[inside], attractor_share[inside], (PERIODIC,))
+        nonperiodic = _share(attractor_label[inside], attractor_share[inside], NONPERIODIC_CODES)
+    else:
+        periodic, nonperiodic = nan, nan
+    down = down_code[inside] if down_code is not None else np.full(n, -1)
+    return CellEvidence(
+        s=np.asarray(s)[inside], published=np.asarray(published)[inside], strict=up_code[inside] == PERIODIC,
+        periodic_share=periodic, nonperiodic_share=nonperiodic,
+        down_periodic=down == PERIODIC, down_nonperiodic=np.isin(down, NONPERIODIC_CODES),
+        band_k=band_k[inside], band_width=band_width[inside], refined=np.asarray(refined)[inside])
