@@ -92,3 +92,26 @@ def test_every_start_is_accounted_for(runs):
                                   np.asarray(open_store(path)["section"][...]))
     used = np.arange(reached.shape[-1]) < n[..., None]
     assert np.all((c["attractor_label"] >= 0) == used)
+
+
+def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
+    """2 worker processes, segments of 2: the same bits as the serial runs; a second run has nothing to do."""
+    from distributed import Client, LocalCluster
+
+    from pipeline.census_run import run_census
+    from pipeline.execute import Connection, execute
+
+    study = study_from_data(study_data(DATA, segment_points=2))
+    the_plan = plan(study)
+    path = store_path(tmp_path)
+    prepare_store(path, study, the_plan)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        execute(Connection(client, 2, None, "test"), path, pending_chains(open_store(path), the_plan), lambda r: None)
+        stats = run_census(client, path, study, CENSUS)
+        again = run_census(client, path, study, CENSUS)
+    assert (stats.down_tasks, stats.ensemble_tasks) == (4, 4) and stats.max_attractors >= 1
+    assert (again.down_tasks, again.ensemble_tasks) == (0, 0)
+    g = census_group(path)
+    for name in CENSUS_ARRAYS:
+        np.testing.assert_array_equal(np.asarray(g[name][...]), runs[0][2][name], err_msg=name)

@@ -1,0 +1,117 @@
+"""The census stage of ``rotorpipe run``: pending downward chains and ensemble tasks on dask.
+
+It runs after the upward chains are complete and stored. Each downward chain starts from the
+stored upward final state at the top s (or resumes from the last stored downward segment); each
+ensemble task waits for the downward task that covers its segment, if that one is pending, and
+reads every record it needs from the store. Done flags make the stage resumable like the sweep.
+"""
+
+from __future__ import annotations
+
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import zarr
+
+from .census import Census, CensusPlan, DownTask, EnsembleTask, census_plan
+from .census_store import GROUP, census_group, create_census
+from .census_tasks import CensusContext, EnsembleResult, run_down_segment, run_ensemble_segment
+from .plan import segments
+from .store import SegmentStart, start_after
+
+#: dask retries of a census task (as for the sweep's segment tasks).
+TASK_RETRIES = 3
+
+
+@dataclass(frozen=True)
+class CensusStats:
+    """What the census stage did: tasks run, wall and kernel seconds."""
+
+    down_tasks: int
+    ensemble_tasks: int
+    wall_seconds: float
+    kernel_seconds: float
+    max_attractors: int
+
+
+def ensure_census(path: Path, study, census: Census) -> None:
+    """Create the census group of the store at ``path`` if it has none yet."""
+    root = zarr.open_group(str(path), mode="r+", zarr_format=3)
+    if GROUP not in root:
+        create_census(root, study, census, len(segments(len(study.s), study.segment_points)))
+
+
+def _down_start(root, g, study, task: DownTask, first: bool) -> SegmentStart:
+    iz, ip = task.cell.iz, task.cell.ip
+    if first:
+        top = len(study.s) - 1
+        return start_after(study.initial_state, root["status"][iz, ip, top], np.asarray(root["final_state"][iz, ip, top]))
+    above = task.segment.stop  # lowest point of the segment above, the last one the chain computed
+    return start_after(study.initial_state, g["down_status"][iz, ip, above], np.asarray(g["down_final_state"][iz, ip, above]))
+
+
+def pending_down(path: Path, study, cp: CensusPlan) -> list[tuple[tuple[DownTask, ...], SegmentStart]]:
+    """Per cell, its downward tasks from the first one not done, with where that one starts."""
+    root = zarr.open_group(str(path), mode="r", zarr_format=3)
+    g = root[GROUP]
+    done = np.asarray(g["down_done"][...]).astype(bool)
+    out = []
+    for chain in cp.down_chains:
+        todo = [k for k, t in enumerate(chain) if not done[t.cell.iz, t.cell.ip, t.segment.index]]
+        if todo:
+            out.append((chain[todo[0]:], _down_start(root, g, study, chain[todo[0]], todo[0] == 0)))
+    return out
+
+
+def pending_ensembles(path: Path, cp: CensusPlan) -> list[EnsembleTask]:
+    done = np.asarray(census_group(path)["ensemble_done"][...]).astype(bool)
+    return [t for tasks in cp.ensembles for t in tasks if not done[t.cell.iz, t.cell.ip, t.segment.index]]
+
+
+def submit_census(client, path: Path, ctx: CensusContext, downs, ensembles) -> tuple[list, list]:
+    """Submit the pending downward chains and ensemble tasks; returns (down futures, ensemble futures)."""
+    token = uuid.uuid4().hex[:8]
+    covering = {}
+    down_futures = []
+    for tasks, start in downs:
+        prev: object = start
+        for task in tasks:
+            prev = client.submit(run_down_segment, str(path), ctx, task, prev, key=f"down-{task.name}-{token}",
+                                 retries=TASK_RETRIES, pure=False)
+            covering[(task.cell, task.segment.index)] = prev
+            down_futures.append(prev)
+    ens_futures = []
+    for task in ensembles:
+        after = covering.get((task.cell, task.segment.index))
+        deps = () if after is None else (after,)
+        ens_futures.append(client.submit(run_ensemble_segment, str(path), ctx, task, *deps,
+                                         key=f"ensemble-{task.name}-{token}", retries=TASK_RETRIES, pure=False))
+    return down_futures, ens_futures
+
+
+def run_census(client, path: Path, study, census: Census, on_result=lambda result: None) -> CensusStats:
+    """Run whatever the census of ``study`` still lacks in the store at ``path``."""
+    from distributed import as_completed
+
+    ensure_census(path, study, census)
+    cp = census_plan(study, census)
+    ctx = CensusContext(study.model, study.numerics, study.classify, study.initial_state, census)
+    downs, ensembles = pending_down(path, study, cp), pending_ensembles(path, cp)
+    t0 = time.perf_counter()
+    down_f, ens_f = submit_census(client, path, ctx, downs, ensembles)
+    futures = down_f + ens_f
+    results = []
+    try:
+        for fut in as_completed(futures):
+            results.append(fut.result())
+            on_result(results[-1])
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+    ens = [r for r in results if isinstance(r, EnsembleResult)]
+    return CensusStats(len(down_f), len(ens_f), time.perf_counter() - t0,
+                       sum(r.kernel_seconds for r in results), max((r.max_attractors for r in ens), default=0))
