@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import zarr
@@ -9,6 +11,7 @@ import zarr
 from pipeline.census import Census, census_plan
 from pipeline.census_store import MEMBER_DIVERGED, REACHED_BITS, census_group, create_census
 from pipeline.census_tasks import CensusContext, run_down_segment, run_ensemble_segment
+from pipeline.layers import LAYERS
 from pipeline.plan import plan
 from pipeline.run import pending_chains
 from pipeline.store import SegmentStart, open_store, prepare_store, start_after, store_path
@@ -115,3 +118,31 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
     g = census_group(path)
     for name in CENSUS_ARRAYS:
         np.testing.assert_array_equal(np.asarray(g[name][...]), runs[0][2][name], err_msg=name)
+
+
+def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
+    from pipeline.census_report import census_data, census_figures, save_census_figures, write_layers_and_comparison
+    from pipeline.compare import load_published
+    from pipeline.report import classify_store
+    from rotorkernel.bands import BandSettings
+
+    from tests.pipeline.conftest import REPO
+
+    study, path, c = runs[0]
+    root = zarr.open_group(str(path), mode="r+", zarr_format=3)
+    labels = classify_store(root, study)
+    data = census_data(root, labels.code, BandSettings(), study.classify)
+    assert data.down_code is not None and data.n_attractors is not None
+    paths = write_layers_and_comparison(tmp_path, study, data, load_published(REPO / "jobs" / "paper-table1.json"))
+    assert sorted(p.name for p in paths) == sorted(
+        ["table1_layers.md", "table1_layers.csv", "table1_layers.tex", "table1_layers.json", "compare.md", "compare.json"])
+    doc = json.loads((tmp_path / "table1_layers.json").read_text())
+    assert [t["layer"] for t in doc["tables"]] == list(LAYERS)
+    cmp = json.loads((tmp_path / "compare.json").read_text())
+    assert [(r["zeta0"], r["p"]) for r in cmp["cells"]] == [(0.05, 2.0), (0.05, 3.0)]
+    assert [a["layer"] for a in cmp["cells"][0]["layers"]] == list(LAYERS)
+    # the any-start layer contains the strict and the coast-down layers
+    any_mask = np.any(c["attractor_label"] == 1, axis=-1)
+    assert np.all(any_mask >= (labels.code == 1)) and np.all(any_mask >= (data.down_code == 1))
+    figs = save_census_figures(tmp_path / "figures", census_figures(study, data, (0, 1)))
+    assert sorted(p.name for p in figs) == ["multistability.png", "multistability.svg", "updown.png", "updown.svg"]

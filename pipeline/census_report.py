@@ -1,0 +1,171 @@
+"""Report artefacts of the census: Table 1 in layers, the comparison with the published table, figures.
+
+Reads only the store (and the published table); writes ``table1_layers.{md,csv,tex,json}``,
+``compare.{md,json}`` (when the study names a published table) and the census figures, and
+returns what it wrote so that the manifest and the report page list it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import zarr
+
+from rotorkernel.bands import BandSettings
+from rotorkernel.classify import DEFAULT_SETTINGS, DIVERGED, ClassifySettings, classify_section
+
+from . import census_figures as cf
+from .census_store import GROUP
+from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask
+from .figures import param_title, save_figure
+from .layers import LAYERS, band_arrays, cell_evidence, layer_masks
+from .table import Table1, table1, table1_csv, table1_json, table1_latex, table1_markdown
+
+
+@dataclass(frozen=True)
+class CensusData:
+    """What the report needs from a store with (or without) a census group; arrays (nz, np, ns, ...)."""
+
+    up_code: np.ndarray
+    up_section: np.ndarray
+    band_k: np.ndarray
+    band_width: np.ndarray
+    down_code: np.ndarray | None
+    down_section: np.ndarray | None
+    n_attractors: np.ndarray | None
+    attractor_label: np.ndarray | None
+    attractor_share: np.ndarray | None
+    refined: np.ndarray
+
+
+def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
+    if "down_section" not in g or not np.any(np.asarray(g["down_done"][...])):
+        return None, None
+    sec, status, lyap = (np.asarray(g[n][...]) for n in ("down_section", "down_status", "down_lyapunov"))
+    codes = np.full(status.shape, -1, np.int8)
+    for idx in zip(*np.nonzero(status >= 0)):
+        codes[idx] = classify_section(sec[idx], lyap[idx], settings, diverged=status[idx] == DIVERGED).code
+    return codes, sec
+
+
+def census_data(group: zarr.Group, up_code: np.ndarray, bands: BandSettings,
+                classify: ClassifySettings = DEFAULT_SETTINGS, refined: np.ndarray | None = None) -> CensusData:
+    """Collect the report's inputs; the census parts are None for a store without a census group."""
+    up_section = np.asarray(group["section"][...])
+    k, w = band_arrays(up_section, up_code, bands)
+    refined = np.zeros(up_code.shape, bool) if refined is None else refined
+    if GROUP not in group:
+        return CensusData(up_code, up_section, k, w, None, None, None, None, None, refined)
+    g = group[GROUP]
+    down_code, down_section = _down_codes(g, classify)
+    n = np.asarray(g["n_attractors"][...])
+    if not np.any(n >= 0):
+        return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
+    return CensusData(up_code, up_section, k, w, down_code, down_section, n,
+                      np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined)
+
+
+def layer_tables(study, data: CensusData) -> list[tuple[str, Table1, np.ndarray]]:
+    """(layer, its Table 1, its periodic mask) for every layer the data allow."""
+    masks = layer_masks(data.up_code, data.band_k, data.down_code, data.attractor_label)
+    s, z, p = np.array(study.s), np.array(study.zeta0), np.array(study.p)
+    return [(name, table1(s, z, p, masks[name], study.s_window), masks[name]) for name in LAYERS if name in masks]
+
+
+def layers_markdown(tables) -> str:
+    return "\n".join(f"## Layer: {name}\n\n{table1_markdown(t)}" for name, t, _ in tables)
+
+
+def layers_csv(tables) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for k, (name, t, _) in enumerate(tables):
+        rows = list(csv.reader(io.StringIO(table1_csv(t))))
+        for r, row in enumerate(rows):
+            if r > 0 or k == 0:
+                w.writerow(["layer" if r == 0 else name] + row)
+    return buf.getvalue()
+
+
+def layers_latex(tables) -> str:
+    return "\n".join(f"% Layer: {name}\n{table1_latex(t)}" for name, t, _ in tables)
+
+
+def layers_json(tables) -> str:
+    docs = [{"layer": name, **json.loads(table1_json(t))} for name, t, _ in tables]
+    return json.dumps({"tables": docs}, indent=2, sort_keys=True)
+
+
+def comparison(study, tables, data: CensusData, published: PublishedTable) -> list:
+    """One CellComparison per cell of the study that the published table has."""
+    s = np.array(study.s)
+    inside = interval_mask(s, [published.s_window], published.s_window)
+    rows = []
+    for iz, z in enumerate(study.zeta0):
+        for ip, p in enumerate(study.p):
+            try:
+                ref = published.cell(z, p)
+            except KeyError:
+                continue
+            layers = {name: (t.intervals[iz][ip], mask[iz, ip]) for name, t, mask in tables}
+            ev = None
+            if ref is not None:
+                share = None if data.attractor_share is None else data.attractor_share[iz, ip]
+                ev = cell_evidence(s, inside, interval_mask(s, ref, published.s_window), data.up_code[iz, ip],
+                                   data.band_k[iz, ip], data.band_width[iz, ip],
+                                   None if data.down_code is None else data.down_code[iz, ip],
+                                   None if data.attractor_label is None else data.attractor_label[iz, ip],
+                                   share, data.refined[iz, ip])
+            rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev))
+    return rows
+
+
+def _write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(text.encode("utf-8"))
+    return path
+
+
+def write_layers_and_comparison(out: Path, study, data: CensusData, published: PublishedTable | None) -> list[Path]:
+    """Write the layered tables and, with a published table, the comparison; returns the paths."""
+    tables = layer_tables(study, data)
+    paths = [_write(out / "table1_layers.md", layers_markdown(tables)),
+             _write(out / "table1_layers.csv", layers_csv(tables)),
+             _write(out / "table1_layers.tex", layers_latex(tables)),
+             _write(out / "table1_layers.json", layers_json(tables) + "\n")]
+    if published is not None:
+        rows = comparison(study, tables, data, published)
+        paths += [_write(out / "compare.md", compare_markdown(rows, published, np.array(study.s))),
+                  _write(out / "compare.json", compare_json(rows, published) + "\n")]
+    return paths
+
+
+def census_figures(study, data: CensusData, cell: tuple[int, int]):
+    """(stem, figure, caption) of the census figures: the up/down overlay of ``cell`` and the map."""
+    out = []
+    iz, ip = cell
+    z, p = study.zeta0[iz], study.p[ip]
+    if data.down_section is not None:
+        out.append(("updown", cf.updown_figure(np.array(study.s), data.up_section[iz, ip], data.down_section[iz, ip],
+                                              title=f"Run-up and coast-down, {param_title(zeta0=z, p=p)}"),
+                    f"Bifurcation diagrams of the upward (black) and downward (orange) sweeps; "
+                    f"zeta0 = {z:g}, p = {p:g}."))
+    if data.n_attractors is not None:
+        out.append(("multistability", cf.multistability_figure(np.array(study.s), study.zeta0, study.p,
+                                                               data.n_attractors, data.attractor_share,
+                                                               data.attractor_label),
+                    "Multistability map: per cell, the share of the random starts reaching each attractor "
+                    "(bars; periodic in blues) and the number of attractors (line) along s."))
+    return out
+
+
+def save_census_figures(fdir: Path, items) -> list[Path]:
+    paths = []
+    for stem, fig, _ in items:
+        paths += save_figure(fig, fdir / stem)
+    return paths
