@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from rotorkernel.classify import PERIODIC, label_text
+from rotorkernel.classify import PERIODIC
 from rotorkernel.params import STATE_VARS
 
 from .figures import param_title
@@ -99,18 +99,18 @@ def multistability_figure(s, zeta0, p, n_attractors, shares, labels, title: str 
     return fig
 
 
-def attractors_figure(sections, labels, periods, shares, reached, title: str = "") -> Figure:
+def attractors_figure(sections, codes, names, shares, reached, title: str = "") -> Figure:
     """Every attractor of one point: its section points in the (x0, y0) and (x2, y2) planes.
 
-    ``sections`` (A, R, 10); ``labels``, ``periods``, ``shares`` (A,); ``reached`` (A,) texts
-    such as ``"up, ensemble"``.
+    ``sections`` (A, R, 10); ``codes`` label codes (colours), ``names`` label texts such as
+    ``"period-2"``, ``shares`` (A,), ``reached`` texts such as ``"up, ensemble"``.
     """
     fig = _figure((11.0, 4.8))
     planes = (("x0", "y0"), ("x2", "y2"))
     axes = [fig.add_subplot(1, 2, k + 1) for k in range(2)]
-    for a in range(len(labels)):
-        text = f"{label_text(int(labels[a]), int(periods[a]))}, share {shares[a]:.2f} ({reached[a]})"
-        colour = _colour(int(labels[a]), a)
+    for a in range(len(codes)):
+        text = f"{names[a]}, share {shares[a]:.2f} ({reached[a]})"
+        colour = _colour(int(codes[a]), a)
         for ax, (xv, yv) in zip(axes, planes):
             ax.plot(sections[a][:, _IDX[xv]], sections[a][:, _IDX[yv]], linestyle="none", marker="o",
                     markersize=2.5, color=colour, label=text)

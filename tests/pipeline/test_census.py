@@ -146,3 +146,21 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     assert np.all(any_mask >= (labels.code == 1)) and np.all(any_mask >= (data.down_code == 1))
     figs = save_census_figures(tmp_path / "figures", census_figures(study, data, (0, 1)))
     assert sorted(p.name for p in figs) == ["multistability.png", "multistability.svg", "updown.png", "updown.svg"]
+
+
+def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
+    from pipeline.census_cell import plot_attractors, point_attractors
+    from rotorkernel.bands import BandSettings
+
+    study, path, c = runs[0]
+    root = zarr.open_group(str(path), mode="r", zarr_format=3)
+    for ip in range(2):
+        for i in range(3):
+            got = point_attractors(root, 0, ip, i, BandSettings())
+            assert len(got) == c["n_attractors"][0, ip, i]
+            assert got[0]["reached_by"][0] == "up"
+            assert sum(a["share"] for a in got) == pytest.approx(1 - np.mean(c["member_attractor"][0, ip, i] < 0))
+            assert set(got[0]) == {"label", "period", "share", "reached_by", "lyapunov", "size"}
+    files = plot_attractors(root, 0, 1, 1, (0.05, 3.0, 3.0), point_attractors(root, 0, 1, 1, BandSettings()),
+                            tmp_path / "att")
+    assert [f.name for f in files] == ["att.png", "att.svg"]

@@ -63,7 +63,7 @@ def test_census_figures_are_written(tmp_path):
     shares = np.array([[[[1, np.nan], [0.25, 0.75], [1, np.nan]]]])
     labels = np.array([[[[P, -1], [P, Q], [Q, -1]]]])
     paths += save_figure(cf.multistability_figure(s, [0.05], [2.0], n, shares, labels), tmp_path / "multi")
-    fig = cf.attractors_figure(sec[:2], [P, Q], [2, 0], [0.25, 0.75], ["ensemble", "up, ensemble"], title="t")
+    fig = cf.attractors_figure(sec[:2], [P, Q], ["period-2", "quasi-periodic"], [0.25, 0.75], ["ensemble", "up, ensemble"], title="t")
     assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == [
         "period-2, share 0.25 (ensemble)", "quasi-periodic, share 0.75 (up, ensemble)"]
     paths += save_figure(fig, tmp_path / "att")
