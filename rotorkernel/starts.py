@@ -33,11 +33,10 @@ class StartBox:
     Attributes
     ----------
     housing_position, housing_velocity, disk_position, disk_velocity : half-widths of the
-        uniform ranges of (x0, y0), (vx0, vy0), (x2, y2) and (vx2, vy2). Defaults: the 1st to
-        99th percentiles of the final states of the published study's upward sweeps
-        (jobs/paper.yaml, every point that did not diverge), rounded up: housing positions
-        -11.5 .. 12.3, housing velocities -6.2 .. 5.6, disk positions -7.8 .. 6.1, disk
-        velocities -2.9 .. 3.5.
+        uniform ranges of (x0, y0), (vx0, vy0), (x2, y2) and (vx2, vy2). The 1st to 99th
+        percentiles of the final states of the published study's upward sweeps (jobs/paper.yaml,
+        the 2364 points that did not diverge) lie within +-11.7, +-5.6, +-7.5 and +-3.1; the
+        defaults 13, 7, 8 and 4 cover them with a margin of about one unit.
     eps_range : (lo, hi) of the journal eccentricity ratio, inside the oil-film model's (0, 1).
         (0.05, 0.9): away from the wall (eps -> 1), where the model is singular.
     perturbed : how many of the starts are perturbations of the continuation state.
