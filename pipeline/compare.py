@@ -99,7 +99,8 @@ class CellEvidence:
     non-periodic attractor (NaN without an ensemble). down_periodic / down_nonperiodic : the
     downward sweep's attractor there is periodic / non-periodic (both False without one).
     band_k, band_width : the upward record's k-band (0 and NaN if none). refined : the upward
-    sweep refined its steps at that point.
+    sweep refined its steps at that point. census : other starts (downward sweep or ensemble)
+    were computed for this cell, so "no other attractor" was actually looked for.
     """
 
     s: np.ndarray
@@ -112,6 +113,7 @@ class CellEvidence:
     band_k: np.ndarray
     band_width: np.ndarray
     refined: np.ndarray
+    census: bool = True
 
 
 @dataclass(frozen=True)
@@ -157,22 +159,29 @@ def point_reason(ev: CellEvidence, i: int, run_start: int) -> tuple[str, float, 
     return REASONS[3], math.nan, math.nan
 
 
-def _detail(reason: str, published: list[bool], a: list[float], b: list[float]) -> str:
+def _span(values: list[float], digits: int) -> str:
+    lo, hi = f"{min(values):.{digits}f}", f"{max(values):.{digits}f}"
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def _detail(reason: str, published: list[bool], a: list[float], b: list[float], census: bool) -> str:
     """One summary line of the values behind the points of one reason."""
     if reason == REASONS[0]:
         kinds = sorted({"periodic" if x else "non-periodic" for x in published})
         text = " and ".join(kinds) + " attractor"
         if any(x > 0 for x in a):
-            text += f", share of the ensemble {min(a):.2f}-{max(a):.2f}"
+            text += f", share of the ensemble {_span(a, 2)}"
         if any(b):
             text += f", reached by the downward sweep at {int(sum(b))} of {len(b)} points"
         return text
     if reason == REASONS[1]:
         ks = ", ".join(str(int(k)) for k in sorted(set(a)))
-        return f"k = {ks}; band width {min(b):.4f}-{max(b):.4f} of the attractor's size"
+        return f"k = {ks}; band width {_span(b, 4)} of the attractor's size"
     if reason == REASONS[2]:
         return "the upward sweep refined its steps on this stretch of the path"
-    return "no other attractor, k-band or step refinement at these points"
+    if census:
+        return "no other attractor, k-band or step refinement at these points"
+    return "no k-band or step refinement at these points (no census: other attractors not looked for)"
 
 
 def explain_cell(ev: CellEvidence) -> tuple[Explanation, ...]:
@@ -187,7 +196,7 @@ def explain_cell(ev: CellEvidence) -> tuple[Explanation, ...]:
     for reason in REASONS:
         if reason in found:
             s, pub, a, b = (list(col) for col in zip(*found[reason]))
-            out.append(Explanation(reason, tuple(s), _detail(reason, pub, a, b)))
+            out.append(Explanation(reason, tuple(s), _detail(reason, pub, a, b, ev.census)))
     return tuple(out)
 
 

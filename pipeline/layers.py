@@ -74,4 +74,5 @@ def cell_evidence(s: np.ndarray, inside: np.ndarray, published: np.ndarray, up_c
         s=np.asarray(s)[inside], published=np.asarray(published)[inside], strict=up_code[inside] == PERIODIC,
         periodic_share=periodic, nonperiodic_share=nonperiodic,
         down_periodic=down == PERIODIC, down_nonperiodic=np.isin(down, NONPERIODIC_CODES),
-        band_k=band_k[inside], band_width=band_width[inside], refined=np.asarray(refined)[inside])
+        band_k=band_k[inside], band_width=band_width[inside], refined=np.asarray(refined)[inside],
+        census=down_code is not None or attractor_label is not None)

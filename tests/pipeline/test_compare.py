@@ -64,7 +64,7 @@ def evidence(**kw) -> K.CellEvidence:
                 periodic_share=np.full(n, np.nan), nonperiodic_share=np.full(n, np.nan),
                 down_periodic=np.zeros(n, bool), down_nonperiodic=np.zeros(n, bool),
                 band_k=np.zeros(n, int), band_width=np.full(n, np.nan), refined=np.zeros(n, bool))
-    base.update({k: np.asarray(v) for k, v in kw.items()})
+    base.update({k: v if k == "census" else np.asarray(v) for k, v in kw.items()})
     return K.CellEvidence(**base)
 
 
@@ -115,6 +115,11 @@ def test_explanation_details_carry_the_numbers():
     assert got["k-band torus"] == "k = 2; band width 0.0040-0.0120 of the attractor's size"
     assert "share of the ensemble 0.00-0.12" in got["coexisting attractor"]
     assert "downward sweep at 2 of 3 points" in got["coexisting attractor"]
+    one = K.explain_cell(evidence(published=[T] * 5, strict=[F, T, T, T, T], band_k=[2, 0, 0, 0, 0],
+                                  band_width=[.004, 0, 0, 0, 0]))
+    assert one[0].detail == "k = 2; band width 0.0040 of the attractor's size"
+    blind = K.explain_cell(evidence(published=[T] * 5, strict=[F, T, T, T, T], census=False))
+    assert blind[0].reason == "unexplained" and "no census" in blind[0].detail
 
 
 def test_unreadable_cell_has_no_jaccard_and_writers_say_so():
