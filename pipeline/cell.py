@@ -9,16 +9,18 @@ to the last requested point.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from rotorkernel import DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES, SweepResult, trajectory
+from rotorkernel.bands import band_label, k_band
 from rotorkernel.classify import classify_section, section_features
 from rotorkernel.params import IEPS
 
 from . import figures as fg
+from .census_cell import plot_attractors, point_attractors
 from .chain import Continuation
 from .errors import StoreError, UserError
 from .store import open_store, require_identity, store_path
@@ -38,6 +40,7 @@ class PointReport:
     eps_min, eps_max : range of the eccentricity ratio over the section.
     bitwise : the rerun equals the stored point bit for bit (None without a store,
         or when numerics were overridden).
+    attractors : the attractors the store's census found at the point (None without one).
     """
 
     zeta0: float
@@ -52,9 +55,15 @@ class PointReport:
     eps_min: float | None
     eps_max: float | None
     bitwise: bool | None
+    attractors: tuple[dict, ...] | None = None
 
     def as_json(self) -> dict:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        if self.attractors is None:
+            del out["attractors"]
+        else:
+            out["attractors"] = list(self.attractors)
+        return out
 
 
 def on_grid(name: str, value: float, grid: tuple[float, ...]) -> int:
@@ -90,8 +99,9 @@ def _report(study: Study, zeta0: float, p: float, s: float, section, status: int
     c = classify_section(section, lyap, study.classify, diverged=status == DIVERGED)
     finite = status != DIVERGED and bool(np.all(np.isfinite(section)))
     feats = section_features(section) if finite else None
+    band = k_band(feats, c, study.bands) if finite else None
     return PointReport(
-        zeta0, p, s, STATUS_NAMES[status], c.label, int(c.period), bool(c.creeping),
+        zeta0, p, s, STATUS_NAMES[status], band_label(band) if band else c.label, int(c.period), bool(c.creeping),
         float(lyap) if np.isfinite(lyap) else None,
         float(np.max(np.ptp(feats[:, POSITION_FEATURES], axis=0))) if finite else None,
         float(np.min(section[:, IEPS])) if finite else None,
@@ -132,8 +142,10 @@ def _from_store(study: Study, store: Path, iz: int, ip: int, idx: list[int],
                 and int(r.status[0]) == int(status[i])
                 and np.array_equal(r.lyapunov[:1], np.asarray(g["lyapunov"][iz, ip, i:i + 1]), equal_nan=True)
             )
-        reports.append(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r.section[0],
-                               int(r.status[0]), float(r.lyapunov[0]), bitwise))
+        found = point_attractors(g, iz, ip, i, study.bands)
+        reports.append(replace(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r.section[0],
+                                       int(r.status[0]), float(r.lyapunov[0]), bitwise),
+                               attractors=None if found is None else tuple(found)))
         finals.append(r.final_state[0])
     return CellRun(tuple(reports), tuple(finals))
 
@@ -162,9 +174,11 @@ def run_cell(study: Study, zeta0: float, p: float, *, s: float | None = None,
     return _from_initial_state(study.with_numerics(**changes) if changes else study, iz, ip, idx)
 
 
-def write_plots(study: Study, run: CellRun, plot_dir: Path) -> list[Path]:
-    """Six-panel detail figure and force figure of each point, from the state the rerun reached."""
+def write_plots(study: Study, run: CellRun, plot_dir: Path, store: Path | None = None) -> list[Path]:
+    """Six-panel detail figure and force figure of each point, from the state the rerun reached,
+    and, where the store has a census, a figure of every attractor found at the point."""
     paths: list[Path] = []
+    group = open_store(store if (Path(store) / "zarr.json").is_file() else store_path(store)) if store else None
     n = study.numerics.steps_per_rev
     for pt, u in zip(run.points, run.final_states):
         stem = f"cell_z{pt.zeta0:g}_p{pt.p:g}_s{pt.s:g}"
@@ -175,4 +189,8 @@ def write_plots(study: Study, run: CellRun, plot_dir: Path) -> list[Path]:
             traj = np.full((study.figures.detail_revs * n + 1, len(u)), np.nan)
         paths += fg.save_figure(fg.detail_figure(traj, n, title), Path(plot_dir) / f"{stem}_detail")
         paths += fg.save_figure(fg.force_figure(traj, title), Path(plot_dir) / f"{stem}_forces")
+        if group is not None and pt.attractors:
+            idx = (study.zeta0.index(pt.zeta0), study.p.index(pt.p), study.s.index(pt.s))
+            paths += plot_attractors(group, *idx, (pt.zeta0, pt.p, pt.s), list(pt.attractors),
+                                     Path(plot_dir) / f"{stem}_attractors")
     return paths

@@ -11,9 +11,9 @@ from rotorkernel.attractors import SOURCES
 from rotorkernel.bands import BandSettings, band_label, k_band
 from rotorkernel.classify import Classification, label_text, section_features
 
-from . import census_figures as cf
+from .figures import census as cf
 from .census_store import GROUP, REACHED_BITS
-from .figures import param_title, save_figure
+from .figures.style import param_title, save_figure
 
 
 def _reached(mask: int) -> list[str]:

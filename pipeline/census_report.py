@@ -8,6 +8,7 @@ returns what it wrote so that the manifest and the report page list it.
 from __future__ import annotations
 
 import csv
+import html
 import io
 import json
 from dataclasses import dataclass
@@ -16,14 +17,14 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from rotorkernel.bands import BandSettings
-from rotorkernel.classify import DEFAULT_SETTINGS, DIVERGED, ClassifySettings, classify_section
+from rotorkernel import DIVERGED
+from rotorkernel.classify import DEFAULT_SETTINGS, ClassifySettings, classify_section
 
-from . import census_figures as cf
+from .figures import census as cf
 from .census_store import GROUP
-from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask
-from .figures import param_title, save_figure
-from .layers import LAYERS, band_arrays, cell_evidence, layer_masks
+from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
+from .figures.style import param_title
+from .layers import LAYERS, cell_evidence, layer_masks
 from .table import Table1, table1, table1_csv, table1_json, table1_latex, table1_markdown
 
 
@@ -53,11 +54,14 @@ def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] 
     return codes, sec
 
 
-def census_data(group: zarr.Group, up_code: np.ndarray, bands: BandSettings,
-                classify: ClassifySettings = DEFAULT_SETTINGS, refined: np.ndarray | None = None) -> CensusData:
-    """Collect the report's inputs; the census parts are None for a store without a census group."""
+def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_SETTINGS,
+                refined: np.ndarray | None = None) -> CensusData:
+    """Collect the report's inputs from the store and the classification stage's ``labels``.
+
+    The census parts are None for a store without a census group.
+    """
     up_section = np.asarray(group["section"][...])
-    k, w = band_arrays(up_section, up_code, bands)
+    up_code, k, w = labels.code, labels.band_k, labels.band_width
     refined = np.zeros(up_code.shape, bool) if refined is None else refined
     if GROUP not in group:
         return CensusData(up_code, up_section, k, w, None, None, None, None, None, refined)
@@ -131,41 +135,65 @@ def _write(path: Path, text: str) -> Path:
     return path
 
 
-def write_layers_and_comparison(out: Path, study, data: CensusData, published: PublishedTable | None) -> list[Path]:
-    """Write the layered tables and, with a published table, the comparison; returns the paths."""
+def write_layers_and_comparison(out: Path, study, data: CensusData,
+                                published: PublishedTable | None) -> tuple[list[Path], str]:
+    """Write the layered tables and, with a published table, the comparison.
+
+    Returns the paths written and the report page's HTML section for them.
+    """
     tables = layer_tables(study, data)
     paths = [_write(out / "table1_layers.md", layers_markdown(tables)),
              _write(out / "table1_layers.csv", layers_csv(tables)),
              _write(out / "table1_layers.tex", layers_latex(tables)),
              _write(out / "table1_layers.json", layers_json(tables) + "\n")]
+    rows = None
     if published is not None:
         rows = comparison(study, tables, data, published)
         paths += [_write(out / "compare.md", compare_markdown(rows, published, np.array(study.s))),
                   _write(out / "compare.json", compare_json(rows, published) + "\n")]
-    return paths
+    return paths, page_section(study, tables, rows)
 
 
-def census_figures(study, data: CensusData, cell: tuple[int, int]):
-    """(stem, figure, caption) of the census figures: the up/down overlay of ``cell`` and the map."""
-    out = []
-    iz, ip = cell
-    z, p = study.zeta0[iz], study.p[ip]
+def _html_table(study, t: Table1) -> str:
+    head = "".join(f"<th>p = {p:g}</th>" for p in study.p)
+    body = "".join(f"<tr><th>{z:g}</th>" + "".join(f"<td>{html.escape(t.cell(i, j))}</td>"
+                                                   for j in range(len(study.p))) + "</tr>"
+                   for i, z in enumerate(study.zeta0))
+    return f"<table><thead><tr><th>zeta0</th>{head}</tr></thead><tbody>{body}</tbody></table>\n"
+
+
+def page_section(study, tables, rows) -> str:
+    """HTML: every layer of Table 1, then the comparison's summary (when there is one)."""
+    parts = ["<h2>Table 1 in layers</h2>\n<p>Files: <a href=\"table1_layers.md\">md</a>, "
+             "<a href=\"table1_layers.csv\">csv</a>, <a href=\"table1_layers.tex\">tex</a>, "
+             "<a href=\"table1_layers.json\">json</a>.</p>\n"]
+    parts += [f"<h3>{html.escape(name)}</h3>\n{_html_table(study, t)}" for name, t, _ in tables]
+    if rows is not None:
+        parts.append("<h2>Comparison with the published Table 1</h2>\n<p>Jaccard index over grid points "
+                     "(<a href=\"compare.md\">compare.md</a>, <a href=\"compare.json\">compare.json</a>; "
+                     "a report, not a target).</p>\n<table><thead><tr><th>layer</th><th>mean Jaccard</th>"
+                     "<th>exact cells</th><th>readable cells</th></tr></thead><tbody>")
+        for name, _, _ in tables:
+            mean, exact, n = layer_summary(rows, name)
+            parts.append(f"<tr><td>{html.escape(name)}</td><td>{mean:.3f}</td><td>{exact}</td><td>{n}</td></tr>")
+        parts.append("</tbody></table>\n")
+    return "".join(parts)
+
+
+def census_figures(study, data: CensusData):
+    """(figure, caption) of the census figures, drawn one at a time: for every cell with a downward
+    sweep the up/down overlay (bifurcation cell first), then the multistability map."""
     if data.down_section is not None:
-        out.append(("updown", cf.updown_figure(np.array(study.s), data.up_section[iz, ip], data.down_section[iz, ip],
-                                              title=f"Run-up and coast-down, {param_title(zeta0=z, p=p)}"),
-                    f"Bifurcation diagrams of the upward (black) and downward (orange) sweeps; "
-                    f"zeta0 = {z:g}, p = {p:g}."))
+        first = (study.zeta0.index(study.figures.bifurcation.zeta0), study.p.index(study.figures.bifurcation.p))
+        cells = [first] + [(i, j) for i in range(len(study.zeta0)) for j in range(len(study.p)) if (i, j) != first]
+        for iz, ip in cells:
+            z, p = study.zeta0[iz], study.p[ip]
+            yield (cf.updown_figure(np.array(study.s), data.up_section[iz, ip], data.down_section[iz, ip],
+                                    title=f"Run-up and coast-down, {param_title(zeta0=z, p=p)}"),
+                   f"Bifurcation diagrams of the upward (black) and downward (orange) sweeps; "
+                   f"zeta0 = {z:g}, p = {p:g}.")
     if data.n_attractors is not None:
-        out.append(("multistability", cf.multistability_figure(np.array(study.s), study.zeta0, study.p,
-                                                               data.n_attractors, data.attractor_share,
-                                                               data.attractor_label),
-                    "Multistability map: per cell, the share of the random starts reaching each attractor "
-                    "(bars; periodic in blues) and the number of attractors (line) along s."))
-    return out
-
-
-def save_census_figures(fdir: Path, items) -> list[Path]:
-    paths = []
-    for stem, fig, _ in items:
-        paths += save_figure(fig, fdir / stem)
-    return paths
+        yield (cf.multistability_figure(np.array(study.s), study.zeta0, study.p, data.n_attractors,
+                                        data.attractor_share, data.attractor_label),
+               "Multistability map: per cell, the share of the random starts reaching each attractor "
+               "(bars; periodic in blues) and the number of attractors (line) along s.")

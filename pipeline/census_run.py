@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import zarr
+from rich.console import Console
 
-from .census import Census, CensusPlan, DownTask, EnsembleTask, census_plan
-from .census_store import GROUP, census_group, create_census
+from .census_plan import CensusPlan, DownTask, EnsembleTask, census_plan
+from .census_store import GROUP, census_group
 from .census_tasks import CensusContext, EnsembleResult, run_down_segment, run_ensemble_segment
-from .plan import segments
-from .store import SegmentStart, start_after
+from .chain import Continuation, continuation_after
 
 #: dask retries of a census task (as for the sweep's segment tasks).
 TASK_RETRIES = 3
@@ -37,23 +37,18 @@ class CensusStats:
     max_attractors: int
 
 
-def ensure_census(path: Path, study, census: Census) -> None:
-    """Create the census group of the store at ``path`` if it has none yet."""
-    root = zarr.open_group(str(path), mode="r+", zarr_format=3)
-    if GROUP not in root:
-        create_census(root, study, census, len(segments(len(study.s), study.segment_points)))
-
-
-def _down_start(root, g, study, task: DownTask, first: bool) -> SegmentStart:
+def _down_start(root, g, study, task: DownTask, first: bool) -> Continuation:
     iz, ip = task.cell.iz, task.cell.ip
     if first:
         top = len(study.s) - 1
-        return start_after(study.initial_state, root["status"][iz, ip, top], np.asarray(root["final_state"][iz, ip, top]))
+        return continuation_after(study.initial_state, root["status"][iz, ip, top],
+                                  np.asarray(root["final_state"][iz, ip, top]))
     above = task.segment.stop  # lowest point of the segment above, the last one the chain computed
-    return start_after(study.initial_state, g["down_status"][iz, ip, above], np.asarray(g["down_final_state"][iz, ip, above]))
+    return continuation_after(study.initial_state, g["down_status"][iz, ip, above],
+                              np.asarray(g["down_final_state"][iz, ip, above]))
 
 
-def pending_down(path: Path, study, cp: CensusPlan) -> list[tuple[tuple[DownTask, ...], SegmentStart]]:
+def pending_down(path: Path, study, cp: CensusPlan) -> list[tuple[tuple[DownTask, ...], Continuation]]:
     """Per cell, its downward tasks from the first one not done, with where that one starts."""
     root = zarr.open_group(str(path), mode="r", zarr_format=3)
     g = root[GROUP]
@@ -92,11 +87,19 @@ def submit_census(client, path: Path, ctx: CensusContext, downs, ensembles) -> t
     return down_futures, ens_futures
 
 
-def run_census(client, path: Path, study, census: Census, on_result=lambda result: None) -> CensusStats:
-    """Run whatever the census of ``study`` still lacks in the store at ``path``."""
+def census_pending(path: Path, study) -> bool:
+    """Whether the store at ``path`` (if any) lacks part of the census of ``study``."""
+    if study.census is None or not Path(path).exists():
+        return False
+    cp = census_plan(study, study.census)
+    return bool(pending_down(path, study, cp) or pending_ensembles(path, cp))
+
+
+def run_census(client, path: Path, study, console=None) -> CensusStats:
+    """Run whatever the census of ``study`` (which has one) still lacks in the store at ``path``."""
+    census = study.census
     from distributed import as_completed
 
-    ensure_census(path, study, census)
     cp = census_plan(study, census)
     ctx = CensusContext(study.model, study.numerics, study.classify, study.initial_state, census)
     downs, ensembles = pending_down(path, study, cp), pending_ensembles(path, cp)
@@ -104,10 +107,16 @@ def run_census(client, path: Path, study, census: Census, on_result=lambda resul
     down_f, ens_f = submit_census(client, path, ctx, downs, ensembles)
     futures = down_f + ens_f
     results = []
+    total = cp.n_tasks
+    done = total - len(futures)
+    console = console or Console(stderr=True)
+    if futures:
+        console.print(f"census: {len(futures)} of {total} tasks to compute ({done} already stored)")
     try:
         for fut in as_completed(futures):
             results.append(fut.result())
-            on_result(results[-1])
+            console.print(f"census: {done + len(results)}/{total} tasks ({results[-1].name}, "
+                          f"{results[-1].kernel_seconds:.1f} s)")
     except BaseException:
         for fut in futures:
             fut.cancel()

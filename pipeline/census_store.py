@@ -29,7 +29,8 @@ import zarr
 from rotorkernel import N_STATE, NOT_RUN
 from rotorkernel.attractors import SOURCES, PointAttractors
 
-from .census import Census, DownTask, EnsembleTask
+from .census import Census
+from .census_plan import DownTask, EnsembleTask
 
 #: Name of the census subgroup of the store.
 GROUP = "census"

@@ -18,9 +18,10 @@ from rotorkernel.attractors import PointAttractors, group_attractors, sweep_exte
 from rotorkernel.classify import ClassifySettings, classify_section
 from rotorkernel.starts import ensemble_starts
 
-from .census import Census, DownTask, EnsembleTask
+from .census import Census
+from .census_plan import DownTask, EnsembleTask
 from .census_store import census_group, write_down_segment, write_ensemble_segment
-from .store import SegmentResult, start_after
+from .chain import SegmentResult, continuation_after
 from .study import Numerics
 
 
@@ -54,13 +55,13 @@ def _sweep(ctx: CensusContext, u0, s_values, zeta0: float, p: float, restarted: 
 
 
 def run_down_segment(store: str, ctx: CensusContext, task: DownTask, start) -> SegmentResult:
-    """Compute and store one downward segment; ``start`` is a SegmentStart or the previous result."""
+    """Compute and store one downward segment; ``start`` is a Continuation or the previous result."""
     begin = start.end if isinstance(start, SegmentResult) else start
     t0 = time.perf_counter()
     result = _sweep(ctx, begin.state, task.s, task.cell.zeta0, task.cell.p, begin.restarted)
     seconds = time.perf_counter() - t0
     write_down_segment(store, task, result)
-    end = start_after(ctx.restart_state, result.status[-1], result.final_state[-1])
+    end = continuation_after(ctx.restart_state, result.status[-1], result.final_state[-1])
     return SegmentResult(task.name, end, seconds, result.steps, len(task.s), int(np.sum(result.status == DIVERGED)))
 
 

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import zarr
 
+from rotorkernel.bands import Band, band_arrays, band_label
 from rotorkernel.classify import FLAG_MEANINGS, FLAG_VALUES, classify_cell, label_text
 
 from .store import LABEL_ARRAYS, write_labels
@@ -27,11 +28,19 @@ class Labels:
     creeping: np.ndarray
     spread: np.ndarray
     recurrence: np.ndarray
+    band_k: np.ndarray
+    band_width: np.ndarray
+
+    def name(self, iz: int, ip: int, i_s: int) -> str:
+        """Label of one point, e.g. ``period-2`` or ``2-band quasi-periodic``."""
+        k = int(self.band_k[iz, ip, i_s])
+        if k > 0:
+            return band_label(Band(k, float(self.band_width[iz, ip, i_s])))
+        return label_text(int(self.code[iz, ip, i_s]), int(self.period[iz, ip, i_s]))
 
     def text(self, iz: int, ip: int, i_s: int) -> str:
-        """Label of one point, e.g. ``period-2`` (`` (creeping)`` when still creeping)."""
-        t = label_text(int(self.code[iz, ip, i_s]), int(self.period[iz, ip, i_s]))
-        return t + (" (creeping)" if self.creeping[iz, ip, i_s] else "")
+        """:meth:`name`, with `` (creeping)`` when still creeping."""
+        return self.name(iz, ip, i_s) + (" (creeping)" if self.creeping[iz, ip, i_s] else "")
 
 
 def classify_store(group: zarr.Group, study: Study) -> Labels:
@@ -47,7 +56,9 @@ def classify_store(group: zarr.Group, study: Study) -> Labels:
             out["label"][iz, ip], out["period"][iz, ip] = cell.code, cell.period
             out["creeping"][iz, ip], out["spread"][iz, ip] = cell.creeping, cell.spread
             out["recurrence"][iz, ip] = cell.recurrence
+            out["band_k"][iz, ip], out["band_width"][iz, ip] = band_arrays(section[iz, ip], cell.code, study.bands)
     write_labels(group, out, {"flag_values": [int(v) for v in FLAG_VALUES],
                               "flag_meanings": " ".join(FLAG_MEANINGS),
-                              "classify_settings": asdict(study.classify)})
-    return Labels(out["label"], out["period"], out["creeping"], out["spread"], out["recurrence"])
+                              "classify_settings": asdict(study.classify),
+                              "band_fraction": study.bands.fraction})
+    return Labels(*(out[k] for k in ("label", "period", "creeping", "spread", "recurrence", "band_k", "band_width")))

@@ -82,6 +82,7 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
     def body():
         import os
 
+        from .census_plan import census_plan, census_steps
         from .plan import plan
         from .run import calibrate_ns_per_step, estimated_seconds
         from .scaling import plan_chain_costs, scaling_prediction
@@ -95,12 +96,21 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
         ns = calibrate_ns_per_step(the_study)
         costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(the_study, task.steps, ns, 1))
         scale = scaling_prediction(costs, n_workers)
+        census_rows: tuple = ()
+        if the_study.census is not None:
+            c_steps = census_steps(the_study, the_study.census)
+            census_rows = (("census tasks", str(census_plan(the_study, the_study.census).n_tasks)),
+                           ("census RK4 steps", f"{c_steps:.4g} (down sweep and {the_study.census.ensemble_size} "
+                                                "starts per point; orbit extensions not counted)"),
+                           ("census wall time", f"{estimated_seconds(the_study, c_steps, ns, n_workers):.0f} s on "
+                                                f"{n_workers} workers (perfect scaling; extensions not counted)"))
         t = Table(title=f"study {the_study.name}", show_header=False)
         for k, v in (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(the_study.zeta0)} x {len(the_study.p)}"),
                      ("s-points per cell", f"{len(the_study.s)} ({the_study.s[0]:g} ... {the_study.s[-1]:g})"),
                      ("segments per cell", f"{len(the_plan.segments)} of <= {the_study.segment_points} points"),
                      ("tasks", str(len(the_plan.tasks))),
                      ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point)"),
+                     *census_rows,
                      ("kernel speed here", f"{ns:.0f} ns per step"),
                      ("critical path", f"{scale.critical_path_seconds:.0f} s (the longest chain of segments)"),
                      ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
@@ -148,6 +158,10 @@ def run_cmd(
             out.print(f"computed {summary.computed} segments ({summary.skipped} already stored) on "
                       f"{stats.workers} workers{requested} in {stats.wall_seconds:.1f} s: "
                       f"{stats.steps_per_second:.3g} RK4 steps/s, efficiency {stats.efficiency:.2f}")
+        if summary.census is not None:
+            c = summary.census
+            out.print(f"census: {c.down_tasks} downward and {c.ensemble_tasks} ensemble tasks in {c.wall_seconds:.1f} s "
+                      f"(kernel {c.kernel_seconds:.1f} s); at most {c.max_attractors} attractors at a point")
         if summary.diverged:
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")
@@ -231,7 +245,7 @@ def cell_cmd(
                           "-" if pt.bitwise is None else ("yes" if pt.bitwise else "NO"))
             out.print(t)
         if plot:
-            paths = write_plots(the_study, run, plot)
+            paths = write_plots(the_study, run, plot, store)
             progress.print(f"{len(paths)} figure files written to {plot}")
 
     _guard(body)

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import UserError
 from .table import EDGE_RTOL, Interval, format_intervals, grid_decimals
 
 #: The explanation kinds, in the order they are tried.
@@ -71,6 +72,19 @@ def load_published(path: Path) -> PublishedTable:
     cells = tuple(tuple(None if c is None else tuple((float(a), float(b)) for a, b in c) for c in r) for r in rows)
     lo, hi = (float(x) for x in raw["s_window"])
     return PublishedTable(str(raw["source"]), (lo, hi), zeta0, p, cells)
+
+
+def published_table(study) -> PublishedTable | None:
+    """The published table the study names (``report.published``), or None; UserError if unreadable."""
+    if study.published is None:
+        return None
+    try:
+        return load_published(Path(study.published))
+    except FileNotFoundError:
+        raise UserError(f"report.published = {study.published!r}: no such file "
+                        "(the path is relative to the working directory, like output)") from None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UserError(f"report.published = {study.published!r}: not a published table ({exc})") from None
 
 
 def interval_mask(s: np.ndarray, intervals, window: tuple[float, float]) -> np.ndarray:

@@ -9,8 +9,11 @@ from .study import Study
 from .table import Table1
 
 
-def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry]) -> str:
-    """The report page's HTML (no timestamps: the same inputs give the same bytes)."""
+def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry], census: str = "") -> str:
+    """The report page's HTML (no timestamps: the same inputs give the same bytes).
+
+    ``census``: the HTML section of Table 1's layers and the comparison (empty without them).
+    """
     rows = "".join(
         "<tr><th>{}</th>{}</tr>".format(
             html.escape(f"{z:g}"), "".join(f"<td>{html.escape(tab.cell(i, j))}</td>" for j in range(len(study.p))))
@@ -36,5 +39,6 @@ def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry])
         f"<h2>Table 1: periodic ranges of s in [{lo:g}, {hi:g}]</h2>\n"
         f"<table><thead><tr><th>zeta0</th>{head}</tr></thead><tbody>{rows}</tbody></table>\n"
         + (f"<pre>{html.escape(note)}</pre>\n" if note else "")
+        + census
         + f"<h2>Figures</h2>\n{figs}</body></html>\n"
     )

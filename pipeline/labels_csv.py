@@ -7,7 +7,6 @@ import io
 
 import numpy as np
 
-from rotorkernel.classify import label_text
 from rotorkernel.status import STATUS_NAMES
 
 from .classification import Labels
@@ -29,7 +28,7 @@ def labels_csv(study: Study, status: np.ndarray, lyap: np.ndarray, labels: Label
             for i, s in enumerate(study.s):
                 lam = lyap[iz, ip, i]
                 w.writerow([f"{z:g}", f"{p:g}", f"{s:.{d}f}", STATUS_NAMES[int(status[iz, ip, i])],
-                            label_text(int(labels.code[iz, ip, i]), int(labels.period[iz, ip, i])),
+                            labels.name(iz, ip, i),
                             int(labels.period[iz, ip, i]), int(labels.creeping[iz, ip, i]),
                             "" if not np.isfinite(lam) else f"{lam:.6g}"])
     return buf.getvalue()

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rotorkernel.bands import BandSettings, band_widths
-from rotorkernel.classify import CHAOTIC, NONPERIODIC, PERIODIC, QUASI_PERIODIC, UNDETERMINED, section_features
+from rotorkernel.classify import Label
 
 from .compare import CellEvidence
 
@@ -25,30 +24,18 @@ BAND = "upward, periodic or k-band"
 #: Layer names in the order tables are written.
 LAYERS = (STRICT, DOWN, ANY, BAND)
 #: Label codes of attractors that are not periodic (diverged and not computed are no attractor).
-NONPERIODIC_CODES = (UNDETERMINED, QUASI_PERIODIC, CHAOTIC, NONPERIODIC)
-
-
-def band_arrays(sections: np.ndarray, codes: np.ndarray, settings: BandSettings) -> tuple[np.ndarray, np.ndarray]:
-    """(k, width) of the k-band of each quasi-periodic record of ``sections`` (..., R, 10); 0 / NaN elsewhere."""
-    k = np.zeros(codes.shape, np.int16)
-    width = np.full(codes.shape, np.nan)
-    for idx in zip(*np.nonzero(codes == QUASI_PERIODIC)):
-        w = band_widths(section_features(sections[idx]), settings)
-        inside = np.flatnonzero(w <= settings.fraction)
-        if inside.size:
-            k[idx], width[idx] = inside[0] + 1, w[inside[0]]
-    return k, width
+NONPERIODIC_CODES = (Label.UNDETERMINED, Label.QUASI_PERIODIC, Label.CHAOTIC, Label.NONPERIODIC)
 
 
 def layer_masks(up_code: np.ndarray, band_k: np.ndarray, down_code: np.ndarray | None = None,
                 attractor_label: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The periodic masks of the layers the data allow (``down`` / ``any`` need a census)."""
-    masks = {STRICT: up_code == PERIODIC}
+    masks = {STRICT: up_code == Label.PERIODIC}
     if down_code is not None:
-        masks[DOWN] = down_code == PERIODIC
+        masks[DOWN] = down_code == Label.PERIODIC
     if attractor_label is not None:
-        masks[ANY] = np.any(attractor_label == PERIODIC, axis=-1)
-    masks[BAND] = (up_code == PERIODIC) | (band_k > 0)
+        masks[ANY] = np.any(attractor_label == Label.PERIODIC, axis=-1)
+    masks[BAND] = (up_code == Label.PERIODIC) | (band_k > 0)
     return masks
 
 
@@ -65,14 +52,14 @@ def cell_evidence(s: np.ndarray, inside: np.ndarray, published: np.ndarray, up_c
     n = int(np.count_nonzero(inside))
     nan = np.full(n, np.nan)
     if attractor_label is not None:
-        periodic = _share(attractor_label[inside], attractor_share[inside], (PERIODIC,))
+        periodic = _share(attractor_label[inside], attractor_share[inside], (Label.PERIODIC,))
         nonperiodic = _share(attractor_label[inside], attractor_share[inside], NONPERIODIC_CODES)
     else:
         periodic, nonperiodic = nan, nan
     down = down_code[inside] if down_code is not None else np.full(n, -1)
     return CellEvidence(
-        s=np.asarray(s)[inside], published=np.asarray(published)[inside], strict=up_code[inside] == PERIODIC,
+        s=np.asarray(s)[inside], published=np.asarray(published)[inside], strict=up_code[inside] == Label.PERIODIC,
         periodic_share=periodic, nonperiodic_share=nonperiodic,
-        down_periodic=down == PERIODIC, down_nonperiodic=np.isin(down, NONPERIODIC_CODES),
+        down_periodic=down == Label.PERIODIC, down_nonperiodic=np.isin(down, NONPERIODIC_CODES),
         band_k=band_k[inside], band_width=band_width[inside], refined=np.asarray(refined)[inside],
         census=down_code is not None or attractor_label is not None)

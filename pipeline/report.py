@@ -19,7 +19,9 @@ import zarr
 
 from rotorkernel.classify import Label
 
+from .census_report import census_data, write_layers_and_comparison
 from .classification import classify_store
+from .compare import published_table
 from .detail import check_details
 from .figures.catalogue import FIGURES_DIR, write_figures
 from .index_page import index_html
@@ -36,6 +38,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     """Classify, then write every artefact into ``out``; returns the manifest's path."""
     out = Path(out)
     check_details(group, study)  # refuse before anything is rewritten
+    published = published_table(study)
     labels = classify_store(group, study)
     status = np.asarray(group["status"][...])
     lyap = np.asarray(group["lyapunov"][...])
@@ -44,10 +47,15 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     note = diverged_note(np.array(study.s), study.zeta0, study.p, status)
     paths = write_table1(out, tab, note)
     paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels)))
+    section = ""
+    if study.census is not None or published is not None:
+        data = census_data(group, labels, study.classify)
+        written, section = write_layers_and_comparison(out, study, data, published)
+        paths += written
     entries = write_figures(group, study, labels, out)
     for e in entries:
         paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]
-    paths.append(write_text(out / "index.html", index_html(study, note, tab, entries)))
+    paths.append(write_text(out / "index.html", index_html(study, note, tab, entries, section)))
     return write_manifest(out, study, paths)
 
 

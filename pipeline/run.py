@@ -13,6 +13,7 @@ import numpy as np
 from rotorkernel import DIVERGED, sweep
 from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 
+from .census_run import CensusStats, census_pending, run_census
 from .chain import pending_chains
 from .cluster import Connection, connect
 from .detail import compute_details
@@ -52,6 +53,7 @@ class RunSummary:
     stats: RunStats | None
     total_seconds: float
     diverged: int
+    census: CensusStats | None = None
 
 
 def check_output(out: Path, flag: str = "--out") -> list[Path]:
@@ -132,8 +134,8 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
         chains = pending_chains(require_study_store(path, study), the_plan)
     n_total = len(the_plan.tasks)
     n_pending = 0
-    stats = None
-    if chains is None or chains:
+    stats = census = None
+    if chains is None or chains or census_pending(path, study):
         with connect(study, workers=opts.workers, scheduler=opts.scheduler,
                      scheduler_file=opts.scheduler_file) as conn:
             # compiles the kernels here (filling numba's cache) before any task reaches a worker,
@@ -145,14 +147,17 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
                 creating.raise_if_received()
                 chains = pending_chains(open_store(path, mode="r"), the_plan)
             n_pending = sum(len(tasks) for tasks, _ in chains)
-            stats = _execute_with_progress(study, conn, path, chains, n_pending, n_total, ns, console)
+            if chains:
+                stats = _execute_with_progress(study, conn, path, chains, n_pending, n_total, ns, console)
+            if study.census is not None:
+                census = run_census(conn.client, path, study, console)
     group = open_store(path, mode="r+")
     compute_details(group, study)
     manifest = write_report(group, study, out)
     record_study(group, study)  # the settings of the report just written, for `rotorpipe report`
     diverged = int(np.sum(np.asarray(group["status"][...]) == DIVERGED))
     return RunSummary(path, manifest, n_pending, n_total - n_pending, stats,
-                      time.perf_counter() - t_start, diverged)
+                      time.perf_counter() - t_start, diverged, census)
 
 
 def _execute_with_progress(study: Study, conn: Connection, path: Path, chains, n_pending: int,

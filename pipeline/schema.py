@@ -12,6 +12,8 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from rotorkernel import ModelParams
+from rotorkernel.attractors import DEFAULT_EXTEND_REVS
+from rotorkernel.starts import StartBox
 
 #: Upper bound of steps_per_rev: 100x the published 600 is far past any accuracy need.
 MAX_STEPS_PER_REV = 100_000
@@ -88,6 +90,29 @@ class FiguresIn(_In):
 
 class ReportIn(_In):
     s_window: list[float] = Field([2.35, 6.0], min_length=2, max_length=2)
+    published: str | None = None
+
+
+class EnsembleIn(_In):
+    size: int = Field(16, ge=0)
+    seed: int = Field(1, ge=0)
+
+
+class BoxIn(_In):
+    housing_position: float = Field(StartBox.housing_position, ge=0)
+    housing_velocity: float = Field(StartBox.housing_velocity, ge=0)
+    disk_position: float = Field(StartBox.disk_position, ge=0)
+    disk_velocity: float = Field(StartBox.disk_velocity, ge=0)
+    eps_range: list[float] = Field(list(StartBox.eps_range), min_length=2, max_length=2)
+    perturbed: int = Field(StartBox.perturbed, ge=0)
+    perturbation: float = Field(StartBox.perturbation, ge=0)
+
+
+class CensusIn(_In):
+    directions: list[Literal["up", "down"]] = Field(["up", "down"], min_length=1)
+    ensemble: EnsembleIn = EnsembleIn()
+    box: BoxIn = BoxIn()
+    extend_revs: int = Field(DEFAULT_EXTEND_REVS, ge=1)
 
 
 class StudyIn(_In):
@@ -102,3 +127,4 @@ class StudyIn(_In):
     classify: dict[str, Any] = Field(default_factory=dict)
     report: ReportIn = ReportIn()
     figures: FiguresIn = FiguresIn()
+    census: CensusIn | None = None

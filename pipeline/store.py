@@ -36,6 +36,7 @@ import zarr
 from rotorkernel import N_STATE, STATE_VARS, SweepResult, bearing_force
 from rotorkernel.status import NOT_RUN, STATUS_NAMES
 
+from .census_store import create_census
 from .errors import StoreError
 from .plan import Plan, SegmentTask
 from .store_meta import (DIMENSIONLESS, FORCE_UNITS, STATE_ARRAY_UNITS, consolidate, drop_consolidated,
@@ -108,6 +109,8 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
     _array(g, "kernel_seconds", (nz, np_, nseg), (1, 1, 1), np.float64, np.nan,
            ["zeta0", "p", "segment"], long_name="time spent in the kernel", units="s")
     g.attrs.update(global_attributes(study.name, versions()["rotorpipe"]))
+    if study.census is not None:
+        create_census(g, study, study.census, nseg)
     g.attrs[ATTR] = {
         "format": STORE_FORMAT,
         "study": study.canonical(),
@@ -264,6 +267,8 @@ LABEL_ARRAYS = {
     "creeping": (np.bool_, False, "periodic, still creeping towards its cycle"),
     "spread": (np.float64, np.nan, "attractor size used for the recurrence tolerance"),
     "recurrence": (np.float64, np.nan, "max k-step distance over the record / spread"),
+    "band_k": (np.int16, 0, "k of a k-band quasi-periodic record (0: not k-band)"),
+    "band_width": (np.float64, np.nan, "k-step return distance of a k-band record / its size"),
 }
 
 

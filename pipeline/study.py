@@ -22,8 +22,11 @@ from typing import Any
 from pydantic import ValidationError
 
 from rotorkernel import N_STATE, ModelParams, static_state
+from rotorkernel.bands import BandSettings
 from rotorkernel.classify import ClassifySettings
 
+from .census import Census
+from .census_study import BAND_KEY, band_settings, census_settings, published_path
 from .errors import StudyError
 from .grid import check_range, min_steps_per_rev, on_grid, s_grid, unique_values
 from .messages import pydantic_message
@@ -145,6 +148,9 @@ class Study:
     classify: ClassifySettings = ClassifySettings()
     s_window: tuple[float, float] = (2.35, 6.0)
     figures: Figures = Figures()
+    census: Census | None = None
+    bands: BandSettings = BandSettings()
+    published: str | None = None
 
     @property
     def n_points(self) -> int:
@@ -164,6 +170,7 @@ class Study:
             "numerics": asdict(self.numerics),
             "initial_state": list(self.initial_state),
             "segment_points": self.segment_points,
+            **({"census": self.census.identity()} if self.census is not None else {}),
         }
 
     def identity_hash(self) -> str:
@@ -176,8 +183,9 @@ class Study:
         return {
             "name": self.name,
             **self.identity(),
-            "classify": asdict(self.classify),
-            "report": {"s_window": list(self.s_window)},
+            "classify": {**asdict(self.classify), BAND_KEY: self.bands.fraction},
+            "report": {"s_window": list(self.s_window),
+                       **({"published": self.published} if self.published is not None else {})},
             "figures": {
                 "bifurcation": [fig.bifurcation.zeta0, fig.bifurcation.p],
                 "detail": [fig.detail.zeta0, fig.detail.p, list(fig.detail.s)],
@@ -323,9 +331,12 @@ def study_from_data(data: Any, *, force: bool = False) -> Study:
         output=Path(raw.output if raw.output is not None else os.path.join("results", raw.name)),
         execution=Execution(raw.execution.workers,
                             Cluster(cluster.kind, cluster.jobs, tuple(sorted(cluster.options.items())))),
-        classify=_classify(raw.classify),
+        classify=_classify(band_settings(raw.classify)[1]),
         s_window=(float(raw.report.s_window[0]), float(raw.report.s_window[1])),
         figures=_figures(raw.figures, zeta0, p, s),
+        census=census_settings(raw.census),
+        bands=band_settings(raw.classify)[0],
+        published=published_path(raw.report.published),
     )
     if study.total_steps > MAX_STEPS_WITHOUT_FORCE and not force:
         raise StudyError(
@@ -358,6 +369,7 @@ def study_from_canonical(data: dict[str, Any], output: str | Path) -> Study:
         "output": str(output),
         "classify": data["classify"],
         "report": data["report"],
+        **({"census": data["census"]} if "census" in data else {}),
         "figures": {
             "bifurcation": {"zeta0": fig["bifurcation"][0], "p": fig["bifurcation"][1]},
             "detail": {"zeta0": fig["detail"][0], "p": fig["detail"][1], "s": fig["detail"][2]},

@@ -65,7 +65,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .classify import DEFAULT_SETTINGS, DIVERGED, NOT_COMPUTED, Classification, section_features
+from .classify import DEFAULT_SETTINGS, Classification, Label, section_features
 from .integrate import sweep
 from .params import ModelParams
 
@@ -266,7 +266,7 @@ def group_attractors(sections, classifications, sources, settings: GroupingSetti
     bad = sorted(set(sources) - set(SOURCES))
     if bad:
         raise ValueError(f"sources {bad}: each must be one of {SOURCES}")
-    live = [i for i in range(n) if classifications[i].code not in (DIVERGED, NOT_COMPUTED)
+    live = [i for i in range(n) if classifications[i].code not in (Label.DIVERGED, Label.NOT_RUN)
             and np.all(np.isfinite(sections[i]))]
     feats = [section_features(sections[i]) for i in live]
     groups = _components(len(live), lambda a, b: same_attractor(

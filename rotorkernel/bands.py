@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .classify import DEFAULT_SETTINGS, QUASI_PERIODIC, Classification
+from .classify import DEFAULT_SETTINGS, Classification, Label, section_features
 
 #: Default band fraction, read off the published study's own records (not off its table): the
 #: smallest band width min_k w_k of the 1518 quasi-periodic records of jobs/paper.yaml (600 steps
@@ -88,7 +88,7 @@ def band_widths(features: np.ndarray, settings: BandSettings = DEFAULT_BANDS) ->
 def k_band(features: np.ndarray, classification: Classification,
            settings: BandSettings = DEFAULT_BANDS) -> Band | None:
     """The k-band of a quasi-periodic record, or None (not quasi-periodic, or no k within the band)."""
-    if classification.code != QUASI_PERIODIC:
+    if classification.code != Label.QUASI_PERIODIC:
         return None
     w = band_widths(features, settings)
     inside = np.flatnonzero(w <= settings.fraction)
@@ -96,6 +96,22 @@ def k_band(features: np.ndarray, classification: Classification,
         return None
     k = int(inside[0]) + 1
     return Band(k, float(w[k - 1]))
+
+
+def band_arrays(sections: np.ndarray, codes: np.ndarray,
+                settings: BandSettings = DEFAULT_BANDS) -> tuple[np.ndarray, np.ndarray]:
+    """(k, width) of the k-band of each quasi-periodic record of ``sections`` (..., R, 10).
+
+    ``codes`` (...) are the records' label codes; k is 0 and the width NaN where there is no band.
+    """
+    k = np.zeros(codes.shape, np.int16)
+    width = np.full(codes.shape, np.nan)
+    for idx in zip(*np.nonzero(codes == Label.QUASI_PERIODIC)):
+        w = band_widths(section_features(sections[idx]), settings)
+        inside = np.flatnonzero(w <= settings.fraction)
+        if inside.size:
+            k[idx], width[idx] = inside[0] + 1, w[inside[0]]
+    return k, width
 
 
 def band_label(band: Band) -> str:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
+from ..census_report import census_data, census_figures
 from ..classification import Labels
 from ..detail import DetailPoint, detail_points, stored_detail
 from ..study import Study
@@ -74,6 +75,8 @@ def _figures(group: zarr.Group, study: Study, labels: Labels):
                f"Bifurcation diagrams of y2(nT) against s for each p; zeta0 = {z:g}.")
     for pt in (p for p in pts if p.kind == "forces"):
         yield _force_figure(group, study, labels, pt)
+    if study.census is not None:
+        yield from census_figures(study, census_data(group, labels, study.classify))
 
 
 def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) -> list[FigureEntry]:

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 import zarr
 
-from pipeline.census import Census, census_plan
-from pipeline.census_store import MEMBER_DIVERGED, REACHED_BITS, census_group, create_census
+from pipeline.census import Census
+from pipeline.census_plan import census_plan
+from pipeline.census_store import MEMBER_DIVERGED, REACHED_BITS, census_group
 from pipeline.census_tasks import CensusContext, run_down_segment, run_ensemble_segment
 from pipeline.layers import LAYERS
 from pipeline.plan import plan
-from pipeline.run import pending_chains
-from pipeline.store import SegmentStart, open_store, prepare_store, start_after, store_path
+from pipeline.chain import pending_chains
+from pipeline.store import open_store, prepare_store, store_path
 from pipeline.study import study_from_data
 from pipeline.tasks import run_segment
 from rotorkernel.starts import StartBox
@@ -22,11 +23,14 @@ from rotorkernel.starts import StartBox
 from tests.pipeline.conftest import study_data
 
 CENSUS = Census(directions=("up", "down"), ensemble_size=3, seed=5, box=StartBox(perturbed=1), extend_revs=300)
+CENSUS_YAML = {"directions": ["up", "down"], "ensemble": {"size": 3, "seed": 5}, "box": {"perturbed": 1},
+               "extend_revs": 300}
 DATA = study_data(name="census-tiny", model={}, grid={"zeta0": [0.05], "p": [2, 3], "s": [2.9, 3.0, 3.1]},
                   numerics={"steps_per_rev": 300, "transient_revs": 60, "record_revs": 20},
                   report={"s_window": [2.9, 3.1]},
                   figures={"bifurcation": {"zeta0": 0.05, "p": 3}, "detail": {"zeta0": 0.05, "p": 3, "s": [3.0]},
-                           "forces": {"zeta0": 0.05, "s": 3.0}, "detail_revs": 2})
+                           "forces": {"zeta0": 0.05, "s": 3.0}, "detail_revs": 2},
+                  census=CENSUS_YAML)
 CENSUS_ARRAYS = ("down_section", "down_final_state", "down_start_state", "down_status", "down_lyapunov",
                  "member_attractor", "member_status", "n_attractors", "n_diverged", "attractor_label",
                  "attractor_period", "attractor_lyapunov", "attractor_size", "attractor_share",
@@ -38,8 +42,8 @@ def serial_census(tmp, segment_points: int) -> tuple:
     study = study_from_data(study_data(DATA, segment_points=segment_points))
     the_plan = plan(study)
     path = store_path(tmp)
+    assert study.census == CENSUS
     prepare_store(path, study, the_plan)
-    create_census(zarr.open_group(str(path), mode="r+", zarr_format=3), study, CENSUS, len(the_plan.segments))
     ups = {}
     for tasks, start in pending_chains(open_store(path), the_plan):
         for t in tasks:
@@ -102,7 +106,8 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
     from distributed import Client, LocalCluster
 
     from pipeline.census_run import run_census
-    from pipeline.execute import Connection, execute
+    from pipeline.cluster import Connection
+    from pipeline.execute import execute
 
     study = study_from_data(study_data(DATA, segment_points=2))
     the_plan = plan(study)
@@ -111,8 +116,8 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
         execute(Connection(client, 2, None, "test"), path, pending_chains(open_store(path), the_plan), lambda r: None)
-        stats = run_census(client, path, study, CENSUS)
-        again = run_census(client, path, study, CENSUS)
+        stats = run_census(client, path, study)
+        again = run_census(client, path, study)
     assert (stats.down_tasks, stats.ensemble_tasks) == (4, 4) and stats.max_attractors >= 1
     assert (again.down_tasks, again.ensemble_tasks) == (0, 0)
     g = census_group(path)
@@ -121,9 +126,10 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
 
 
 def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
-    from pipeline.census_report import census_data, census_figures, save_census_figures, write_layers_and_comparison
+    from pipeline.census_report import census_data, census_figures, write_layers_and_comparison
+    from pipeline.figures import save_figure
     from pipeline.compare import load_published
-    from pipeline.report import classify_store
+    from pipeline.classification import classify_store
     from rotorkernel.bands import BandSettings
 
     from tests.pipeline.conftest import REPO
@@ -131,9 +137,11 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     study, path, c = runs[0]
     root = zarr.open_group(str(path), mode="r+", zarr_format=3)
     labels = classify_store(root, study)
-    data = census_data(root, labels.code, BandSettings(), study.classify)
+    data = census_data(root, labels, study.classify)
     assert data.down_code is not None and data.n_attractors is not None
-    paths = write_layers_and_comparison(tmp_path, study, data, load_published(REPO / "jobs" / "paper-table1.json"))
+    paths, section = write_layers_and_comparison(tmp_path, study, data,
+                                                 load_published(REPO / "jobs" / "paper-table1.json"))
+    assert section.count("<h3>") == 4 and "Comparison with the published Table 1" in section
     assert sorted(p.name for p in paths) == sorted(
         ["table1_layers.md", "table1_layers.csv", "table1_layers.tex", "table1_layers.json", "compare.md", "compare.json"])
     doc = json.loads((tmp_path / "table1_layers.json").read_text())
@@ -144,8 +152,11 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     # the any-start layer contains the strict and the coast-down layers
     any_mask = np.any(c["attractor_label"] == 1, axis=-1)
     assert np.all(any_mask >= (labels.code == 1)) and np.all(any_mask >= (data.down_code == 1))
-    figs = save_census_figures(tmp_path / "figures", census_figures(study, data, (0, 1)))
-    assert sorted(p.name for p in figs) == ["multistability.png", "multistability.svg", "updown.png", "updown.svg"]
+    figs = list(census_figures(study, data))
+    # the bifurcation cell (p = 3) first, then the other cell, then the map
+    assert [c.split(";")[-1] for _, c in figs[:2]] == [" zeta0 = 0.05, p = 3.", " zeta0 = 0.05, p = 2."]
+    assert len(figs) == 3 and figs[2][1].startswith("Multistability map")
+    assert [p.name for p in save_figure(figs[2][0], tmp_path / "map")] == ["map.png", "map.svg"]
 
 
 def test_cell_lists_and_draws_every_attractor(runs, tmp_path):

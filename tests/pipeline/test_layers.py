@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline import census_figures as cf
+from pipeline.figures import census as cf
 from pipeline import layers as L
 from pipeline.figures import save_figure
-from rotorkernel.bands import BandSettings
-from rotorkernel.classify import CHAOTIC, DIVERGED, PERIODIC, QUASI_PERIODIC
+from rotorkernel.bands import BandSettings, band_arrays
+from rotorkernel.classify import Label
 from rotorkernel.params import IPHI, IX0
 
-P, Q, C, D = PERIODIC, QUASI_PERIODIC, CHAOTIC, DIVERGED
+P, Q, C, D = Label.PERIODIC, Label.QUASI_PERIODIC, Label.CHAOTIC, Label.DIVERGED
 
 
 def test_layer_masks():
@@ -36,7 +36,7 @@ def test_band_arrays_only_for_quasi_periodic_records():
     sec[0, :, IX0] = np.where(np.arange(n) % 2, 1.0, -1.0) + wobble   # 2-band, width ~ 0.02/2
     sec[1, :, IX0] = np.sin(2 * np.pi * 0.618 * np.arange(n))           # a plain torus
     sec[2, :, IX0] = sec[0, :, IX0]
-    k, w = L.band_arrays(sec, np.array([Q, Q, P]), BandSettings(fraction=0.05))
+    k, w = band_arrays(sec, np.array([Q, Q, P]), BandSettings(fraction=0.05))
     assert k.tolist() == [2, 0, 0]
     assert 0.005 < w[0] < 0.02 and np.isnan(w[1:]).all()
 

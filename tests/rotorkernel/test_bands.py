@@ -41,7 +41,7 @@ def qp(z):
 def test_constructed_bands(k, width, fraction, expected_k):
     z = k_cycle_torus(k, width)
     c = qp(z)
-    assert c.code == C.QUASI_PERIODIC
+    assert c.code == C.Label.QUASI_PERIODIC
     band = B.k_band(z, c, B.BandSettings(fraction=fraction))
     assert (band.k if band else None) == expected_k
     if band:
@@ -52,9 +52,9 @@ def test_constructed_bands(k, width, fraction, expected_k):
 def test_only_quasi_periodic_records_get_a_band():
     z = k_cycle_torus(2, 1e-9)
     c = qp(z)
-    assert c.code == C.PERIODIC and B.k_band(z, c) is None      # strict period-2 stays period-2
+    assert c.code == C.Label.PERIODIC and B.k_band(z, c) is None      # strict period-2 stays period-2
     z = k_cycle_torus(2, 0.01)
-    assert B.k_band(z, C.Classification(C.CHAOTIC, 0, False, 1.0, 0.01, 0.5)) is None
+    assert B.k_band(z, C.Classification(C.Label.CHAOTIC, 0, False, 1.0, 0.01, 0.5)) is None
 
 
 def test_strict_rule_default_is_unchanged():
@@ -65,7 +65,7 @@ def test_real_record_hugging_a_two_cycle():
     """zeta0 = 0.01, p = 0.5, s = 4.5 of jobs/paper.yaml's upward sweep: a torus whose 2-step return is 2.3 %."""
     section = np.load(DATA / "paper_z0.01_p0.5_s4.50_section.npy")
     c = C.classify_section(section, 0.005937661124862797)
-    assert c.code == C.QUASI_PERIODIC
+    assert c.code == C.Label.QUASI_PERIODIC
     z = C.section_features(section)
     w = B.band_widths(z)
     assert w[1] == pytest.approx(0.0234, abs=1e-4) and w[0] > 0.9

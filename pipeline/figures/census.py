@@ -1,19 +1,20 @@
 """Figures of the attractor census: up/down bifurcation overlay, multistability map, attractors of a point.
 
 Builders take plain numpy arrays and return a :class:`matplotlib.figure.Figure` on the Agg
-canvas (pyplot is never used); :func:`pipeline.figures.save_figure` writes them.
+canvas (pyplot is never used); :func:`pipeline.figures.style.save_figure` writes them.
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from rotorkernel.classify import PERIODIC
+from rotorkernel.classify import Label
 from rotorkernel.params import STATE_VARS
 
-from .figures import param_title
+from .style import new_figure, param_title, style
 
 #: Colours of the two sweep directions.
 UP_COLOUR, DOWN_COLOUR = "k", "tab:orange"
@@ -24,9 +25,16 @@ _IDX = {name: i for i, name in enumerate(STATE_VARS)}
 
 
 def _figure(size: tuple[float, float]) -> Figure:
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+    return new_figure(size)
+
+
+def _styled(build):
+    """Draw ``build`` under the project's figure style."""
+    @functools.wraps(build)
+    def styled(*args, **kwargs) -> Figure:
+        with style():
+            return build(*args, **kwargs)
+    return styled
 
 
 def _scatter(ax, s: np.ndarray, values: np.ndarray, colour: str, label: str, offset: float) -> None:
@@ -37,6 +45,7 @@ def _scatter(ax, s: np.ndarray, values: np.ndarray, colour: str, label: str, off
             color=colour, rasterized=True, label=label)
 
 
+@_styled
 def updown_figure(s, up_section, down_section, vars=("x0", "y0", "x2", "y2"), title: str = "") -> Figure:
     """Bifurcation diagrams of the upward (black) and downward (orange) sweeps of one cell.
 
@@ -60,10 +69,11 @@ def updown_figure(s, up_section, down_section, vars=("x0", "y0", "x2", "y2"), ti
 
 
 def _colour(label: int, slot: int) -> str:
-    pool = PERIODIC_COLOURS if label == PERIODIC else OTHER_COLOURS
+    pool = PERIODIC_COLOURS if label == Label.PERIODIC else OTHER_COLOURS
     return pool[slot % len(pool)]
 
 
+@_styled
 def multistability_figure(s, zeta0, p, n_attractors, shares, labels, title: str = "") -> Figure:
     """Per cell (rows zeta0, columns p): shares of each attractor (stacked bars) and their number.
 
@@ -99,6 +109,7 @@ def multistability_figure(s, zeta0, p, n_attractors, shares, labels, title: str 
     return fig
 
 
+@_styled
 def attractors_figure(sections, codes, names, shares, reached, title: str = "") -> Figure:
     """Every attractor of one point: its section points in the (x0, y0) and (x2, y2) planes.
 
