@@ -38,17 +38,21 @@ factor 2 allows for the largest gap of a rotation being up to twice the nearest-
 three-gap theorem) -- and never more than ``max_rtol`` (25 %) of the larger size, so that a
 sparse record cannot swallow a different attractor.
 
-*Slow k-band tori.* A record can meet the strict period-k rule over its ``R`` revolutions and
-still drift: at zeta0 = 0.05, p = 2, s = 3.0 (600 steps per revolution) the 2-step return
-distance stays at 4e-4 of the size for thousands of revolutions while the size of successive
+*Slow tori.* A record can meet the strict period-k rule over its ``R`` revolutions and still
+drift: at zeta0 = 0.05, p = 2, s = 3.0 (600 steps per revolution) the 2-step return distance
+stays at 4e-4 of the size for thousands of revolutions while the size of successive
 100-revolution windows wanders between 1.48 and 2.0; five such records from different random
 starts are 0.37..1.27 apart (Hausdorff), yet every point of each lies within 3.1e-4 of one
-8000-revolution orbit of the first. They are arcs of one slowly rotating 2-band torus. So when
-the caller supplies an ``extension`` (the record continued for ``extend_revs`` revolutions from
-its final state), two same-period groups that fail the direct test are merged if every point of
-one lies within ``atol + gap_factor * r`` of the other's extended orbit, ``r`` being the largest
-k-step return distance along that extension (its sampling scale along the band). Without an
-extension such records stay separate attractors (a conservative over-count).
+8000-revolution orbit of the first. They are arcs of one slowly rotating 2-band torus. Tori that
+the rule calls quasi-periodic do the same when their rotation is slow (at s = 4.55 of the same
+cell, 12 records of one size, 11.24, were 12 groups by the direct test). So when the caller
+supplies an ``extension`` (a record continued for ``extend_revs`` revolutions from its final
+state), every group is continued once, and two same-period groups are merged when the last
+``TAIL_POINTS`` points of one continuation lie within ``atol + gap_factor * scale`` of the other
+continuation, ``scale`` being its sampling scale along the attractor: its largest k-step return
+for period k, or its nearest-neighbour gap for a non-periodic one. Comparing the tails of both
+continuations, not the records, leaves what remains of the transients 8000 revolutions further
+behind. Without an extension such records stay separate attractors (an over-count).
 
 Records that diverged (non-finite rows) are not attractors; they are counted separately.
 
@@ -76,6 +80,12 @@ SOURCES = ("up", "down", "ensemble")
 #: the size of its 100-revolution windows over ~1000-2000 revolutions, and an 8000-revolution
 #: orbit of one start passes within 3.1e-4 of all four others.
 DEFAULT_EXTEND_REVS = 8000
+#: Points of a continued orbit compared with another (its last ones: the furthest from any transient).
+TAIL_POINTS = 1000
+#: Points of a continued orbit its sampling scale is measured on (a 1000 x 1000 distance matrix).
+SCALE_POINTS = 1000
+#: Points compared at once with a whole continued orbit (bounds the memory of a distance block).
+DISTANCE_CHUNK = 100
 
 
 @dataclass(frozen=True)
@@ -204,38 +214,43 @@ def _components(n: int, linked) -> list[list[int]]:
     return sorted(groups.values(), key=lambda g: g[0])
 
 
-def visited_by(record: np.ndarray, orbit: np.ndarray, k: int, settings: GroupingSettings = DEFAULT_GROUPING) -> bool:
-    """Whether every point of feature ``record`` lies near the long feature ``orbit`` of a period-k group.
+def orbit_scale(orbit: np.ndarray, k: int) -> float:
+    """Sampling scale of a long feature orbit: its largest k-step return (period k > 0), or else the
+    nearest-neighbour gap of its first :data:`SCALE_POINTS` points (an upper bound of the whole
+    orbit's gap, which can only be smaller)."""
+    if k > 0:
+        return float(np.max(np.abs(orbit[k:] - orbit[:-k])))
+    return sampling_gap(orbit[:SCALE_POINTS])
 
-    Near: within ``atol + gap_factor * r``, ``r`` the largest k-step return distance along ``orbit``.
-    """
-    if orbit.shape[0] <= k or not np.all(np.isfinite(orbit)):
+
+def visited_by(points: np.ndarray, orbit: np.ndarray, k: int, settings: GroupingSettings = DEFAULT_GROUPING) -> bool:
+    """Whether every one of ``points`` lies within ``atol + gap_factor * orbit_scale(orbit, k)`` of ``orbit``."""
+    if orbit.shape[0] <= max(k, 1) or not (np.all(np.isfinite(orbit)) and np.all(np.isfinite(points))):
         return False
-    r = float(np.max(np.abs(orbit[k:] - orbit[:-k])))
-    limit = settings.atol + settings.gap_factor * r
-    nearest = np.array([np.max(np.abs(orbit - x), axis=1).min() for x in record])
-    return bool(nearest.max() <= limit)
+    limit = settings.atol + settings.gap_factor * orbit_scale(orbit, k)
+    for chunk in range(0, points.shape[0], DISTANCE_CHUNK):
+        block = points[chunk:chunk + DISTANCE_CHUNK]
+        nearest = np.max(np.abs(block[:, None, :] - orbit[None, :, :]), axis=2).min(axis=1)
+        if nearest.max() > limit:
+            return False
+    return True
 
 
-def _merge_extended(groups, feats, classifications, live, extension, settings) -> list[list[int]]:
-    """Merge same-period periodic groups whose records the extension of an earlier one visits."""
+def _merge_extended(groups, classifications, live, extension, settings) -> list[list[int]]:
+    """Merge same-period groups whose continued orbits meet (see the module docstring)."""
     merged: list[list[int]] = []
-    orbits: list[np.ndarray | None] = []
+    orbits: list[np.ndarray] = []
     for g in groups:
         k = classifications[live[g[0]]].period
+        mine = section_features(np.asarray(extension(live[g[0]]), dtype=np.float64))
         target = None
-        if k > 0:
-            for m, h in enumerate(merged):
-                if classifications[live[h[0]]].period != k:
-                    continue
-                if orbits[m] is None:
-                    orbits[m] = section_features(np.asarray(extension(live[h[0]]), dtype=np.float64))
-                if visited_by(feats[g[0]], orbits[m], k, settings):
-                    target = m
-                    break
+        for m, h in enumerate(merged):
+            if classifications[live[h[0]]].period == k and visited_by(mine[-TAIL_POINTS:], orbits[m], k, settings):
+                target = m
+                break
         if target is None:
             merged.append(list(g))
-            orbits.append(None)
+            orbits.append(mine)
         else:
             merged[target] = sorted(merged[target] + g)
     return merged
@@ -272,7 +287,7 @@ def group_attractors(sections, classifications, sources, settings: GroupingSetti
     groups = _components(len(live), lambda a, b: same_attractor(
         feats[a], feats[b], classifications[live[a]], classifications[live[b]], settings))
     if extension is not None:
-        groups = _merge_extended(groups, feats, classifications, live, extension, settings)
+        groups = _merge_extended(groups, classifications, live, extension, settings)
     found = []
     for g in groups:
         members = tuple(live[k] for k in g)

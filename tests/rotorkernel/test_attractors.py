@@ -138,14 +138,30 @@ def test_diverged_records_are_counted_apart_and_shares_use_the_ensemble_only():
     np.testing.assert_array_equal(got.attractors[0].section, sections[0])
 
 
-def test_extension_merges_only_what_it_visits():
+def test_extension_merges_only_continuations_that_meet():
     sections, labels = labelled(cycle2(1.0), cycle2(1.5))
-    far = np.concatenate([cycle2(1.0)] * 3)
-    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: far)
+    apart = {0: np.concatenate([cycle2(1.0)] * 3), 1: np.concatenate([cycle2(1.5)] * 3)}
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: apart[i])
     assert got.count == 2
     drift = np.concatenate([cycle2(1.0 + 0.5 * t / 40) for t in range(41)])   # a slow band from 1 to 1.5
-    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: drift)
+    meet = {0: drift, 1: np.concatenate([cycle2(1.5)] * 3)}
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: meet[i])
     assert got.count == 1 and got.attractors[0].members == (0, 1)
+
+
+def test_extension_merges_slowly_sampled_tori():
+    """Two arcs of one circle, each a short stretch of a slow rotation: apart directly, one once continued."""
+    slow = 0.001 + 1e-7 * GOLDEN
+    a, b = circle(1.0, rho=slow), circle(1.0, start=0.5, rho=slow)
+    sections, labels = labelled(a, b)
+    assert A.group_attractors(sections, labels, ["up", "ensemble"]).count == 2
+    theta = 2.0 * np.pi * 0.37 * GOLDEN * np.arange(4 * R)
+    whole = record(np.column_stack((np.cos(theta), np.sin(theta))))
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: whole)
+    assert got.count == 1
+    ring = record(np.column_stack((1.3 * np.cos(theta), 1.3 * np.sin(theta))))
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: (whole, ring)[i])
+    assert got.count == 2
 
 
 def test_bad_input_is_refused():
