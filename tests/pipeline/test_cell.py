@@ -32,10 +32,13 @@ def test_rerun_from_store_is_bitwise_and_agrees_with_store(smoke_run):
     assert [pt["s"] for pt in points] == list(study.s)
     ip = study.p.index(3.0)
     lyap, label, period = g["lyapunov"][0, ip], g["label"][0, ip], g["period"][0, ip]
+    band_k = g["band_k"][0, ip]
     for i, pt in enumerate(points):
         assert pt["bitwise"] is True
         assert pt["lyapunov"] == float(lyap[i])  # exactly: the same computation
-        assert pt["label"] == label_text(int(label[i]), int(period[i]))
+        # the report stage's label, k-band included (a k-band record is quasi-periodic in label)
+        expected = f"{band_k[i]}-band quasi-periodic" if band_k[i] else label_text(int(label[i]), int(period[i]))
+        assert pt["label"] == expected
         sec = g["section"][0, ip, i]
         assert pt["eps_min"] == float(np.min(sec[:, 8])) and pt["eps_max"] == float(np.max(sec[:, 8]))
 
