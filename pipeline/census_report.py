@@ -54,15 +54,16 @@ def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] 
     return codes, sec
 
 
-def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_SETTINGS,
-                refined: np.ndarray | None = None) -> CensusData:
+def census_data(group: zarr.Group, labels, steps_per_rev: int,
+                classify: ClassifySettings = DEFAULT_SETTINGS) -> CensusData:
     """Collect the report's inputs from the store and the classification stage's ``labels``.
 
+    A point counts as refined where the upward sweep used more than the study's ``steps_per_rev``.
     The census parts are None for a store without a census group.
     """
     up_section = np.asarray(group["section"][...])
     up_code, k, w = labels.code, labels.band_k, labels.band_width
-    refined = np.zeros(up_code.shape, bool) if refined is None else refined
+    refined = np.asarray(group["steps_per_rev"][...]) > steps_per_rev
     if GROUP not in group:
         return CensusData(up_code, up_section, k, w, None, None, None, None, None, refined)
     g = group[GROUP]

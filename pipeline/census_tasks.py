@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import zarr
 
-from rotorkernel import DIVERGED, NOT_RUN, ModelParams, sweep
+from rotorkernel import DIVERGED, NOT_RUN, ModelParams
 from rotorkernel.attractors import PointAttractors, group_attractors, sweep_extension
 from rotorkernel.classify import ClassifySettings, classify_section
 from rotorkernel.starts import ensemble_starts
@@ -21,8 +21,9 @@ from rotorkernel.starts import ensemble_starts
 from .census import Census
 from .census_plan import DownTask, EnsembleTask
 from .census_store import census_group, write_down_segment, write_ensemble_segment
-from .chain import SegmentResult, continuation_after
+from .chain import Continuation, SegmentResult, continuation_after
 from .study import Numerics
+from .tasks import sweep_points
 
 
 @dataclass(frozen=True)
@@ -48,10 +49,9 @@ class EnsembleResult:
 
 
 def _sweep(ctx: CensusContext, u0, s_values, zeta0: float, p: float, restarted: bool = False):
-    n = ctx.numerics
-    return sweep(np.asarray(u0, dtype=np.float64), s_values, zeta0, p, ctx.model, steps_per_rev=n.steps_per_rev,
-                 transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
-                 restart_state=np.array(ctx.restart_state), restarted=restarted)
+    """The study's own sweep call (as the upward chain makes it, step refinement included)."""
+    start = Continuation(tuple(float(x) for x in u0), restarted)
+    return sweep_points(ctx.model, ctx.numerics, start, s_values, zeta0, p, ctx.restart_state)
 
 
 def run_down_segment(store: str, ctx: CensusContext, task: DownTask, start) -> SegmentResult:

@@ -49,7 +49,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels)))
     section = ""
     if study.census is not None or published is not None:
-        data = census_data(group, labels, study.classify)
+        data = census_data(group, labels, study.numerics.steps_per_rev, study.classify)
         written, section = write_layers_and_comparison(out, study, data, published)
         paths += written
     entries = write_figures(group, study, labels, out)

@@ -47,7 +47,7 @@ from .versions import versions
 #: Name of the store directory inside a study's output directory.
 STORE_NAME = "store.zarr"
 #: Layout version of the store; bump when arrays or their meaning change.
-STORE_FORMAT = 1
+STORE_FORMAT = 2  # 2: per-point step refinement (steps_per_rev) stored
 #: Attribute key under which rotorpipe keeps its metadata.
 ATTR = "rotorpipe"
 
@@ -104,6 +104,8 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
            flag_meanings=" ".join(STATUS_NAMES.values()))
     _array(g, "lyapunov", (nz, np_, ns), (1, 1, sp), np.float64, np.nan, ["zeta0", "p", "s"],
            long_name="largest Lyapunov exponent of the stroboscopic map", units="1/revolution")
+    _array(g, "steps_per_rev", (nz, np_, ns), (1, 1, sp), np.int32, 0, ["zeta0", "p", "s"],
+           long_name="RK4 steps per revolution the point's kept attempt used (above the study's: refined)")
     _array(g, "done", (nz, np_, nseg), (1, 1, 1), np.uint8, 0, ["zeta0", "p", "segment"],
            long_name="1 once the segment's data are written")
     _array(g, "kernel_seconds", (nz, np_, nseg), (1, 1, 1), np.float64, np.nan,
@@ -249,6 +251,7 @@ def write_segment(path: Path | str, task: SegmentTask, result: SweepResult, kern
     g["start_state"][iz, ip, a:b] = result.start_state
     g["status"][iz, ip, a:b] = result.status
     g["lyapunov"][iz, ip, a:b] = result.lyapunov
+    g["steps_per_rev"][iz, ip, a:b] = result.steps_per_rev
     g["kernel_seconds"][iz, ip, task.segment.index] = kernel_seconds
     g["done"][iz, ip, task.segment.index] = 1
 

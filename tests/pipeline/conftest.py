@@ -39,7 +39,7 @@ DASK = BIN / "dask"
 SMOKE = REPO / "jobs" / "smoke.yaml"
 
 #: The arrays the sweep computes; equal studies must give them bit for bit.
-RESULT_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov")
+RESULT_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov", "steps_per_rev")
 #: ... plus the bookkeeping array that must agree once a run is complete.
 COMPARED_ARRAYS = RESULT_ARRAYS + ("done",)
 #: Wall-clock bound of one CLI subprocess (a hang fails the test instead of the session).

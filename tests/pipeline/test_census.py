@@ -137,7 +137,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     study, path, c = runs[0]
     root = zarr.open_group(str(path), mode="r+", zarr_format=3)
     labels = classify_store(root, study)
-    data = census_data(root, labels, study.classify)
+    data = census_data(root, labels, study.numerics.steps_per_rev, study.classify)
     assert data.down_code is not None and data.n_attractors is not None
     paths, section = write_layers_and_comparison(tmp_path, study, data,
                                                  load_published(REPO / "jobs" / "paper-table1.json"))
