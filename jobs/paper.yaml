@@ -10,7 +10,7 @@ numerics: {steps_per_rev: 600, transient_revs: 1000, record_revs: 100, lyapunov:
 initial_state: static
 segment_points: 10
 output: results/paper
-report: {s_window: [2.35, 6.0], published: jobs/paper-table1.json}   # compare.md against the published Table 1
+report: {s_window: [2.35, 6.0], published: paper-table1.json}   # compare.md against the published Table 1
 figures:
   bifurcation: {zeta0: 0.05, p: 3}                          # Fig. 3
   detail: {zeta0: 0.05, p: 3, s: [0.5, 0.55, 1.2, 2.35, 4.6]}  # Figs. 4-8

@@ -9,6 +9,7 @@ from rotorkernel.bands import BandSettings
 from rotorkernel.starts import StartBox
 
 from .census import Census
+from .compare import PublishedTable, load_published, published_from_data
 from .errors import StudyError
 from .schema import CensusIn
 
@@ -34,12 +35,24 @@ def census_settings(raw: CensusIn | None) -> Census | None:
                   box, raw.extend_revs)
 
 
-def published_path(value: str | None) -> str | None:
-    """``report.published`` as given, once it names an existing file (relative to the working directory)."""
-    if value is not None and not Path(value).is_file():
-        raise StudyError(f"report.published = {value!r}: no such file (the path is relative to the working "
-                         "directory, like output)")
-    return value
+def published_setting(value: str | dict | None, base: Path | None) -> PublishedTable | None:
+    """The table ``report.published`` names: a JSON file (relative to the study file's folder,
+    ``base``; the working directory without one), or the table's data itself (a stored study)."""
+    if value is None:
+        return None
+    if isinstance(value, dict):
+        try:
+            return published_from_data(value)
+        except ValueError as exc:
+            raise StudyError(f"report.published: not a published table ({exc})") from None
+    path = Path(value) if base is None else Path(base) / value
+    if not path.is_file():
+        where = "the study file's folder" if base is not None else "the working directory"
+        raise StudyError(f"report.published = {value!r}: no such file (relative to {where})")
+    try:
+        return load_published(path)
+    except (OSError, ValueError) as exc:
+        raise StudyError(f"report.published = {value!r}: not a published table ({exc})") from None
 
 
 def band_settings(classify: dict[str, Any]) -> tuple[BandSettings, dict[str, Any]]:

@@ -30,7 +30,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
 from .table import EDGE_RTOL, Interval, format_intervals, grid_decimals
 
 #: The explanation kinds, in the order they are tried.
@@ -61,30 +60,32 @@ def _index(values: tuple[float, ...], value: float, name: str) -> int:
     raise KeyError(f"{name} = {value:g} is not in the published table ({', '.join(f'{v:g}' for v in values)})")
 
 
-def load_published(path: Path) -> PublishedTable:
-    """Read the published table (``jobs/paper-table1.json``); ValueError naming what is wrong."""
-    raw = json.loads(Path(path).read_text(encoding="utf-8"))
-    zeta0 = tuple(float(z) for z in raw["zeta0"])
-    p = tuple(float(v) for v in raw["p"])
-    rows = raw["intervals"]
-    if len(rows) != len(zeta0) or any(len(r) != len(p) for r in rows):
-        raise ValueError(f"{path}: intervals must be {len(zeta0)} x {len(p)} like zeta0 x p")
-    cells = tuple(tuple(None if c is None else tuple((float(a), float(b)) for a, b in c) for c in r) for r in rows)
-    lo, hi = (float(x) for x in raw["s_window"])
-    return PublishedTable(str(raw["source"]), (lo, hi), zeta0, p, cells)
-
-
-def published_table(study) -> PublishedTable | None:
-    """The published table the study names (``report.published``), or None; UserError if unreadable."""
-    if study.published is None:
-        return None
+def published_from_data(raw: dict) -> PublishedTable:
+    """The published table from its JSON data (``jobs/paper-table1.json``); ValueError naming what is wrong."""
     try:
-        return load_published(Path(study.published))
-    except FileNotFoundError:
-        raise UserError(f"report.published = {study.published!r}: no such file "
-                        "(the path is relative to the working directory, like output)") from None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise UserError(f"report.published = {study.published!r}: not a published table ({exc})") from None
+        zeta0 = tuple(float(z) for z in raw["zeta0"])
+        p = tuple(float(v) for v in raw["p"])
+        rows = raw["intervals"]
+        if len(rows) != len(zeta0) or any(len(r) != len(p) for r in rows):
+            raise ValueError(f"intervals must be {len(zeta0)} x {len(p)} like zeta0 x p")
+        cells = tuple(tuple(None if c is None else tuple((float(a), float(b)) for a, b in c) for c in r)
+                      for r in rows)
+        lo, hi = (float(x) for x in raw["s_window"])
+        return PublishedTable(str(raw["source"]), (lo, hi), zeta0, p, cells)
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"missing or malformed {exc}: needs source, s_window, zeta0, p and intervals") from None
+
+
+def load_published(path: Path) -> PublishedTable:
+    """Read the published table from a JSON file; ValueError (or OSError) naming what is wrong."""
+    return published_from_data(json.loads(Path(path).read_text(encoding="utf-8")))
+
+
+def published_data(table: PublishedTable) -> dict:
+    """The table as JSON data (what a study's canonical form records)."""
+    return {"source": table.source, "s_window": list(table.s_window), "zeta0": list(table.zeta0),
+            "p": list(table.p), "intervals": [[None if c is None else [list(iv) for iv in c] for c in row]
+                                              for row in table.intervals]}
 
 
 def interval_mask(s: np.ndarray, intervals, window: tuple[float, float]) -> np.ndarray:

@@ -21,7 +21,6 @@ from rotorkernel.classify import Label
 
 from .census_report import census_data, write_layers_and_comparison
 from .classification import classify_store
-from .compare import published_table
 from .detail import check_details
 from .figures.catalogue import FIGURES_DIR, write_figures
 from .index_page import index_html
@@ -38,7 +37,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     """Classify, then write every artefact into ``out``; returns the manifest's path."""
     out = Path(out)
     check_details(group, study)  # refuse before anything is rewritten
-    published = published_table(study)
+    published = study.published
     labels = classify_store(group, study)
     status = np.asarray(group["status"][...])
     lyap = np.asarray(group["lyapunov"][...])

@@ -90,7 +90,7 @@ class FiguresIn(_In):
 
 class ReportIn(_In):
     s_window: list[float] = Field([2.35, 6.0], min_length=2, max_length=2)
-    published: str | None = None
+    published: str | dict[str, Any] | None = None
 
 
 class EnsembleIn(_In):

@@ -26,7 +26,8 @@ from rotorkernel.bands import BandSettings
 from rotorkernel.classify import ClassifySettings
 
 from .census import Census
-from .census_study import BAND_KEY, band_settings, census_settings, published_path
+from .census_study import BAND_KEY, band_settings, census_settings, published_setting
+from .compare import PublishedTable, published_data
 from .errors import StudyError
 from .grid import check_range, min_steps_per_rev, on_grid, s_grid, unique_values
 from .messages import pydantic_message
@@ -150,7 +151,7 @@ class Study:
     figures: Figures = Figures()
     census: Census | None = None
     bands: BandSettings = BandSettings()
-    published: str | None = None
+    published: PublishedTable | None = None
 
     @property
     def n_points(self) -> int:
@@ -185,7 +186,7 @@ class Study:
             **self.identity(),
             "classify": {**asdict(self.classify), BAND_KEY: self.bands.fraction},
             "report": {"s_window": list(self.s_window),
-                       **({"published": self.published} if self.published is not None else {})},
+                       **({"published": published_data(self.published)} if self.published is not None else {})},
             "figures": {
                 "bifurcation": [fig.bifurcation.zeta0, fig.bifurcation.p],
                 "detail": [fig.detail.zeta0, fig.detail.p, list(fig.detail.s)],
@@ -308,8 +309,11 @@ def _check_numerics(raw: StudyIn, model: ModelParams, s: tuple[float, ...]) -> N
         )
 
 
-def study_from_data(data: Any, *, force: bool = False) -> Study:
-    """Validate parsed YAML data and build the frozen :class:`Study`."""
+def study_from_data(data: Any, *, force: bool = False, base: Path | None = None) -> Study:
+    """Validate parsed YAML data and build the frozen :class:`Study`.
+
+    ``base`` is the study file's folder, which ``report.published`` is relative to.
+    """
     raw = _validated(data)
     model = ModelParams(**raw.model.model_dump())
     zeta0 = unique_values("grid.zeta0", raw.grid.zeta0)
@@ -336,7 +340,7 @@ def study_from_data(data: Any, *, force: bool = False) -> Study:
         figures=_figures(raw.figures, zeta0, p, s),
         census=census_settings(raw.census),
         bands=band_settings(raw.classify)[0],
-        published=published_path(raw.report.published),
+        published=published_setting(raw.report.published, base),
     )
     if study.total_steps > MAX_STEPS_WITHOUT_FORCE and not force:
         raise StudyError(
@@ -351,7 +355,7 @@ def load_study(path: str | Path, *, force: bool = False) -> Study:
     path = Path(path)
     data = read_study_file(path)
     try:
-        return study_from_data(data, force=force)
+        return study_from_data(data, force=force, base=path.parent)
     except StudyError as exc:
         raise StudyError(f"{path}: {exc}") from None
 
