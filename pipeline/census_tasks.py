@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import zarr
 
-from rotorkernel import DIVERGED, NOT_RUN, ModelParams
-from rotorkernel.attractors import PointAttractors, group_attractors, sweep_extension
+from rotorkernel import DIVERGED, NOT_RUN, ModelParams, ensemble
+from rotorkernel.attractors import PointAttractors, ensemble_extension, group_attractors
 from rotorkernel.classify import ClassifySettings, classify_section
 from rotorkernel.starts import ensemble_starts
 
@@ -70,6 +70,18 @@ def _record(g, prefix: str, iz: int, ip: int, i: int) -> tuple[np.ndarray, np.nd
             int(g[f"{prefix}status"][iz, ip, i]), float(g[f"{prefix}lyapunov"][iz, ip, i]))
 
 
+def _members(ctx: CensusContext, starts: np.ndarray, s: float, zeta0: float, p: float):
+    """The ensemble starts of one point, all at once in SIMD lanes (:func:`rotorkernel.ensemble`).
+
+    Numerics as the upward chain's sweep (:func:`pipeline.tasks.sweep_points`), which does not
+    refine: ``max_steps_per_rev`` is the study's ``steps_per_rev``.
+    """
+    n = ctx.numerics
+    return ensemble(np.asarray(starts, dtype=np.float64), s, zeta0, p, ctx.model, steps_per_rev=n.steps_per_rev,
+                    transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
+                    max_steps_per_rev=n.steps_per_rev)
+
+
 def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float):
     """Integrate ``starts`` at one point and group them with ``records`` [(source, section, final, status, lyap)].
 
@@ -84,15 +96,14 @@ def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p:
         finals.append(final)
         labels.append(classify_section(section, lyap, ctx.classify, diverged=status == DIVERGED))
     first = len(sources)
-    member_status = np.empty(len(starts), np.int8)
-    for m, u0 in enumerate(starts):
-        r = _sweep(ctx, u0, [s], zeta0, p)
-        member_status[m] = r.status[0]
+    r = _members(ctx, starts, s, zeta0, p)
+    for m in range(len(starts)):
         sources.append("ensemble")
-        sections.append(r.section[0])
-        finals.append(r.final_state[0])
-        labels.append(classify_section(r.section[0], r.lyapunov[0], ctx.classify, diverged=r.status[0] == DIVERGED))
-    ext = sweep_extension(finals, s, zeta0, p, ctx.model, steps_per_rev=ctx.numerics.steps_per_rev,
+        sections.append(r.section[m])
+        finals.append(r.final_state[m])
+        labels.append(classify_section(r.section[m], r.lyapunov[m], ctx.classify, diverged=r.status[m] == DIVERGED))
+    member_status = np.asarray(r.status, dtype=np.int8)
+    ext = ensemble_extension(finals, s, zeta0, p, ctx.model, steps_per_rev=ctx.numerics.steps_per_rev,
                           extend_revs=ctx.census.extend_revs)
     found: PointAttractors = group_attractors(np.stack(sections), labels, sources, extension=ext)
     return found, member_status, first

@@ -70,7 +70,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .classify import DEFAULT_SETTINGS, Classification, Label, section_features
-from .integrate import sweep
+from .ensemble import ensemble
 from .params import ModelParams
 
 #: Where a start came from: the upward sweep, the downward sweep, or a random ensemble member.
@@ -237,22 +237,31 @@ def visited_by(points: np.ndarray, orbit: np.ndarray, k: int, settings: Grouping
 
 
 def _merge_extended(groups, classifications, live, extension, settings) -> list[list[int]]:
-    """Merge same-period groups whose continued orbits meet (see the module docstring)."""
+    """Merge same-period groups whose continued orbits meet (see the module docstring).
+
+    Only groups with a same-period partner are continued, all in one ``extension`` call.
+    """
+    periods = [classifications[live[g[0]]].period for g in groups]
+    need = [i for i, k in enumerate(periods) if periods.count(k) > 1]
+    if not need:
+        return [list(g) for g in groups]
+    continued = np.asarray(extension([live[groups[i][0]] for i in need]), dtype=np.float64)
+    orbits = {i: section_features(o) for i, o in zip(need, continued)}
     merged: list[list[int]] = []
-    orbits: list[np.ndarray] = []
-    for g in groups:
-        k = classifications[live[g[0]]].period
-        mine = section_features(np.asarray(extension(live[g[0]]), dtype=np.float64))
+    heads: list[int] = []  # index into groups of each merged group's first group
+    for i, g in enumerate(groups):
         target = None
-        for m, h in enumerate(merged):
-            if classifications[live[h[0]]].period == k and visited_by(mine[-TAIL_POINTS:], orbits[m], k, settings):
-                target = m
-                break
+        if i in orbits:
+            for m, h in enumerate(heads):
+                if h in orbits and periods[h] == periods[i] and \
+                        visited_by(orbits[i][-TAIL_POINTS:], orbits[h], periods[i], settings):
+                    target = m
+                    break
         if target is None:
             merged.append(list(g))
-            orbits.append(mine)
+            heads.append(i)
         else:
-            merged[target] = sorted(merged[target] + g)
+            merged[target] = sorted(merged[target] + list(g))
     return merged
 
 
@@ -266,8 +275,9 @@ def group_attractors(sections, classifications, sources, settings: GroupingSetti
     classifications : n :class:`Classification` of those records (same settings for all).
     sources : n entries of :data:`SOURCES`.
     settings : tolerances.
-    extension : optional callable ``extension(i) -> (L, 10)`` giving record ``i`` continued for
-        L revolutions from its final state (see "Slow k-band tori" in the module docstring).
+    extension : optional callable ``extension(indices) -> (len(indices), L, 10)`` giving the
+        records ``indices`` continued for L revolutions from their final states (see "Slow tori"
+        in the module docstring); :func:`ensemble_extension` makes one.
 
     Returns
     -------
@@ -298,11 +308,14 @@ def group_attractors(sections, classifications, sources, settings: GroupingSetti
     return PointAttractors(tuple(found), diverged, list(sources).count("ensemble"))
 
 
-def sweep_extension(final_states, s: float, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
-                    steps_per_rev: int, extend_revs: int = DEFAULT_EXTEND_REVS):
-    """An ``extension`` for :func:`group_attractors`: record ``extend_revs`` revolutions from a final state."""
-    def extension(i: int) -> np.ndarray:
-        r = sweep(final_states[i], [s], zeta0, p, params, steps_per_rev=steps_per_rev,
-                  transient_revs=0, record_revs=extend_revs, lyapunov=False)
-        return r.section[0]
+def ensemble_extension(final_states, s: float, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
+                       steps_per_rev: int, extend_revs: int = DEFAULT_EXTEND_REVS):
+    """An ``extension`` for :func:`group_attractors`: ``extend_revs`` revolutions recorded from the
+    final states of the requested records, integrated together in SIMD lanes (:func:`ensemble`,
+    without step refinement, as the study's sweeps)."""
+    def extension(indices) -> np.ndarray:
+        starts = np.asarray([final_states[i] for i in indices], dtype=np.float64)
+        r = ensemble(starts, s, zeta0, p, params, steps_per_rev=steps_per_rev, transient_revs=0,
+                     record_revs=extend_revs, lyapunov=False, max_steps_per_rev=steps_per_rev)
+        return r.section
     return extension

@@ -60,7 +60,7 @@ def test_real_torus_and_period_two_records_are_told_apart(p2_point):
 
 def test_real_period_two_arcs_merge_once_the_orbit_is_followed(p2_point):
     sections, finals, labels = p2_point
-    ext = A.sweep_extension(finals, 3.0, 0.05, 2.0, steps_per_rev=600)
+    ext = A.ensemble_extension(finals, 3.0, 0.05, 2.0, steps_per_rev=600)
     got = A.group_attractors(sections, labels, ["up"] + ["ensemble"] * 4, extension=ext)
     assert got.count == 2
     assert [a.members for a in got.attractors] == [(0, 2), (1, 3, 4)]
@@ -71,7 +71,7 @@ def test_real_period_two_arcs_merge_once_the_orbit_is_followed(p2_point):
 def test_real_p3_torus_and_period_two_reached_from_different_starts():
     sections, finals, labels = real_point(0.05, 3.0, 2.2, [2, 0, 3, 1])
     assert [c.period for c in labels] == [0, 2, 0, 2]
-    ext = A.sweep_extension(finals, 2.2, 0.05, 3.0, steps_per_rev=600)
+    ext = A.ensemble_extension(finals, 2.2, 0.05, 3.0, steps_per_rev=600)
     got = A.group_attractors(sections, labels, ["ensemble"] * 4, extension=ext)
     assert [a.members for a in got.attractors] == [(0, 2), (1, 3)]
     assert got.attractors[0].size == pytest.approx(16.02, abs=0.05)
@@ -141,11 +141,11 @@ def test_diverged_records_are_counted_apart_and_shares_use_the_ensemble_only():
 def test_extension_merges_only_continuations_that_meet():
     sections, labels = labelled(cycle2(1.0), cycle2(1.5))
     apart = {0: np.concatenate([cycle2(1.0)] * 3), 1: np.concatenate([cycle2(1.5)] * 3)}
-    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: apart[i])
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda idx: np.stack([apart[i] for i in idx]))
     assert got.count == 2
     drift = np.concatenate([cycle2(1.0 + 0.5 * t / 40) for t in range(41)])   # a slow band from 1 to 1.5
-    meet = {0: drift, 1: np.concatenate([cycle2(1.5)] * 3)}
-    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: meet[i])
+    meet = {0: drift, 1: np.concatenate([cycle2(1.5)] * 41)}
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda idx: np.stack([meet[i] for i in idx]))
     assert got.count == 1 and got.attractors[0].members == (0, 1)
 
 
@@ -157,10 +157,10 @@ def test_extension_merges_slowly_sampled_tori():
     assert A.group_attractors(sections, labels, ["up", "ensemble"]).count == 2
     theta = 2.0 * np.pi * 0.37 * GOLDEN * np.arange(4 * R)
     whole = record(np.column_stack((np.cos(theta), np.sin(theta))))
-    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: whole)
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda idx: np.stack([whole for _ in idx]))
     assert got.count == 1
     ring = record(np.column_stack((1.3 * np.cos(theta), 1.3 * np.sin(theta))))
-    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda i: (whole, ring)[i])
+    got = A.group_attractors(sections, labels, ["up", "ensemble"], extension=lambda idx: np.stack([(whole, ring)[i] for i in idx]))
     assert got.count == 2
 
 
