@@ -115,7 +115,7 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
     prepare_store(path, study, the_plan)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
-        execute(Connection(client, 2, None, "test"), path, pending_chains(open_store(path), the_plan), lambda r: None)
+        execute(Connection(client, 2, None, "test", 2), path, pending_chains(open_store(path), the_plan), lambda r: None)
         stats = run_census(client, path, study)
         again = run_census(client, path, study)
     assert (stats.down_tasks, stats.ensemble_tasks) == (4, 4) and stats.max_attractors >= 1
