@@ -17,6 +17,7 @@ import numpy as np
 import xarray as xr
 
 from rotorkernel import STATE_VARS, journal_position
+from rotorkernel.bands import Band, band_label
 from rotorkernel.classify import label_text
 
 from pipeline.errors import UserError
@@ -52,12 +53,13 @@ def _decoded(codes: xr.DataArray, what: str) -> xr.DataArray:
                         attrs={"long_name": f"{codes.attrs.get('long_name', what)}, as text"})
 
 
-def _motion(label: xr.DataArray, period: xr.DataArray, creeping: xr.DataArray) -> xr.DataArray:
-    """The report's label text of every point: ``period-2``, ``quasi-periodic``, ... (``(creeping)``)."""
-    code, per, creep = (np.asarray(a.values) for a in (label, period, creeping))
+def _motion(label: xr.DataArray, period: xr.DataArray, creeping: xr.DataArray, band_k: xr.DataArray) -> xr.DataArray:
+    """The report's label text of every point: ``period-2``, ``2-band quasi-periodic``, ... (``(creeping)``)."""
+    code, per, creep, band = (np.asarray(a.values) for a in (label, period, creeping, band_k))
     text = np.empty(code.shape, dtype=object)
     for idx in np.ndindex(code.shape):
-        text[idx] = label_text(int(code[idx]), int(per[idx])) + (" (creeping)" if creep[idx] else "")
+        name = band_label(Band(int(band[idx]), math.nan)) if band[idx] > 0 else label_text(int(code[idx]), int(per[idx]))
+        text[idx] = name + (" (creeping)" if creep[idx] else "")
     return xr.DataArray(text.astype(str), dims=label.dims, coords=label.coords,
                         attrs={"long_name": "motion as the report writes it"})
 
@@ -129,7 +131,7 @@ def open_results(path: str | os.PathLike) -> xr.Dataset:
     ds = ds.rename({"label": "label_code", "status": "status_code"})
     ds["label"] = _decoded(ds.label_code, "label")
     ds["status"] = _decoded(ds.status_code, "status")
-    ds["motion"] = _motion(ds.label_code, ds.period, ds.creeping)
+    ds["motion"] = _motion(ds.label_code, ds.period, ds.creeping, ds.band_k)
     ds = ds.assign(_table1_layers(ds, window))
     return ds.assign(trajectory=_detail(store))
 
