@@ -41,10 +41,12 @@ def _down_start(root, g, study, task: DownTask, first: bool) -> Continuation:
     iz, ip = task.cell.iz, task.cell.ip
     if first:
         top = len(study.s) - 1
-        return continuation_after(study.initial_state, root["status"][iz, ip, top],
+        return continuation_after(study.numerics, study.initial_state, root["status"][iz, ip, top],
+                                  np.asarray(root["start_state"][iz, ip, top]),
                                   np.asarray(root["final_state"][iz, ip, top]))
     above = task.segment.stop  # lowest point of the segment above, the last one the chain computed
-    return continuation_after(study.initial_state, g["down_status"][iz, ip, above],
+    return continuation_after(study.numerics, study.initial_state, g["down_status"][iz, ip, above],
+                              np.asarray(g["down_start_state"][iz, ip, above]),
                               np.asarray(g["down_final_state"][iz, ip, above]))
 
 

@@ -58,10 +58,11 @@ def run_down_segment(store: str, ctx: CensusContext, task: DownTask, start) -> S
     """Compute and store one downward segment; ``start`` is a Continuation or the previous result."""
     begin = start.end if isinstance(start, SegmentResult) else start
     t0 = time.perf_counter()
-    result = _sweep(ctx, begin.state, task.s, task.cell.zeta0, task.cell.p, begin.restarted)
+    result = _sweep(ctx, begin.state, task.s, task.cell.zeta0, task.cell.p, begin.follows_divergence)
     seconds = time.perf_counter() - t0
     write_down_segment(store, task, result)
-    end = continuation_after(ctx.restart_state, result.status[-1], result.final_state[-1])
+    end = continuation_after(ctx.numerics, ctx.restart_state, result.status[-1], result.start_state[-1],
+                             result.final_state[-1])
     return SegmentResult(task.name, end, seconds, result.steps, len(task.s), int(np.sum(result.status == DIVERGED)))
 
 
@@ -73,13 +74,13 @@ def _record(g, prefix: str, iz: int, ip: int, i: int) -> tuple[np.ndarray, np.nd
 def _members(ctx: CensusContext, starts: np.ndarray, s: float, zeta0: float, p: float):
     """The ensemble starts of one point, all at once in SIMD lanes (:func:`rotorkernel.ensemble`).
 
-    Numerics as the upward chain's sweep (:func:`pipeline.tasks.sweep_points`), which does not
-    refine: ``max_steps_per_rev`` is the study's ``steps_per_rev``.
+    Numerics as the upward chain's sweep (:func:`pipeline.tasks.sweep_points`): the study's step
+    refinement (``max_steps_per_rev``, ``tolerance``), per lane.
     """
     n = ctx.numerics
     return ensemble(np.asarray(starts, dtype=np.float64), s, zeta0, p, ctx.model, steps_per_rev=n.steps_per_rev,
                     transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
-                    max_steps_per_rev=n.steps_per_rev)
+                    max_steps_per_rev=n.max_steps_per_rev or n.steps_per_rev, tolerance=n.tolerance)
 
 
 def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float):

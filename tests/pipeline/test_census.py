@@ -26,7 +26,7 @@ CENSUS = Census(directions=("up", "down"), ensemble_size=3, seed=5, box=StartBox
 CENSUS_YAML = {"directions": ["up", "down"], "ensemble": {"size": 3, "seed": 5}, "box": {"perturbed": 1},
                "extend_revs": 300}
 DATA = study_data(name="census-tiny", model={}, grid={"zeta0": [0.05], "p": [2, 3], "s": [2.9, 3.0, 3.1]},
-                  numerics={"steps_per_rev": 300, "transient_revs": 60, "record_revs": 20},
+                  numerics={"steps_per_rev": 300, "transient_revs": 60, "record_revs": 20, "max_steps_per_rev": 1200},
                   report={"s_window": [2.9, 3.1]},
                   figures={"bifurcation": {"zeta0": 0.05, "p": 3}, "detail": {"zeta0": 0.05, "p": 3, "s": [3.0]},
                            "forces": {"zeta0": 0.05, "s": 3.0}, "detail_revs": 2},
@@ -137,7 +137,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     study, path, c = runs[0]
     root = zarr.open_group(str(path), mode="r+", zarr_format=3)
     labels = classify_store(root, study)
-    data = census_data(root, labels, study.numerics.steps_per_rev, study.classify)
+    data = census_data(root, labels, study.classify)
     assert data.down_code is not None and data.n_attractors is not None
     paths, section = write_layers_and_comparison(tmp_path, study, data,
                                                  load_published(REPO / "jobs" / "paper-table1.json"))
