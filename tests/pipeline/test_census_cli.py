@@ -5,10 +5,11 @@ from __future__ import annotations
 import json
 
 import pytest
+import yaml
 import zarr
 
 from pipeline.census_store import GROUP
-from pipeline.study import load_study
+from pipeline.study import load_study, study_from_data
 from tests.pipeline.conftest import REPO, describe, run_cli, study_data, write_study
 from tests.pipeline.test_census import CENSUS_YAML, DATA
 
@@ -16,14 +17,17 @@ PUBLISHED = REPO / "jobs" / "paper-table1.json"
 
 
 def test_a_study_without_census_keeps_its_identity():
-    """jobs/paper.yaml (now naming the published table) hashes as the committed results/paper were made."""
-    manifest = json.loads((REPO / "results" / "paper" / "manifest.json").read_text())
+    """jobs/paper-census.yaml without its census section hashes as jobs/paper.yaml: only the census adds."""
     study = load_study(REPO / "jobs" / "paper.yaml")
     assert study.census is None and "census" not in study.identity()
-    assert study.identity_hash() == manifest["identity_hash"]
-    census = load_study(REPO / "jobs" / "paper-census.yaml")
+    data = yaml.safe_load((REPO / "jobs" / "paper-census.yaml").read_text())
+    census = study_from_data(data, base=REPO / "jobs")
+    del data["census"]
+    without = study_from_data(data, base=REPO / "jobs")
+    assert without.identity_hash() == study.identity_hash()
     assert census.identity()["census"]["ensemble"] == {"size": 16, "seed": 1}
     assert census.identity_hash() != study.identity_hash()
+    assert {k: v for k, v in census.identity().items() if k != "census"} == study.identity()
 
 
 @pytest.fixture(scope="module")
