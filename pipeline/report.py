@@ -20,6 +20,7 @@ import zarr
 
 from rotorkernel.classify import Label
 
+from .census_report import census_data, write_layers_and_comparison
 from .audit_report import audit_store
 from .classification import classify_store
 from .detail import check_details
@@ -39,6 +40,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     """Classify, then write every artefact into ``out``; returns the manifest's path."""
     out = Path(out)
     check_details(group, study)  # refuse before anything is rewritten
+    published = study.published
     labels = classify_store(group, study)
     status = np.asarray(group["status"][...])
     lyap = np.asarray(group["lyapunov"][...])
@@ -48,6 +50,11 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     note = numerics_note(study, status, steps, err)
     paths = write_table1(out, tab, note)
     paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels, steps, err, refined)))
+    section = ""
+    if study.census is not None or published is not None:
+        data = census_data(group, labels, study.classify)
+        written, section = write_layers_and_comparison(out, study, data, published)
+        paths += written
     entries = write_figures(group, study, labels, out)
     for e in entries:
         paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]
@@ -55,7 +62,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     if study.audit:
         audit, audit_files = audit_store(group, study, out, workers=study.execution.workers)
         paths += audit_files
-    paths.append(write_text(out / "index.html", index_html(study, note, tab, entries, audit)))
+    paths.append(write_text(out / "index.html", index_html(study, note, tab, entries, audit, section)))
     return write_manifest(out, study, paths)
 
 

@@ -38,6 +38,7 @@ import zarr
 from rotorkernel import N_STATE, STATE_VARS, SweepResult, bearing_force
 from rotorkernel.status import NOT_RUN, STATUS_NAMES
 
+from .census_store import create_census
 from .checksums import create_checked_array, for_writing
 from .errors import CorruptStore, StoreError
 from .plan import Plan, SegmentTask
@@ -137,6 +138,8 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
     _array(g, "kernel_seconds", (nz, np_, nseg), (1, 1, 1), np.float64, np.nan,
            ["zeta0", "p", "segment"], long_name="time spent in the kernel", units="s")
     g.attrs.update(global_attributes(study.name, versions()["rotorpipe"]))
+    if study.census is not None:
+        create_census(g, study, study.census, nseg)
     g.attrs[ATTR] = {
         "format": STORE_FORMAT,
         "study": study.canonical(),
@@ -305,6 +308,8 @@ LABEL_ARRAYS = {
     "creeping": (np.bool_, False, "periodic, still creeping towards its cycle"),
     "spread": (np.float64, np.nan, "attractor size used for the recurrence tolerance"),
     "recurrence": (np.float64, np.nan, "max k-step distance over the record / spread"),
+    "band_k": (np.int16, 0, "k of a k-band quasi-periodic record (0: not k-band)"),
+    "band_width": (np.float64, np.nan, "k-step return distance of a k-band record / its size"),
 }
 
 

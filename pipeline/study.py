@@ -23,8 +23,12 @@ from pydantic import ValidationError
 
 from rotorkernel import N_STATE, ModelParams, static_state
 from rotorkernel import refine
+from rotorkernel.bands import BandSettings
 from rotorkernel.classify import ClassifySettings
 
+from .census import Census
+from .census_study import BAND_KEY, band_settings, census_settings, published_setting
+from .compare import PublishedTable, published_data
 from .errors import StudyError
 from .grid import check_range, min_steps_per_rev, on_grid, s_grid, unique_values
 from .messages import pydantic_message
@@ -160,6 +164,9 @@ class Study:
     s_window: tuple[float, float] = (2.35, 6.0)
     figures: Figures = Figures()
     audit: bool = False
+    census: Census | None = None
+    bands: BandSettings = BandSettings()
+    published: PublishedTable | None = None
 
     @property
     def n_points(self) -> int:
@@ -179,6 +186,7 @@ class Study:
             "numerics": asdict(self.numerics),
             "initial_state": list(self.initial_state),
             "segment_points": self.segment_points,
+            **({"census": self.census.identity()} if self.census is not None else {}),
         }
 
     def identity_hash(self) -> str:
@@ -191,8 +199,9 @@ class Study:
         return {
             "name": self.name,
             **self.identity(),
-            "classify": asdict(self.classify),
-            "report": {"s_window": list(self.s_window), "audit": self.audit},
+            "classify": {**asdict(self.classify), BAND_KEY: self.bands.fraction},
+            "report": {"s_window": list(self.s_window), "audit": self.audit,
+                       **({"published": published_data(self.published)} if self.published is not None else {})},
             "figures": {
                 "bifurcation": [fig.bifurcation.zeta0, fig.bifurcation.p],
                 "detail": [fig.detail.zeta0, fig.detail.p, list(fig.detail.s)],
@@ -320,8 +329,11 @@ def _check_numerics(raw: StudyIn, model: ModelParams, s: tuple[float, ...]) -> N
         )
 
 
-def study_from_data(data: Any, *, force: bool = False) -> Study:
-    """Validate parsed YAML data and build the frozen :class:`Study`."""
+def study_from_data(data: Any, *, force: bool = False, base: Path | None = None) -> Study:
+    """Validate parsed YAML data and build the frozen :class:`Study`.
+
+    ``base`` is the study file's folder, which ``report.published`` is relative to.
+    """
     raw = _validated(data)
     model = ModelParams(**raw.model.model_dump())
     zeta0 = unique_values("grid.zeta0", raw.grid.zeta0)
@@ -343,10 +355,13 @@ def study_from_data(data: Any, *, force: bool = False) -> Study:
         output=Path(raw.output if raw.output is not None else os.path.join("results", raw.name)),
         execution=Execution(raw.execution.workers,
                             Cluster(cluster.kind, cluster.jobs, tuple(sorted(cluster.options.items())))),
-        classify=_classify(raw.classify),
+        classify=_classify(band_settings(raw.classify)[1]),
         s_window=(float(raw.report.s_window[0]), float(raw.report.s_window[1])),
         figures=_figures(raw.figures, zeta0, p, s),
         audit=raw.report.audit,
+        census=census_settings(raw.census),
+        bands=band_settings(raw.classify)[0],
+        published=published_setting(raw.report.published, base),
     )
     if study.total_steps > MAX_STEPS_WITHOUT_FORCE and not force:
         raise StudyError(
@@ -361,7 +376,7 @@ def load_study(path: str | Path, *, force: bool = False) -> Study:
     path = Path(path)
     data = read_study_file(path)
     try:
-        return study_from_data(data, force=force)
+        return study_from_data(data, force=force, base=path.parent)
     except StudyError as exc:
         raise StudyError(f"{path}: {exc}") from None
 
@@ -379,6 +394,7 @@ def study_from_canonical(data: dict[str, Any], output: str | Path) -> Study:
         "output": str(output),
         "classify": data["classify"],
         "report": data["report"],
+        **({"census": data["census"]} if "census" in data else {}),
         "figures": {
             "bifurcation": {"zeta0": fig["bifurcation"][0], "p": fig["bifurcation"][1]},
             "detail": {"zeta0": fig["detail"][0], "p": fig["detail"][1], "s": fig["detail"][2]},

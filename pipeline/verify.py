@@ -31,6 +31,7 @@ import numpy as np
 import zarr
 
 from .checksums import has_checksum
+from .census_store import GROUP as CENSUS_GROUP
 from .store import SWEEP_ARRAYS
 
 #: Name of a zarr v3 node's metadata document.
@@ -42,6 +43,8 @@ CHUNK_DIR = "c"
 CHECKSUM_MISMATCH = "Stored and computed checksum do not match"
 #: The done flags: written (0) for every segment when the store is created, so each chunk must exist.
 DONE = "done"
+#: Nodes of the census group (pipeline.census_store) start with this.
+CENSUS_PREFIX = CENSUS_GROUP + "/"
 #: Leading dimensions of sweep arrays whose third chunk index is the segment.
 SEGMENT_DIMS = (("zeta0", "p", "s"), ("zeta0", "p", "segment"))
 
@@ -154,7 +157,10 @@ def _check_array(store: Path, node: str, meta: dict[str, Any], done: np.ndarray 
         key = f"{node}/{array.metadata.encode_chunk_key(idx)}"
         segment = _segment_of(node, meta, idx)
         if not (store / key).is_file():
-            expected = node == DONE or done is None or segment is None or bool(done[segment])
+            # the census group's chunks appear as its own tasks finish (it keeps its own done flags),
+            # so only their checksums are verified, not their presence
+            expected = not node.startswith(CENSUS_PREFIX) and (
+                node == DONE or done is None or segment is None or bool(done[segment]))
             if expected:
                 bad.append(BadChunk(node, key, "missing (written, now gone)", segment))
             continue
