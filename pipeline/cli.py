@@ -46,10 +46,14 @@ def _options(
                                           help="print rotorpipe's version and exit")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="print only errors and results, no progress")] = False,
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="also print dask's log messages")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help=f"show the full traceback of a runtime fault "
+                                        f"(or set {DEBUG_ENV}=1)")] = False,
 ) -> None:
     """Distributed parameter sweeps of a rotor in short journal bearings on power-law dampers."""
     if quiet and verbose:
         raise typer.BadParameter("--quiet and --verbose exclude each other")
+    if debug:
+        os.environ[DEBUG_ENV] = "1"  # read where a fault is reported
     import logging
 
     if quiet:
@@ -78,13 +82,6 @@ def _positive(name: str, value: int | None, low: int = 1) -> None:
 def _guard(fn, interrupted: Callable[[], str] = lambda: "",
            context: Callable[[], FaultContext] = lambda: NO_CONTEXT) -> None:
     guarded(err, fn, interrupted, context)
-
-
-@app.callback()
-def _options(debug: Annotated[bool, typer.Option("--debug", help=f"show the full traceback of a runtime fault "
-                                                 f"(or set {DEBUG_ENV}=1)")] = False) -> None:
-    if debug:
-        os.environ[DEBUG_ENV] = "1"  # read where a fault is reported
 
 
 def _load(study: Path, force: bool = False):

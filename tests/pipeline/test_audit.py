@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 
 import numpy as np
@@ -25,11 +26,16 @@ def test_boundary_points_are_both_sides_of_every_label_or_period_change():
     assert boundary_points(np.zeros(4, int), np.zeros(4, int), np.zeros(4, int)) == []
 
 
+def _strict(label: str) -> str:
+    """labels.csv's label without the k-band refinement: the audit judges the strict labels."""
+    return "quasi-periodic" if re.fullmatch(r"\d+-band quasi-periodic", label) else label
+
+
 def _label_changes(rows: list[dict]) -> set[tuple[str, str, str]]:
-    """(zeta0, p, s) of every labels.csv row next to a different label in its cell."""
+    """(zeta0, p, s) of every labels.csv row next to a different (strict) label in its cell."""
     out = set()
     for a, b in zip(rows, rows[1:]):
-        if (a["zeta0"], a["p"]) == (b["zeta0"], b["p"]) and a["label"] != b["label"]:
+        if (a["zeta0"], a["p"]) == (b["zeta0"], b["p"]) and _strict(a["label"]) != _strict(b["label"]):
             out |= {(a["zeta0"], a["p"], a["s"]), (b["zeta0"], b["p"], b["s"])}
     return out
 
@@ -51,7 +57,7 @@ def test_audit_of_the_smoke_store(smoke_run, tmp_path):
     want = _label_changes(rows)
     got = {(f"{pt['zeta0']:g}", f"{pt['p']:g}", f"{pt['s']:.1f}") for pt in data["points"]}
     assert got == want and len(got) == len(data["points"])
-    stored = {(r["zeta0"], r["p"], r["s"]): r["label"] for r in rows}
+    stored = {(r["zeta0"], r["p"], r["s"]): _strict(r["label"]) for r in rows}
     assert all(stored[(f"{pt['zeta0']:g}", f"{pt['p']:g}", f"{pt['s']:.1f}")] == pt["label"] for pt in data["points"])
     md = (out / "audit.md").read_text()
     for pt in data["points"]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import math
 
 import numpy as np
@@ -39,10 +40,12 @@ def test_jaccard_over_grid_points(a, b, expected):
     assert got == pytest.approx(expected, abs=1e-12)
 
 
-def test_todays_strict_table_agrees_at_the_stated_mean():
-    """The committed results/paper/table1.json against the paper: mean Jaccard 0.645, 4 exact cells."""
+def test_the_fixed_step_table_agrees_at_the_stated_mean():
+    """The fixed-step (600 steps, no refinement) Table 1 against the paper: mean Jaccard 0.645, 4 exact
+    cells, the figure measured independently when the comparison was specified. The table is kept as
+    test data (tests/pipeline/data/table1_fixed_step.json, results/paper/table1.json of that run)."""
     pub = K.load_published(PUBLISHED)
-    ours = json.loads((REPO / "results" / "paper" / "table1.json").read_text())
+    ours = json.loads((Path(__file__).parent / "data" / "table1_fixed_step.json").read_text())
     rows = []
     for row in ours["rows"]:
         iv = tuple(tuple(x) for x in row["intervals"])
