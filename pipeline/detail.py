@@ -23,7 +23,7 @@ import zarr
 from rotorkernel import trajectory
 
 from .errors import StoreError
-from .store import DETAIL_GROUP, detail_row, detail_trajectory, write_details
+from .store_detail import DETAIL_GROUP, detail_row, detail_trajectory, write_details
 from .study import Study
 
 

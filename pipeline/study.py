@@ -30,10 +30,11 @@ from .census import Census
 from .census_study import BAND_KEY, band_settings, census_settings, published_setting
 from .compare import PublishedTable, published_data
 from .errors import StudyError
-from .grid import check_range, min_steps_per_rev, on_grid, s_grid, unique_values
+from .grid import check_range, min_steps_per_rev, s_grid, unique_values
 from .messages import pydantic_message
-from .schema import CLUSTER_KINDS, FiguresIn, SRangeIn, StudyIn
+from .schema import CLUSTER_KINDS, SRangeIn, StudyIn
 from .study_file import read_study_file
+from .study_figures import CellRef, DetailSpec, Figures, ForcesSpec, figures_on_grid  # noqa: F401 (re-exported)
 
 #: A study above this many RK4 steps (about 4 core-hours at ~150 ns per step)
 #: needs ``--force``: it is more likely a typo than an intent.
@@ -96,47 +97,6 @@ class Execution:
 
     workers: int | None = None
     cluster: Cluster = Cluster()
-
-
-@dataclass(frozen=True)
-class CellRef:
-    """One cell of the grid: (zeta0, p)."""
-
-    zeta0: float
-    p: float
-
-
-@dataclass(frozen=True)
-class DetailSpec:
-    """The cell (zeta0, p) and its s-points of the six-panel detail figures."""
-
-    zeta0: float
-    p: float
-    s: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class ForcesSpec:
-    """zeta0 and s of the force figures (one per p)."""
-
-    zeta0: float
-    s: float
-
-
-@dataclass(frozen=True)
-class Figures:
-    """Which cells and points the figures show (numbering follows the published study).
-
-    bifurcation : the cell of the four-panel bifurcation figure (Fig. 3).
-    detail : the cell and s-points of the six-panel detail figures (Figs. 4-8).
-    forces : zeta0 and s of the force figures, one per p (Figs. 14-17).
-    detail_revs : revolutions integrated for each detail trajectory.
-    """
-
-    bifurcation: CellRef = CellRef(0.05, 3.0)
-    detail: DetailSpec = DetailSpec(0.05, 3.0, (0.5, 0.55, 1.2, 2.35, 4.6))
-    forces: ForcesSpec = ForcesSpec(0.05, 4.4)
-    detail_revs: int = 100
 
 
 @dataclass(frozen=True)
@@ -252,26 +212,6 @@ def _classify(raw: dict[str, Any]) -> ClassifySettings:
         raise StudyError(f"classify: {exc}") from None
 
 
-def _figures(f: FiguresIn, zeta0, p, s) -> Figures:
-    def point(section: str, key: str, value: float, grid: tuple[float, ...], axis: str) -> float:
-        try:
-            return on_grid(f"figures.{section}.{key}", value, grid, axis)
-        except StudyError as exc:
-            if section in f.model_fields_set:
-                raise
-            # the study did not write this section: say so, or the user hunts for a key they never wrote
-            raise StudyError(f"{exc} (this is the default; set figures.{section} to points of your grid)") from None
-
-    bz = point("bifurcation", "zeta0", f.bifurcation.zeta0, zeta0, "zeta0")
-    bp = point("bifurcation", "p", f.bifurcation.p, p, "p")
-    dz = point("detail", "zeta0", f.detail.zeta0, zeta0, "zeta0")
-    dp = point("detail", "p", f.detail.p, p, "p")
-    ds = tuple(point("detail", f"s[{i}]", v, s, "s") for i, v in enumerate(f.detail.s))
-    fz = point("forces", "zeta0", f.forces.zeta0, zeta0, "zeta0")
-    fs = point("forces", "s", f.forces.s, s, "s")
-    return Figures(CellRef(bz, bp), DetailSpec(dz, dp, ds), ForcesSpec(fz, fs), f.detail_revs)
-
-
 def _validated(data: Any) -> StudyIn:
     """``data`` checked against the schema; :class:`StudyError` with the one-line refusal."""
     if data is None:
@@ -357,7 +297,7 @@ def study_from_data(data: Any, *, force: bool = False, base: Path | None = None)
                             Cluster(cluster.kind, cluster.jobs, tuple(sorted(cluster.options.items())))),
         classify=_classify(band_settings(raw.classify)[1]),
         s_window=(float(raw.report.s_window[0]), float(raw.report.s_window[1])),
-        figures=_figures(raw.figures, zeta0, p, s),
+        figures=figures_on_grid(raw.figures, zeta0, p, s),
         audit=raw.report.audit,
         census=census_settings(raw.census),
         bands=band_settings(raw.classify)[0],
