@@ -136,9 +136,9 @@ def first_call_seconds(cache_dir: str) -> float:
 
 
 _ASM = (
-    "import re, numpy as np; from rotorkernel.lanes import ADVANCE; "
+    "import re, numpy as np; from rotorkernel.lanes import lane_kernel; "
     "from rotorkernel.model import power_mode; import sys; p = float(sys.argv[1]); "
-    "k = ADVANCE[power_mode(p)]; u = np.full((10, 8), 0.5); a = np.ones(8, np.bool_); "
+    "k = lane_kernel(power_mode(p)); u = np.full((10, 8), 0.5); a = np.ones(8, np.bool_); "
     "k(u, a, 1, 4, np.zeros(9), np.zeros(9), np.full(8, 0.1), p); "
     "asm = list(k.inspect_asm().values())[0]; "
     "print(sum(bool(re.search(r'zmm', l)) for l in asm.splitlines()), "

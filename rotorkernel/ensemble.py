@@ -34,7 +34,7 @@ from numba import njit
 
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
 from .revolution import forcing_table
-from .lanes import ADVANCE
+from .lanes import lane_kernel
 from .model import N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
 from .status import DIVERGED, OK
@@ -44,14 +44,21 @@ from .vecmath import KERNEL_FLAGS
 LANE_WIDTH = 8
 #: Components compared by the error estimate: positions and eps (clearance units).
 ERROR_COMPONENTS = np.array([IX0, IY0, IX2, IY2, IEPS])
+#: Flags of :func:`attempt_kernel`: the kernel's flags without numba's cache. Its
+#: first argument is typed by the lane kernel's dispatcher, whose type names the
+#: dispatcher's address, so an entry cached by one process is never found by
+#: another while each adds one to the index. It is small (the lane kernels it
+#: calls are cached and never inlined, see ``vecmath.NOINLINE``) and compiles in
+#: about a second per power-law mode.
+ATTEMPT_FLAGS = {**KERNEL_FLAGS, "cache": False}
 
 
-@njit(**KERNEL_FLAGS)
+@njit(**ATTEMPT_FLAGS)
 def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, warmup,
                    direction, fc, fs, fc2, fs2, coef, p, comps, section, final, status, lyap, err):
     """One refinement level for the K = section.shape[0] lanes loaded in ``u`` (10, L).
 
-    ``advance`` is the lane kernel of the power-law mode (``lanes.ADVANCE``), passed as a
+    ``advance`` is the lane kernel of the power-law mode (``lanes.lane_kernel``), passed as a
     compiled function like the map of ``lyapunov.map_lyapunov`` (the contract's exception);
     ``v`` (10, L) holds the companions; ``alive`` is True for the K real
     lanes, False for padding. Fills the NaN-initialised outputs (section,
@@ -211,7 +218,7 @@ def _run_level(u0s, n, transient, record, lyapunov, coef, p, mode, b):
     err = np.full(k, np.nan)
     fc, fs = _forcing(b, n)
     fc2, fs2 = _forcing(b, 2 * n)
-    attempt_kernel(ADVANCE[mode], u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
+    attempt_kernel(lane_kernel(mode), u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
                    n, transient, record, LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS,
                    LYAPUNOV_DIRECTION, fc, fs, fc2, fs2, coef, float(p), ERROR_COMPONENTS,
                    section, final, status, lyap, err)

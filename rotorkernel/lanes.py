@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import njit, types
 
 from .model import (C_AS, C_D2, C_DAMP, C_G0, C_K0, C_K2, C_PR, PI, PI2, POWER_GENERAL,
                     POWER_HALF, POWER_ONE, POWER_THREE, POWER_TWO)
-from .vecmath import KERNEL_FLAGS, prefer_512_bit_vectors, signed_power, sincos, sqrt_ieee
+from .vecmath import KERNEL_FLAGS, lane_kernel_attributes, signed_power, sincos, sqrt_ieee
 
 
 @njit(inline="always", **KERNEL_FLAGS)
@@ -144,14 +144,33 @@ def _make_advance(mode):
 
     @njit(**KERNEL_FLAGS)
     def advance(u, alive, revs, n, fc, fs, coef, p):
-        prefer_512_bit_vectors()
+        lane_kernel_attributes()
         _lane_revs(u, alive, revs, n, fc, fs, coef, p, mode)
         return 0
 
     return advance
 
 
-#: The lane kernel for each power-law mode (:func:`rotorkernel.model.power_mode`):
-#: ``ADVANCE[mode](u, alive, revs, n, fc, fs, coef, p)`` runs :func:`_lane_revs`.
-ADVANCE = {mode: _make_advance(mode) for mode in
-           (POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE)}
+#: The lane kernels' one signature: u (10, L), alive (L,), revs, n, fc, fs, coef, p.
+ADVANCE_SIGNATURE = types.int64(types.float64[:, ::1], types.boolean[::1], types.int64, types.int64,
+                                types.float64[::1], types.float64[::1], types.float64[::1], types.float64)
+
+_KERNELS = {mode: _make_advance(mode) for mode in
+            (POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE)}
+
+
+def lane_kernel(mode: int):
+    """The lane kernel of power-law ``mode`` (:func:`rotorkernel.model.power_mode`),
+    ``kernel(u, alive, revs, n, fc, fs, coef, p)`` running :func:`_lane_revs`.
+
+    Compiled (or loaded from numba's cache) on first use for
+    :data:`ADVANCE_SIGNATURE` only, and closed to other signatures: a call with a
+    literal ``revs`` would otherwise compile a second, constant-folded kernel whose
+    FMA contraction may differ, and which of the two a caller gets would depend
+    on what the process compiled before.
+    """
+    kernel = _KERNELS[mode]
+    if not kernel.signatures:
+        kernel.compile(ADVANCE_SIGNATURE)
+        kernel.disable_compile()
+    return kernel

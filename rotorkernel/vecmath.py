@@ -37,8 +37,13 @@ from numba.extending import intrinsic
 
 #: Compile flags of every lane kernel (and of the functions here, inlined into
 #: them): ``error_model="numpy"`` drops the zero-division checks that stop LLVM
-#: vectorising; ``contract`` allows FMA like the scalar kernel in model.py.
-KERNEL_FLAGS = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+#: vectorising. No ``contract`` (FMA fusion), unlike the scalar kernel in
+#: model.py: which multiply-adds LLVM fuses depends on the code around them, and
+#: that differed between a process that compiled the lane kernels and one that
+#: loaded them from numba's cache (Lyapunov exponents of one start 7 ulps apart
+#: on dask workers). Without it every operation rounds as written, whatever the
+#: compilation context.
+KERNEL_FLAGS = dict(cache=True, nogil=True, error_model="numpy")
 
 # fdlibm e_rem_pio2.c: 2/pi and pi/2 as three 33-bit pieces with their tails.
 INVPIO2 = 6.36619772367581382433e-01
@@ -106,18 +111,28 @@ def bits_f64(typingctx, i):
 PREFER_512 = '"prefer-vector-width"="512"'
 
 
+#: LLVM function attribute that keeps a lane kernel out of its callers. A
+#: caller compiled in the same process as the kernel could otherwise inline it
+#: (its IR is at hand), one that loads it from numba's cache cannot (only object
+#: code is): the kernel stays one compiled function with one vector shape.
+NOINLINE = "noinline"
+
+
 @intrinsic
-def prefer_512_bit_vectors(typingctx):
-    """Call first in a lane kernel: its LLVM function gets :data:`PREFER_512`.
+def lane_kernel_attributes(typingctx):
+    """Call first in a lane kernel: its LLVM function gets :data:`PREFER_512`
+    and :data:`NOINLINE`.
 
     llvmlite's attribute set accepts only a fixed list of names, so the string
     attribute is added with ``set.add``; it is printed verbatim into the IR.
-    The attribute only changes which vector width LLVM chooses, never the
-    arithmetic of a lane. Emits no instruction.
+    The attributes change which vector width LLVM chooses and that the kernel
+    stays one compiled function, never the arithmetic of a lane. Emits no
+    instruction.
     """
 
     def codegen(context, builder, signature, args):
         set.add(builder.function.attributes, PREFER_512)
+        builder.function.attributes.add(NOINLINE)
         return context.get_dummy_value()
 
     return types.none(), codegen

@@ -101,7 +101,6 @@ def test_every_start_is_accounted_for(runs):
     assert np.all((c["attractor_label"] >= 0) == used)
 
 
-@pytest.mark.xfail(strict=False, reason="known open defect (issue 12): attractor_lyapunov on dask can differ from the serial run in the last bits (1.7e-17 seen in a clean-clone CI run); the census is not yet bitwise reproducible across processes")
 def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
     """2 worker processes, segments of 2: the same bits as the serial runs; a second run has nothing to do."""
     from distributed import Client, LocalCluster
