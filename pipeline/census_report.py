@@ -1,7 +1,8 @@
 """Report artefacts of the census: Table 1 in layers, the comparison with the published table, figures.
 
 Reads only the store (and the published table); writes ``table1_layers.{md,csv,tex,json}``,
-``compare.{md,json}`` (when the study names a published table) and the census figures, and
+``compare.{md,json}`` (when the study names a published table), ``multistability.{md,json}``
+(when the store holds attractors) and the census figures, and
 returns what it wrote so that the manifest and the report page list it.
 """
 
@@ -25,6 +26,7 @@ from .census_store import GROUP
 from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
 from .figures.style import param_title
 from .layers import LAYERS, cell_evidence, layer_masks
+from .multistability import multistability_json, multistability_markdown, multistability_rows
 from .table import Table1, table1, table1_csv, table1_json, table1_latex, table1_markdown
 
 
@@ -42,6 +44,7 @@ class CensusData:
     attractor_label: np.ndarray | None
     attractor_share: np.ndarray | None
     refined: np.ndarray
+    n_diverged: np.ndarray | None = None
 
 
 def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
@@ -71,7 +74,8 @@ def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_
     if not np.any(n >= 0):
         return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
     return CensusData(up_code, up_section, k, w, down_code, down_section, n,
-                      np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined)
+                      np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined,
+                      np.asarray(g["n_diverged"][...]))
 
 
 def layer_tables(study, data: CensusData) -> list[tuple[str, Table1, np.ndarray]]:
@@ -151,7 +155,12 @@ def write_layers_and_comparison(out: Path, study, data: CensusData,
         rows = comparison(study, tables, data, published)
         paths += [_write(out / "compare.md", compare_markdown(rows, published, np.array(study.s))),
                   _write(out / "compare.json", compare_json(rows, published) + "\n")]
-    return paths, page_section(study, tables, rows)
+    multi = None
+    if data.n_attractors is not None:
+        multi = multistability_rows(study, data, data.n_diverged)
+        paths += [_write(out / "multistability.md", multistability_markdown(multi)),
+                  _write(out / "multistability.json", multistability_json(multi) + "\n")]
+    return paths, page_section(study, tables, rows) + multistability_section(multi)
 
 
 def _html_table(study, t: Table1) -> str:
@@ -178,6 +187,22 @@ def page_section(study, tables, rows) -> str:
             parts.append(f"<tr><td>{html.escape(name)}</td><td>{mean:.3f}</td><td>{exact}</td><td>{n}</td></tr>")
         parts.append("</tbody></table>\n")
     return "".join(parts)
+
+
+def multistability_section(rows) -> str:
+    """HTML: the multistability counts per cell (empty without attractors)."""
+    if rows is None:
+        return ""
+    head = "".join(f"<th>{h}</th>" for h in ("zeta0", "p", "points", "several attractors", "of different kinds",
+                                             "most at a point", "up &ne; down", "diverged starts"))
+    body = "".join(f"<tr><td>{r.zeta0:g}</td><td>{r.p:g}</td><td>{r.points}</td><td>{r.several}</td>"
+                   f"<td>{r.different_kinds}</td><td>{r.max_attractors}</td>"
+                   f"<td>{'&ndash;' if r.up_down_differ is None else r.up_down_differ}</td>"
+                   f"<td>{r.diverged_starts}</td></tr>" for r in rows)
+    return ("<h2>Multistability per cell</h2>\n<p>Points with more than one attractor "
+            "(<a href=\"multistability.md\">multistability.md</a>, <a href=\"multistability.json\">json</a>); "
+            "&ldquo;of different kinds&rdquo; is the firm count, &ldquo;several&rdquo; an upper bound.</p>\n"
+            f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>\n")
 
 
 def census_figures(study, data: CensusData):

@@ -16,6 +16,10 @@ plan's segments, as in the main group):
   section of its representative);
 - ``ensemble_done[zeta0, p, segment]`` and ``ensemble_seconds``.
 
+Every chunk of a segment is written, fill-valued or not (as in the main group), so a chunk
+missing from a segment whose done flag is set is damage: ``down_*`` chunks belong to
+``down_done``, the others to ``ensemble_done`` (:func:`done_flag_of`, used by pipeline.verify).
+
 Slots hold at most one attractor per start: ``ensemble_size + len(directions)`` of them.
 """
 
@@ -31,7 +35,7 @@ from rotorkernel.attractors import SOURCES, PointAttractors
 
 from .census import Census
 from .census_plan import DownTask, EnsembleTask
-from .checksums import create_checked_array
+from .checksums import create_checked_array, for_writing
 
 #: Name of the census subgroup of the store.
 GROUP = "census"
@@ -40,6 +44,15 @@ REACHED_BITS = {name: 1 << i for i, name in enumerate(SOURCES)}
 #: ``member_attractor`` of a start that diverged / that was not computed.
 MEMBER_DIVERGED = -1
 MEMBER_NOT_COMPUTED = -2
+
+
+#: The done flags of the census group, each written (0) for every segment when the store is created.
+DONE_FLAGS = ("down_done", "ensemble_done")
+
+
+def done_flag_of(name: str) -> str:
+    """The done flag that says whether the segment chunks of census array ``name`` are written."""
+    return "down_done" if name.startswith("down_") else "ensemble_done"
 
 
 def n_slots(census: Census) -> int:
@@ -66,9 +79,10 @@ def create_census(root: zarr.Group, study, census: Census, n_segments: int) -> N
                f"downward sweep: {name[5:].replace('_', ' ')}")
     _array(g, "down_status", pts, (1, 1, sp), np.int8, NOT_RUN, dims, "downward sweep: integration status")
     _array(g, "down_lyapunov", pts, (1, 1, sp), np.float64, np.nan, dims, "downward sweep: largest Lyapunov exponent")
-    for name in ("down_done", "ensemble_done"):
+    for name in DONE_FLAGS:
         _array(g, name, (nz, np_, n_segments), (1, 1, 1), np.uint8, 0, ["zeta0", "p", "segment"],
                "1 once the segment's data are written")
+        for_writing(g[name])[...] = 0  # every flag on disk from the start, so a deleted one is detectable
     _array(g, "ensemble_seconds", (nz, np_, n_segments), (1, 1, 1), np.float64, np.nan,
            ["zeta0", "p", "segment"], "time spent in the kernel and the grouping")
     _array(g, "member_attractor", (*pts, m), (1, 1, sp, m), np.int16, MEMBER_NOT_COMPUTED, dims + ["member"],
@@ -94,9 +108,20 @@ def census_group(path: Path | str, mode: str = "r") -> zarr.Group:
     return zarr.open_group(str(path), mode=mode, zarr_format=3)[GROUP]
 
 
+class _Writer:
+    """The census group's arrays opened for writes that keep every chunk on disk (``for_writing``),
+    so that a chunk missing from a done segment is damage (pipeline.verify)."""
+
+    def __init__(self, path: Path | str):
+        self._g = census_group(path, "r+")
+
+    def __getitem__(self, name: str) -> zarr.Array:
+        return for_writing(self._g[name])
+
+
 def write_down_segment(path: Path | str, task: DownTask, result) -> None:
     """Write one downward segment (points in descending s), then its done flag."""
-    g = census_group(path, "r+")
+    g = _Writer(path)
     iz, ip, a, b = task.cell.iz, task.cell.ip, task.segment.start, task.segment.stop
     g["down_section"][iz, ip, a:b] = result.section[::-1]
     g["down_final_state"][iz, ip, a:b] = result.final_state[::-1]
@@ -136,7 +161,7 @@ def write_ensemble_segment(path: Path | str, task: EnsembleTask, census: Census,
     ``points``: per point of the segment (ascending s), ``(PointAttractors, member_status,
     first_member)`` where ``first_member`` is the index of the first ensemble record.
     """
-    g = census_group(path, "r+")
+    g = _Writer(path)
     iz, ip, a, b = task.cell.iz, task.cell.ip, task.segment.start, task.segment.stop
     rr = g["attractor_section"].shape[-2]
     slots = n_slots(census)

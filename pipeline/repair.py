@@ -2,7 +2,9 @@
 
 Tasks are idempotent, so a damaged chunk of a sweep array is repaired by
 withdrawing its segment's done flag: the run computes that segment again and
-writes the same bytes. Everything else in the store is either layout (the
+writes the same bytes. A damaged chunk of the census group likewise withdraws
+its census segment's flag (``down_done`` or ``ensemble_done``); a downward
+chain then goes on from that segment, writing the same bytes below it. Everything else in the store is either layout (the
 metadata documents and coordinates ``prepare_store`` writes, the same bytes
 for the same study) and is restored from a freshly created empty store, or
 derived (detail trajectories, labels), which ``run`` rewrites anyway and is
@@ -24,7 +26,7 @@ from .errors import CorruptStore
 from .plan import Plan
 from .store import create_store
 from .study import Study
-from .verify import BadChunk, Verification, verify_store
+from .verify import CENSUS_DONE_FLAGS, CENSUS_PREFIX, BadChunk, Verification, census_flag, is_census, verify_store
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,8 @@ class Repair:
     """What :func:`repair_store` did.
 
     withdrawn : (iz, ip, segment) whose done flags were withdrawn (to be computed again).
+    census_withdrawn : (flag, iz, ip, segment) of the census group's segments withdrawn, flag
+        ``down_done`` or ``ensemble_done``.
     restored : layout files copied from a fresh empty store; removed : derived nodes deleted.
     bad : the damage it repaired, as verification found it.
     """
@@ -40,6 +44,7 @@ class Repair:
     restored: tuple[str, ...]
     removed: tuple[str, ...]
     bad: tuple[BadChunk, ...]
+    census_withdrawn: tuple[tuple[str, int, int, int], ...] = ()
 
     def describe(self) -> str:
         """One line: what was bad and what the run does about it."""
@@ -49,6 +54,8 @@ class Repair:
             if self.withdrawn else "no segment to recompute"
         fixes = [f"{len(self.restored)} layout file{'s' if len(self.restored) != 1 else ''} restored"] \
             if self.restored else []
+        n = len(self.census_withdrawn)
+        fixes += [f"recomputing {n} census segment{'s' if n != 1 else ''}"] if n else []
         return f"store damaged ({first}{more}): {todo}" + "".join(f", {f}" for f in fixes)
 
 
@@ -60,10 +67,22 @@ def root_damage(store: Path, verification: Verification) -> CorruptStore:
                         "to compute everything again")
 
 
-def _withdraw(store: Path, segments: tuple[tuple[int, int, int], ...]) -> None:
-    done = for_writing(zarr.open_array(str(store / "done"), mode="r+", zarr_format=3))
+def _withdraw(store: Path, segments: tuple[tuple[int, int, int], ...], flag: str = "done") -> None:
+    done = for_writing(zarr.open_array(str(store / flag), mode="r+", zarr_format=3))
     for iz, ip, seg in segments:
         done[iz, ip, seg] = 0
+
+
+def _withdrawal(bad: BadChunk) -> tuple | None:
+    """The done flag a bad chunk's repair withdraws, as (flag, iz, ip, segment); None if it has none."""
+    if bad.index is None or _is_flag(bad.node):
+        return None
+    return (census_flag(bad.node) if is_census(bad.node) else "done", *bad.index)
+
+
+def _is_flag(node: str) -> bool:
+    """Whether ``node`` holds done flags (layout: restored, not recomputed)."""
+    return node == "done" or (is_census(node) and node.removeprefix(CENSUS_PREFIX) in CENSUS_DONE_FLAGS)
 
 
 def repair_store(store: Path, study: Study, plan: Plan, verification: Verification) -> Repair:
@@ -78,8 +97,8 @@ def repair_store(store: Path, study: Study, plan: Plan, verification: Verificati
         fresh = Path(tmp) / store.name
         create_store(fresh, study, plan)
         for bad in verification.bad:
-            if bad.index is not None and bad.node != "done":
-                continue  # a sweep chunk: its segment is computed again
+            if bad.index is not None and not _is_flag(bad.node):
+                continue  # a sweep or census chunk: its segment is computed again
             if (fresh / bad.key).is_file():
                 (store / bad.key).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(fresh / bad.key, store / bad.key)
@@ -88,7 +107,13 @@ def repair_store(store: Path, study: Study, plan: Plan, verification: Verificati
                 shutil.rmtree(store / bad.node, ignore_errors=True)
                 removed.append(bad.node)
     _withdraw(store, verification.bad_segments)
-    return Repair(verification.bad_segments, tuple(restored), tuple(removed), verification.bad)
+    census = []
+    for flag in CENSUS_DONE_FLAGS:
+        segments = verification.bad_census_segments(flag)
+        if segments:
+            _withdraw(store, segments, CENSUS_PREFIX + flag)
+            census.extend((flag, *seg) for seg in segments)
+    return Repair(verification.bad_segments, tuple(restored), tuple(removed), verification.bad, tuple(census))
 
 
 #: Verify-and-repair rounds before giving up: restoring an array's metadata can reveal its chunks' damage.
@@ -103,23 +128,24 @@ def repaired_store(store: Path, study: Study, plan: Plan) -> Repair | None:
     if the store was written without checksums or cannot be repaired.
     """
     repairs: list[Repair] = []
-    withdrawn: set[tuple[int, int, int]] = set()
+    dealt: set[tuple] = set()
     for _ in range(REPAIR_ROUNDS):
         verification = verify_store(store)
         if verification.unchecked:
             raise unchecked_store(store, verification)
-        new = tuple(b for b in verification.bad if b.index is None or b.index not in withdrawn)
+        new = tuple(b for b in verification.bad if _withdrawal(b) is None or _withdrawal(b) not in dealt)
         if not new:
             break
         repairs.append(repair_store(store, study, plan, replace(verification, bad=new)))
-        withdrawn.update(repairs[-1].withdrawn)
+        dealt.update(filter(None, map(_withdrawal, new)))
     else:
         raise CorruptStore(f"{store} is still damaged after {REPAIR_ROUNDS} repairs "
                            f"({new[0].describe()}); move it away, or run with --overwrite")
     if not repairs:
         return None
-    return Repair(tuple(sorted(withdrawn)), tuple(k for r in repairs for k in r.restored),
-                  tuple(n for r in repairs for n in r.removed), tuple(b for r in repairs for b in r.bad))
+    return Repair(tuple(sorted(w for r in repairs for w in r.withdrawn)), tuple(k for r in repairs for k in r.restored),
+                  tuple(n for r in repairs for n in r.removed), tuple(b for r in repairs for b in r.bad),
+                  tuple(sorted(w for r in repairs for w in r.census_withdrawn)))
 
 
 def unchecked_store(store: Path, verification: Verification) -> CorruptStore:

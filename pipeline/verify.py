@@ -31,7 +31,9 @@ import numpy as np
 import zarr
 
 from .checksums import has_checksum
+from .census_store import DONE_FLAGS as CENSUS_DONE_FLAGS
 from .census_store import GROUP as CENSUS_GROUP
+from .census_store import done_flag_of
 from .store import SWEEP_ARRAYS
 
 #: Name of a zarr v3 node's metadata document.
@@ -56,7 +58,7 @@ class BadChunk:
     node : the array or group, as a path inside the store ("" for the root group).
     key : the damaged file, relative to the store ("section/c/0/1/2/0/0", "section/zarr.json").
     problem : what is wrong, a short phrase.
-    index : (iz, ip, segment) for a chunk of a sweep array, else None.
+    index : (iz, ip, segment) for a chunk of a sweep or census array, else None.
     cell : the (zeta0, p) values of ``index`` where the store's coordinates are readable.
     """
 
@@ -97,8 +99,13 @@ class Verification:
 
     @property
     def bad_segments(self) -> tuple[tuple[int, int, int], ...]:
-        """(iz, ip, segment) of every segment with a bad chunk, sorted, each once."""
-        return tuple(sorted({b.index for b in self.bad if b.index is not None}))
+        """(iz, ip, segment) of every upward segment with a bad chunk, sorted, each once."""
+        return tuple(sorted({b.index for b in self.bad if b.index is not None and not is_census(b.node)}))
+
+    def bad_census_segments(self, flag: str) -> tuple[tuple[int, int, int], ...]:
+        """(iz, ip, segment) of every census segment under done flag ``flag`` with a bad chunk."""
+        return tuple(sorted({b.index for b in self.bad if b.index is not None and is_census(b.node)
+                             and b.node != f"{CENSUS_PREFIX}{flag}" and census_flag(b.node) == flag}))
 
     @property
     def root_damaged(self) -> bool:
@@ -125,11 +132,30 @@ def _read_metadata(path: Path) -> dict[str, Any] | str:
     return meta
 
 
+def is_census(node: str) -> bool:
+    """Whether ``node`` (a path in the store) belongs to the census group."""
+    return node.startswith(CENSUS_PREFIX)
+
+
+def census_flag(node: str) -> str:
+    """The census done flag (``down_done``/``ensemble_done``) that covers census array ``node``."""
+    return done_flag_of(node.removeprefix(CENSUS_PREFIX))
+
+
 def _segment_of(name: str, meta: dict[str, Any], idx: tuple[int, ...]) -> tuple[int, int, int] | None:
     dims = tuple(meta.get("dimension_names") or ())
-    if name in SWEEP_ARRAYS and dims[:3] in SEGMENT_DIMS:
+    if (name in SWEEP_ARRAYS or is_census(name)) and dims[:3] in SEGMENT_DIMS:
         return int(idx[0]), int(idx[1]), int(idx[2])
     return None
+
+
+def _expected(node: str, segment: tuple[int, int, int] | None, done: dict[str, np.ndarray | None]) -> bool:
+    """Whether a chunk of ``node`` holding ``segment`` must be on disk: every chunk of a done flag
+    (all are written when the store is created), of a segment whose flag is set, of any other array."""
+    if node == DONE or (is_census(node) and node.removeprefix(CENSUS_PREFIX) in CENSUS_DONE_FLAGS):
+        return True
+    mask = done.get(census_flag(node) if is_census(node) else DONE)
+    return mask is None or segment is None or bool(mask[segment])
 
 
 def _chunk_problem(array: zarr.Array, idx: tuple[int, ...]) -> str | None:
@@ -149,7 +175,7 @@ class _ArrayCheck:
     bad: list[BadChunk]
 
 
-def _check_array(store: Path, node: str, meta: dict[str, Any], done: np.ndarray | None) -> _ArrayCheck:
+def _check_array(store: Path, node: str, meta: dict[str, Any], done: dict[str, np.ndarray | None]) -> _ArrayCheck:
     array = zarr.open_array(str(store / node), mode="r", zarr_format=3)
     grid = array.cdata_shape
     bad, read = [], 0
@@ -157,11 +183,7 @@ def _check_array(store: Path, node: str, meta: dict[str, Any], done: np.ndarray 
         key = f"{node}/{array.metadata.encode_chunk_key(idx)}"
         segment = _segment_of(node, meta, idx)
         if not (store / key).is_file():
-            # the census group's chunks appear as its own tasks finish (it keeps its own done flags),
-            # so only their checksums are verified, not their presence
-            expected = not node.startswith(CENSUS_PREFIX) and (
-                node == DONE or done is None or segment is None or bool(done[segment]))
-            if expected:
+            if _expected(node, segment, done):
                 bad.append(BadChunk(node, key, "missing (written, now gone)", segment))
             continue
         read += 1
@@ -171,15 +193,15 @@ def _check_array(store: Path, node: str, meta: dict[str, Any], done: np.ndarray 
     return _ArrayCheck(read, bad)
 
 
-def _done_mask(store: Path, docs: dict[str, dict[str, Any] | str]) -> np.ndarray | None:
-    """The done flags, with False where a done chunk is damaged or missing; None if unreadable."""
-    meta = docs.get(DONE)
+def _done_mask(store: Path, docs: dict[str, dict[str, Any] | str], node: str = DONE) -> np.ndarray | None:
+    """The done flags at ``node``, with False where a done chunk is damaged or missing; None if unreadable."""
+    meta = docs.get(node)
     if not isinstance(meta, dict):
         return None
-    array = zarr.open_array(str(store / DONE), mode="r", zarr_format=3)
+    array = zarr.open_array(str(store / node), mode="r", zarr_format=3)
     mask = np.zeros(array.shape, dtype=bool)
     for idx in itertools.product(*(range(n) for n in array.cdata_shape)):
-        if (store / DONE / array.metadata.encode_chunk_key(idx)).is_file() and _chunk_problem(array, idx) is None:
+        if (store / node / array.metadata.encode_chunk_key(idx)).is_file() and _chunk_problem(array, idx) is None:
             sel = tuple(slice(i * c, (i + 1) * c) for i, c in zip(idx, array.chunks, strict=True))
             mask[sel] = np.asarray(array.blocks[idx]).astype(bool)
     return mask
@@ -205,7 +227,8 @@ def verify_store(store: Path | str) -> Verification:
     for path in _metadata_files(store):
         docs[path.parent.relative_to(store).as_posix().removeprefix(".")] = _read_metadata(path)
     bad = [BadChunk(node, f"{node}/{METADATA}".lstrip("/"), doc) for node, doc in docs.items() if isinstance(doc, str)]
-    done = _done_mask(store, docs)
+    done = {DONE: _done_mask(store, docs)}
+    done.update({flag: _done_mask(store, docs, CENSUS_PREFIX + flag) for flag in CENSUS_DONE_FLAGS})
     unchecked, chunks = [], 0
     for node, meta in docs.items():
         if not isinstance(meta, dict) or meta["node_type"] != "array":

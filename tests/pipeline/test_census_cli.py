@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 import yaml
 import zarr
@@ -49,8 +50,11 @@ def test_run_writes_the_census_and_its_report(census_run):
     assert GROUP in g and int(g[GROUP]["ensemble_done"][...].min()) == 1
     manifest = json.loads((out / "manifest.json").read_text())
     for name in ("table1_layers.md", "table1_layers.csv", "table1_layers.tex", "table1_layers.json",
-                 "compare.md", "compare.json"):
+                 "compare.md", "compare.json", "multistability.md", "multistability.json"):
         assert name in manifest["artefacts"], name
+    multi = json.loads((out / "multistability.json").read_text())["cells"]
+    n = np.asarray(g[GROUP]["n_attractors"][...])
+    assert [c["several"] for c in multi] == [int(np.sum(n[0, j] > 1)) for j in range(n.shape[1])]
     layers = json.loads((out / "table1_layers.json").read_text())
     assert [t["layer"] for t in layers["tables"]][0] == "upward, strict"
     page = (out / "index.html").read_text()
@@ -71,3 +75,39 @@ def test_cell_json_lists_the_attractors(census_run):
     assert "up" in atts[0]["reached_by"]
     assert sorted(p.name for p in (root / "plots").glob("*_attractors.*")) == [
         "cell_z0.05_p2_s3_attractors.png", "cell_z0.05_p2_s3_attractors.svg"]
+
+
+def test_damaged_census_chunks_are_named_and_recomputed_by_run(census_run, tmp_path):
+    """A deleted ensemble chunk and a flipped byte in a downward chunk: ``verify`` names both, ``run``
+    withdraws exactly those census segments and writes the same bytes again."""
+    import shutil
+
+    from tests.pipeline.conftest import flat, tree_digest
+    from tests.pipeline.test_integrity_cli import SEED, _chunk, _flip
+
+    root, yml, _ = census_run
+    out = tmp_path / "out"
+    shutil.copytree(root / "out", out)
+    store = out / "store.zarr"
+    reference = tree_digest(root / "out" / "store.zarr" / GROUP)
+    deleted = _chunk(store, f"{GROUP}/attractor_section", (0, 1, 1))
+    deleted.unlink()
+    flipped = _chunk(store, f"{GROUP}/down_section", (0, 0, 0))
+    _flip(flipped, np.random.default_rng(SEED))
+
+    verify = run_cli("verify", out)
+    text = flat(verify.stdout)
+    assert verify.returncode != 0, describe(verify)
+    assert f"{deleted.relative_to(store).as_posix()} (zeta0 = 0.05, p = 3, segment 1): missing" in text, text
+    assert f"{flipped.relative_to(store).as_posix()} (zeta0 = 0.05, p = 2, segment 0): checksum mismatch" in text, text
+
+    run = run_cli("run", yml, "--out", out, "--workers", "2", cwd=root, timeout=900)
+    text = flat(run.stdout + run.stderr)
+    assert run.returncode == 0, describe(run)
+    assert "no segment to recompute" in text and "recomputing 2 census segments" in text, text
+    assert "census: 1 downward and 1 ensemble tasks" in text, text
+    timing = "ensemble_seconds/"
+    assert {k: v for k, v in tree_digest(store / GROUP).items() if not k.startswith(timing)} == \
+        {k: v for k, v in reference.items() if not k.startswith(timing)}
+    again = run_cli("verify", out)
+    assert again.returncode == 0 and "none damaged" in flat(again.stdout), describe(again)
