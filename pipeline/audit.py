@@ -31,7 +31,8 @@ from rotorkernel.status import CONTINUED, RESTARTED
 from .chain import Continuation
 from .cluster import Connection
 from .execute import TASK_RETRIES
-from .study import Numerics, Study
+from .schema import Numerics
+from .study import Study
 from .tasks import sweep_points
 
 
@@ -98,12 +99,11 @@ def _label(numerics: Numerics, task: AuditTask, k: int) -> str:
 def audit_group(task: AuditTask) -> list[AuditPoint]:
     """Recompute every point of ``task`` at a doubled step and with a doubled transient (a dask task)."""
     n = task.numerics
-    longer = Numerics(**{**n.__dict__, "transient_revs": 2 * n.transient_revs})
+    longer = n.model_copy(update={"transient_revs": 2 * n.transient_revs})
     out = []
     for k, s in enumerate(task.s):
         fine_n = 2 * task.steps_used[k]
-        fine = Numerics(**{**n.__dict__, "steps_per_rev": fine_n,
-                           "max_steps_per_rev": max(n.max_steps_per_rev, fine_n)})
+        fine = n.model_copy(update={"steps_per_rev": fine_n, "max_steps_per_rev": max(n.max_steps_per_rev, fine_n)})
         out.append(AuditPoint(task.zeta0, task.p, s, task.labels[k], _label(fine, task, k),
                               _label(longer, task, k)))
     return out
@@ -127,7 +127,7 @@ def audit_tasks(group: zarr.Group, study: Study) -> list[AuditTask]:
                 tuple(int(status[iz, ip, i]) in (RESTARTED, CONTINUED) for i in idx),
                 tuple(int(steps[iz, ip, i]) for i in idx),
                 tuple(label_text(int(code[iz, ip, i]), int(period[iz, ip, i])) for i in idx),
-                study.model, study.numerics, study.classify, study.initial_state))
+                study.model.params, study.numerics, study.classify.settings, study.initial_state))
     return tasks
 
 

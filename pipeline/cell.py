@@ -98,17 +98,17 @@ def requested_indices(study: Study, s: float | None, s_range: tuple[float, float
 
 def _sweep(study: Study, u0, s_values, zeta0: float, p: float, follows_divergence: bool) -> SweepResult:
     start = Continuation(tuple(float(x) for x in u0), follows_divergence)
-    return sweep_points(study.model, study.numerics, start, s_values, zeta0, p, study.initial_state)
+    return sweep_points(study.model.params, study.numerics, start, s_values, zeta0, p, study.initial_state)
 
 
 def _report(study: Study, zeta0: float, p: float, s: float, r: SweepResult, i: int,
             bitwise: bool | None) -> PointReport:
     section, status, lyap = r.section[i], int(r.status[i]), float(r.lyapunov[i])
     err = float(r.error_estimate[i])
-    c = classify_section(section, lyap, study.classify, diverged=status == DIVERGED)
+    c = classify_section(section, lyap, study.classify.settings, diverged=status == DIVERGED)
     finite = status != DIVERGED and bool(np.all(np.isfinite(section)))
     feats = section_features(section) if finite else None
-    band = k_band(feats, c, study.bands) if finite else None
+    band = k_band(feats, c, study.classify.bands) if finite else None
     return PointReport(
         zeta0, p, s, STATUS_NAMES[status], band_label(band) if band else c.label, int(c.period), bool(c.creeping),
         float(lyap) if np.isfinite(lyap) else None,
@@ -156,7 +156,7 @@ def _from_store(study: Study, store: Path, iz: int, ip: int, idx: list[int],
                 and int(r.status[0]) == int(status[i])
                 and np.array_equal(r.lyapunov[:1], np.asarray(g["lyapunov"][iz, ip, i:i + 1]), equal_nan=True)
             )
-        found = point_attractors(g, iz, ip, i, study.bands)
+        found = point_attractors(g, iz, ip, i, study.classify.bands)
         reports.append(replace(_report(study, study.zeta0[iz], study.p[ip], study.s[i], r, 0, bitwise),
                                attractors=None if found is None else tuple(found)))
         finals.append(r.final_state[0])
@@ -201,7 +201,7 @@ def write_plots(study: Study, run: CellRun, plot_dir: Path, store: Path | None =
         title = f"{fg.param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {pt.label}"
         if np.all(np.isfinite(u)):
             n = pt.steps_per_rev  # the step the point itself needed (refinement), so a refined point is drawn
-            traj = trajectory(u, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=n, revs=revs).states
+            traj = trajectory(u, pt.s, pt.zeta0, pt.p, study.model.params, steps_per_rev=n, revs=revs).states
         else:
             n = study.numerics.steps_per_rev
             traj = np.full((revs * n + 1, len(u)), np.nan)

@@ -19,39 +19,78 @@ upward one, is segmentation-invariant.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+from pydantic import Field, create_model, field_validator
 
 from rotorkernel.attractors import DEFAULT_EXTEND_REVS
-from rotorkernel.starts import DEFAULT_BOX, StartBox
+from rotorkernel.starts import StartBox
+
+from .schema import Frozen, KernelSection, kernel_fields
 
 #: Sweep directions a census may ask for; ``up`` is the study's own sweep and always runs.
 DIRECTIONS = ("up", "down")
 
 
-@dataclass(frozen=True)
-class Census:
+class _BoxBase(KernelSection):
+    kernel_type = StartBox
+
+    @property
+    def start_box(self) -> StartBox:
+        """Where the random starts are drawn (:class:`rotorkernel.starts.StartBox`)."""
+        return self._kernel
+
+
+#: ``census.box``: the keys and defaults of :class:`rotorkernel.starts.StartBox`.
+Box = create_model("Box", __base__=_BoxBase, __module__=__name__, **kernel_fields(StartBox))
+
+
+class Ensemble(Frozen):
+    """Random starts per point (``size``, 0: none) and their ``seed`` (``numpy.random.SeedSequence``)."""
+
+    size: int = Field(16, ge=0)
+    seed: int = Field(1, ge=0)
+
+
+class Census(Frozen):
     """Census settings of a study (all of them change computed numbers).
 
-    directions : sweeps to run, a subset of :data:`DIRECTIONS` containing ``up``.
-    ensemble_size : random starts per point (0: none).
-    seed : seed of the random starts (``numpy.random.SeedSequence``).
+    directions : sweeps to run, a subset of :data:`DIRECTIONS` containing ``up``, held in that order.
+    ensemble : random starts per point and their seed.
     box : where random starts are drawn (:class:`rotorkernel.starts.StartBox`).
     extend_revs : revolutions a periodic record is followed to merge arcs of one slow torus
         (:data:`rotorkernel.attractors.DEFAULT_EXTEND_REVS`).
     """
 
-    directions: tuple[str, ...] = ("up", "down")
-    ensemble_size: int = 16
-    seed: int = 1
-    box: StartBox = DEFAULT_BOX
-    extend_revs: int = DEFAULT_EXTEND_REVS
+    directions: tuple[Literal["up", "down"], ...] = Field(DIRECTIONS, min_length=1)
+    ensemble: Ensemble = Ensemble()
+    box: Box = Box()
+    extend_revs: int = Field(DEFAULT_EXTEND_REVS, ge=1)
+
+    @field_validator("directions", mode="before")
+    @classmethod
+    def _as_tuple(cls, v: Any) -> Any:
+        return tuple(v) if isinstance(v, list) else v
+
+    @field_validator("directions")
+    @classmethod
+    def _directions(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        if "up" not in v or len(set(v)) != len(v):
+            raise ValueError(f" = {list(v)}: must list 'up' (the study's sweep) and optionally 'down', each once")
+        return tuple(d for d in DIRECTIONS if d in v)
 
     @property
     def down(self) -> bool:
         return "down" in self.directions
 
+    @property
+    def ensemble_size(self) -> int:
+        return self.ensemble.size
+
+    @property
+    def seed(self) -> int:
+        return self.ensemble.seed
+
     def identity(self) -> dict:
         """What enters the study's identity hash (only for a study with a census)."""
-        return {"directions": list(self.directions), "ensemble": {"size": self.ensemble_size, "seed": self.seed},
-                "box": {**asdict(self.box), "eps_range": list(self.box.eps_range)},
-                "extend_revs": self.extend_revs}
+        return self.model_dump(mode="json")

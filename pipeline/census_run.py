@@ -103,7 +103,7 @@ def run_census(client, path: Path, study, console=None) -> CensusStats:
     from distributed import as_completed
 
     cp = census_plan(study, census)
-    ctx = CensusContext(study.model, study.numerics, study.classify, study.initial_state, census)
+    ctx = CensusContext(study.model.params, study.numerics, study.classify.settings, study.initial_state, census)
     downs, ensembles = pending_down(path, study, cp), pending_ensembles(path, cp)
     t0 = time.perf_counter()
     down_f, ens_f = submit_census(client, path, ctx, downs, ensembles)

@@ -22,7 +22,7 @@ from .census import Census
 from .census_plan import DownTask, EnsembleTask
 from .census_store import census_group, write_down_segment, write_ensemble_segment
 from .chain import Continuation, SegmentResult, continuation_after
-from .study import Numerics
+from .schema import Numerics
 from .tasks import sweep_points
 
 
@@ -123,7 +123,7 @@ def run_ensemble_segment(store: str, ctx: CensusContext, task: EnsembleTask, *af
             records.append(("down", *_record(down, "down_", iz, ip, i)))
         start = np.asarray(root["start_state"][iz, ip, i])
         starts = ensemble_starts(ctx.census.ensemble_size, ctx.census.seed, (iz, ip, i), continuation=start,
-                                 box=ctx.census.box)
+                                 box=ctx.census.box.start_box)
         points.append(point_census(ctx, records, starts, s, task.cell.zeta0, task.cell.p))
     seconds = time.perf_counter() - t0
     write_ensemble_segment(store, task, ctx.census, points, seconds)

@@ -22,7 +22,7 @@ from rotorkernel.status import DIVERGED
 
 from .plan import Plan, SegmentTask
 from .store import done_mask
-from .study import Numerics
+from .schema import Numerics
 
 
 @dataclass(frozen=True)

@@ -50,15 +50,16 @@ def classify_store(group: zarr.Group, study: Study) -> Labels:
     lyap = np.asarray(group["lyapunov"][...])
     nz, np_, ns = status.shape
     out = {k: np.full((nz, np_, ns), fill, dtype=dt) for k, (dt, fill, _) in LABEL_ARRAYS.items()}
+    settings, bands = study.classify.settings, study.classify.bands
     for iz in range(nz):
         for ip in range(np_):
-            cell = classify_cell(section[iz, ip], lyap[iz, ip], status[iz, ip], study.classify)
+            cell = classify_cell(section[iz, ip], lyap[iz, ip], status[iz, ip], settings)
             out["label"][iz, ip], out["period"][iz, ip] = cell.code, cell.period
             out["creeping"][iz, ip], out["spread"][iz, ip] = cell.creeping, cell.spread
             out["recurrence"][iz, ip] = cell.recurrence
-            out["band_k"][iz, ip], out["band_width"][iz, ip] = band_arrays(section[iz, ip], cell.code, study.bands)
+            out["band_k"][iz, ip], out["band_width"][iz, ip] = band_arrays(section[iz, ip], cell.code, bands)
     write_labels(group, out, {"flag_values": [int(v) for v in FLAG_VALUES],
                               "flag_meanings": " ".join(FLAG_MEANINGS),
-                              "classify_settings": asdict(study.classify),
-                              "band_fraction": study.bands.fraction})
+                              "classify_settings": asdict(settings),
+                              "band_fraction": bands.fraction})
     return Labels(*(out[k] for k in ("label", "period", "creeping", "spread", "recurrence", "band_k", "band_width")))

@@ -68,7 +68,7 @@ def detail_states(u0: np.ndarray, pt: DetailPoint, study: Study, point_steps_per
     fine = max(int(point_steps_per_rev), n)
     if fine % n:
         raise ValueError(f"steps_per_rev {fine} of the point is not a multiple of the study's {n}")
-    states = trajectory(u0, pt.s, pt.zeta0, pt.p, study.model, steps_per_rev=fine, revs=revs).states
+    states = trajectory(u0, pt.s, pt.zeta0, pt.p, study.model.params, steps_per_rev=fine, revs=revs).states
     return states[:: fine // n]
 
 

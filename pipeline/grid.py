@@ -9,8 +9,6 @@ import numpy as np
 
 from rotorkernel import ModelParams
 
-from .errors import StudyError
-
 #: The RK4 stability interval on the imaginary axis is |h w| <= 2 sqrt(2); a
 #: little margin keeps the step clearly inside it.
 RK4_STABILITY_LIMIT = 2.7
@@ -18,31 +16,53 @@ RK4_STABILITY_LIMIT = 2.7
 MAX_GRID_POINTS = 1_000_000
 
 
+#: How to get a coast-down, for a refusal of a grid that descends in s.
+COAST_DOWN_HINT = ("sweeps go upward in s; for a coast-down keep the grid ascending and add "
+                   "census: {directions: [up, down]}, see docs/census.md")
+
+
 def s_grid(start: float, stop: float, step: float) -> tuple[float, ...]:
-    """start, start + step, ... <= stop, computed in decimal so 0.05 * k is exactly as written."""
+    """start, start + step, ... <= stop, computed in decimal so 0.05 * k is exactly as written.
+
+    ``ValueError`` (text relative to ``grid.s``) for a descending or empty range or too many points.
+    """
     if stop < start:
-        raise StudyError(f"grid.s.stop = {stop!r}: must be >= grid.s.start = {start!r}")
+        raise ValueError(f".stop = {stop!r}: must be >= grid.s.start = {start!r} ({COAST_DOWN_HINT})")
+    if step <= 0:
+        hint = f" ({COAST_DOWN_HINT})" if step < 0 else ""
+        raise ValueError(f".step = {step!r}: must be > 0{hint}")
     d_start, d_stop, d_step = (Decimal(repr(float(x))) for x in (start, stop, step))
     n = int((d_stop - d_start) / d_step + Decimal("1e-9"))
     if n + 1 > MAX_GRID_POINTS:
-        raise StudyError(f"grid.s has {n + 1} points: at most {MAX_GRID_POINTS} are allowed; use a larger step")
+        raise ValueError(f" has {n + 1} points: at most {MAX_GRID_POINTS} are allowed; use a larger step")
     return tuple(float(d_start + k * d_step) for k in range(n + 1))
 
 
-def unique_values(name: str, values: list[float]) -> tuple[float, ...]:
+def unique_values(values: tuple[float, ...]) -> tuple[float, ...]:
+    """``values`` unchanged; ``ValueError`` (``"[i] = v: duplicate value ..."``) at the first repeat."""
     seen = set()
     for i, v in enumerate(values):
         if v in seen:
-            raise StudyError(f"{name}[{i}] = {v!r}: duplicate value; each value may appear once")
+            raise ValueError(f"[{i}] = {v!r}: duplicate value; each value may appear once")
         seen.add(v)
-    return tuple(float(v) for v in values)
+    return values
 
 
-def check_range(name: str, values: tuple[float, ...], *, low: float, strict: bool, why: str) -> None:
+def check_range(values: tuple[float, ...], *, low: float, strict: bool, why: str) -> None:
+    """``ValueError`` (``"[i] = v: must be > low (why)"``) at the first value below ``low``."""
     for i, v in enumerate(values):
         if (v <= low) if strict else (v < low):
             op = ">" if strict else ">="
-            raise StudyError(f"{name}[{i}] = {v!r}: must be {op} {low:g} ({why})")
+            raise ValueError(f"[{i}] = {v!r}: must be {op} {low:g} ({why})")
+
+
+def ascending(values: tuple[float, ...]) -> tuple[float, ...]:
+    """``values`` if they increase; ``ValueError`` naming the first step down and how to get a coast-down."""
+    for i in range(1, len(values)):
+        if values[i] <= values[i - 1]:
+            raise ValueError(f"[{i}] = {values[i]!r}: must be > grid.s[{i - 1}] = {values[i - 1]!r} "
+                             f"({COAST_DOWN_HINT})")
+    return values
 
 
 def max_frequency(model: ModelParams, s: float) -> float:
@@ -74,8 +94,8 @@ def nearest_text(grid: tuple[float, ...], value: float, n: int = 3) -> str:
     return ", ".join(f"{g:g}" for g in sorted(sorted(grid, key=lambda g: abs(g - value))[:n]))
 
 
-def on_grid(name: str, value: float, grid: tuple[float, ...], axis: str) -> float:
-    i = grid_index(grid, value)
-    if i is None:
-        raise StudyError(f"{name} = {value!r}: not on the grid's {axis} values; nearest: {nearest_text(grid, value)}")
-    return grid[i]
+def off_grid(name: str, value: float, grid: tuple[float, ...], axis: str) -> str | None:
+    """None if ``value`` is a grid value, else the refusal naming the nearest grid values."""
+    if grid_index(grid, value) is None:
+        return f"{name} = {value!r}: not on the grid's {axis} values; nearest: {nearest_text(grid, value)}"
+    return None

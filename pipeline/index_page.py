@@ -24,6 +24,19 @@ def audit_section(audit: AuditResult | None) -> str:
             + (f"<p>Boundaries that moved:</p><ul>{moved}</ul>\n" if moved else ""))
 
 
+def picked_figures_note(study: Study) -> str:
+    """One line naming the figure settings picked from the grid because the study left them out ("" if none)."""
+    f = study.figures
+    what = {"bifurcation": f"bifurcation cell zeta0 = {f.bifurcation.zeta0:g}, p = {f.bifurcation.p:g}",
+            "detail": f"detail cell zeta0 = {f.detail.zeta0:g}, p = {f.detail.p:g} at s = "
+                      + ", ".join(f"{v:g}" for v in f.detail.s),
+            "forces": f"forces at zeta0 = {f.forces.zeta0:g}, s = {f.forces.s:g}"}
+    if not f.picked:
+        return ""
+    picked = "; ".join(what[key] for key in f.picked)
+    return f"<p>Picked from the grid by default (the study does not set them): {html.escape(picked)}.</p>\n"
+
+
 def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry],
                audit: AuditResult | None = None, census: str = "") -> str:
     """The report page's HTML (no timestamps: the same inputs give the same bytes).
@@ -57,5 +70,5 @@ def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry],
         + (f"<pre>{html.escape(note)}</pre>\n" if note else "")
         + census
         + audit_section(audit)
-        + f"<h2>Figures</h2>\n{figs}</body></html>\n"
+        + f"<h2>Figures</h2>\n{picked_figures_note(study)}{figs}</body></html>\n"
     )

@@ -28,8 +28,9 @@ EXIT_INTERRUPTED = 130
 
 
 def fail(console: Console, message: str) -> NoReturn:
-    """Print ``message`` as the one-line refusal and exit with :data:`EXIT_USAGE`."""
-    console.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
+    """Print ``message`` as the refusal, one ``error:`` line per line of it, and exit with :data:`EXIT_USAGE`."""
+    for line in message.splitlines() or [message]:
+        console.print(f"[bold red]error:[/] {escape(line)}", soft_wrap=True)
     raise typer.Exit(EXIT_USAGE)
 
 

@@ -1,8 +1,10 @@
 """One-line refusals from pydantic validation errors, driven by the study schema.
 
-The field path, the keys allowed in a section and the union branches all come
-from the models of :mod:`pipeline.schema`; only the wording of each kind of
-error lives here.
+The field path comes from each error's location, the keys allowed in a section
+and the union branches from the models of the schema (:class:`pipeline.study.Study`
+and the sections of :mod:`pipeline.schema`); only the wording of each kind of
+error lives here. A validator's own refusal (a ``ValueError``) is written
+relative to its field and gets the path in front.
 """
 
 from __future__ import annotations
@@ -16,16 +18,17 @@ from pydantic import BaseModel, ValidationError
 
 from rotorkernel import N_STATE
 
-from .schema import StudyIn
 
 #: Branch tags pydantic puts in an error location for primitive union members.
 _PRIMITIVE_BRANCHES = ("str", "int", "float", "bool", "none")
 
 
 def _models_in(annotation: Any) -> list[type[BaseModel]]:
-    """The schema models an annotation names (itself, or members of a union)."""
+    """The schema models an annotation names (itself, members of a union, an annotated model)."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return [annotation]
+    if typing.get_origin(annotation) is typing.Annotated:
+        return _models_in(typing.get_args(annotation)[0])
     if typing.get_origin(annotation) in (typing.Union, types.UnionType):
         return [m for arg in typing.get_args(annotation) for m in _models_in(arg)]
     return []
@@ -40,33 +43,33 @@ def _sections(model: type[BaseModel], prefix: str = "") -> dict[str, type[BaseMo
     return out
 
 
-#: Dotted path -> schema model of that section.
-SECTIONS = _sections(StudyIn)
-#: Dotted path -> the keys allowed there.
-ALLOWED_KEYS = {path: list(model.model_fields) for path, model in SECTIONS.items()}
-#: Names pydantic gives the model branches of a union in an error location.
-_MODEL_BRANCHES = frozenset(model.__name__ for model in SECTIONS.values())
+class Schema:
+    """What the messages need to know of a schema: the keys of each section and the union branches."""
 
+    def __init__(self, root: type[BaseModel]) -> None:
+        sections = _sections(root)
+        #: Dotted path -> the keys allowed there.
+        self.allowed_keys = {path: list(model.model_fields) for path, model in sections.items()}
+        #: Names pydantic gives the model branches of a union in an error location.
+        self.branches = frozenset(model.__name__ for model in sections.values())
 
-def _is_branch(part: Any) -> bool:
-    """Whether a pydantic location part names a union branch (``SRangeIn``, ``list[float]``, ...)."""
-    return isinstance(part, str) and (part in _MODEL_BRANCHES or "[" in part or part in _PRIMITIVE_BRANCHES)
+    def is_branch(self, part: Any) -> bool:
+        """Whether a location part names a union branch (``SRange``, ``literal['static']``, ...)."""
+        return isinstance(part, str) and (part in self.branches or "[" in part or part in _PRIMITIVE_BRANCHES)
 
-
-def _loc(loc: tuple) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif _is_branch(part):
-            continue
-        else:
-            out += f".{part}" if out else str(part)
-    return out or "(top level)"
+    def path(self, loc: tuple) -> str:
+        """The dotted field path of an error location (``grid.s[1]``), union branches left out."""
+        out = ""
+        for part in loc:
+            if isinstance(part, int):
+                out += f"[{part}]"
+            elif not self.is_branch(part):
+                out += f".{part}" if out else str(part)
+        return out or "(top level)"
 
 
 def _short_repr(value: Any, limit: int = 80) -> str:
-    text = repr(value)
+    text = repr(list(value) if isinstance(value, tuple) else value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -77,25 +80,33 @@ _UNION_ALLOWED = {
 }
 
 
-def _pick_error(errors: list[dict]) -> dict:
-    """The error to report: the first one, unless it only says a union branch did not fit.
+def _pick_error(errors: list[dict], schema: Schema) -> dict:
+    """The error to report of one union field: one inside the branch that fits the value's kind,
+    or, when no branch fits, a mismatch of the whole union.
 
     A value of a union field (``grid.s``, ``initial_state``) that is the right
-    kind for one branch should be judged by that branch (e.g. ``grid.s: [0.5, x]``
-    by the list branch, not by "not a mapping").
+    kind for one branch is judged by that branch (e.g. ``grid.s: [0.5, x]`` by
+    the list branch, not by "not a mapping").
     """
-    first = errors[0]
-    loc = first["loc"]
-    if not (loc and _is_branch(loc[-1])):
-        return first
-    base = tuple(p for p in loc if not _is_branch(p))
-    for e in errors:
-        eloc = e["loc"]
-        if tuple(p for p in eloc[: len(loc)] if not _is_branch(p)) != base:
+    inside = [e for e in errors if not schema.is_branch(e["loc"][-1])]
+    return inside[0] if inside else {**errors[0], "type": "union_mismatch"}
+
+
+def _picked_errors(errors: list[dict], schema: Schema) -> list[dict]:
+    """One error per problem, in pydantic's order: each error, and one per union field; a list's
+    length is not judged when its items are refused."""
+    def inside(e: dict) -> bool:
+        loc = e["loc"]
+        return any(len(o["loc"]) > len(loc) and o["loc"][:len(loc)] == loc for o in errors)
+
+    groups: dict[tuple, list[dict]] = {}
+    for n, e in enumerate(errors):
+        if e["type"] in ("too_short", "too_long") and inside(e):
             continue
-        if not _is_branch(eloc[-1]):  # an error inside the branch that fits the value's kind
-            return e
-    return {**first, "type": "union_mismatch"}
+        loc = e["loc"]
+        branch = next((i for i, part in enumerate(loc) if schema.is_branch(part)), None)
+        groups.setdefault(("error", n) if branch is None else ("union", loc[:branch]), []).append(e)
+    return [group[0] if key[0] == "error" else _pick_error(group, schema) for key, group in groups.items()]
 
 
 def _number_hint(text: str) -> str:
@@ -134,7 +145,7 @@ def _allowed_phrase(kind: str, ctx: dict, where: str, value: Any, allowed_keys: 
         return "must be true or false"
     if kind == "string_type":
         return "must be a string"
-    if kind == "list_type":
+    if kind in ("list_type", "tuple_type"):
         return "must be a list of numbers, e.g. [0.05, 0.1]"
     if kind in ("model_type", "model_attributes_type", "dict_type"):
         keys = allowed_keys.get(where)
@@ -159,22 +170,28 @@ def _allowed_phrase(kind: str, ctx: dict, where: str, value: Any, allowed_keys: 
     return "invalid: " + (ctx.get("error") and str(ctx["error"]) or kind.replace("_", " "))
 
 
-def pydantic_message(err: ValidationError, allowed_keys: dict[str, list[str]] = ALLOWED_KEYS) -> str:
-    """The one-line refusal of a study that fails :class:`~pipeline.schema.StudyIn`."""
-    e = _pick_error(err.errors())
+def _message(e: dict, schema: Schema) -> str:
     loc = e["loc"]
-    where = _loc(loc)
+    where = schema.path(loc)
     kind = e["type"]
     if kind == "extra_forbidden":
-        parent = _loc(loc[:-1]) if len(loc) > 1 else ""
+        parent = schema.path(loc[:-1]) if len(loc) > 1 else ""
         key = loc[-1]
-        keys = allowed_keys.get(parent, [])
+        keys = schema.allowed_keys.get(parent, [])
         name = f"{parent}.{key}" if parent else (key if isinstance(key, str) else repr(key))
         return f"{name}: unknown key; allowed here: {', '.join(keys)}"
     if kind == "missing":
         return f"{where}: required key is missing"
+    if kind == "value_error":
+        return f"{where}{e['ctx']['error']}"
     value = e.get("input")
-    allowed = _allowed_phrase(kind, e.get("ctx") or {}, where, value, allowed_keys)
+    allowed = _allowed_phrase(kind, e.get("ctx") or {}, where, value, schema.allowed_keys)
     if where == "initial_state" and kind != "finite_number":
         allowed = _UNION_ALLOWED["initial_state"]
     return f"{where} = {_short_repr(value)}: {allowed}"
+
+
+def pydantic_messages(err: ValidationError, root: type[BaseModel]) -> list[str]:
+    """One line per problem of a study that fails the schema of ``root`` (:class:`pipeline.study.Study`)."""
+    schema = Schema(root)
+    return [_message(e, schema) for e in _picked_errors(err.errors(), schema)]

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 from rotorkernel import ModelParams
 
-from .study import Numerics, Study
+from .schema import Numerics
+from .study import Study
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,7 @@ def plan(study: Study) -> Plan:
     identity = study.identity_hash()
     chains = tuple(
         tuple(
-            SegmentTask(cell, seg, study.s[seg.start:seg.stop], study.model, study.numerics,
+            SegmentTask(cell, seg, study.s[seg.start:seg.stop], study.model.params, study.numerics,
                         study.initial_state, identity)
             for seg in segs
         )

@@ -40,7 +40,7 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     """Classify, then write every artefact into ``out``; returns the manifest's path."""
     out = Path(out)
     check_details(group, study)  # refuse before anything is rewritten
-    published = study.published
+    published = study.report.published
     labels = classify_store(group, study)
     status = np.asarray(group["status"][...])
     lyap = np.asarray(group["lyapunov"][...])
@@ -52,14 +52,14 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels, steps, err, refined)))
     section = ""
     if study.census is not None or published is not None:
-        data = census_data(group, labels, study.classify)
+        data = census_data(group, labels, study.classify.settings)
         written, section = write_layers_and_comparison(out, study, data, published)
         paths += written
     entries = write_figures(group, study, labels, out)
     for e in entries:
         paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]
     audit = None
-    if study.audit:
+    if study.report.audit:
         audit, audit_files = audit_store(group, study, out, workers=study.execution.workers)
         paths += audit_files
     paths.append(write_text(out / "index.html", index_html(study, note, tab, entries, audit, section)))

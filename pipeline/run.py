@@ -92,9 +92,9 @@ def calibrate_ns_per_step(study: Study) -> float:
     s = study.s[len(study.s) // 2]
     times = []
     for p in study.p:
-        sweep(u0, [s], study.zeta0[0], p, study.model, steps_per_rev=n, transient_revs=1, record_revs=1)
+        sweep(u0, [s], study.zeta0[0], p, study.model.params, steps_per_rev=n, transient_revs=1, record_revs=1)
         t0 = time.perf_counter()
-        sweep(u0, [s], study.zeta0[0], p, study.model, steps_per_rev=n, transient_revs=CALIBRATION_REVS,
+        sweep(u0, [s], study.zeta0[0], p, study.model.params, steps_per_rev=n, transient_revs=CALIBRATION_REVS,
               record_revs=1, lyapunov=False)
         times.append((time.perf_counter() - t0) / ((CALIBRATION_REVS + 1) * n) * 1e9)
     return float(np.median(times))

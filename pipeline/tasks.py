@@ -17,7 +17,7 @@ from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
 from .plan import SegmentTask
 from .chain import Continuation, SegmentResult, continuation_after
 from .store import write_segment
-from .study import Numerics
+from .schema import Numerics
 
 
 def sweep_points(model: ModelParams, numerics: Numerics, start: Continuation, s, zeta0: float, p: float,

@@ -76,7 +76,7 @@ def _figures(group: zarr.Group, study: Study, labels: Labels):
     for pt in (p for p in pts if p.kind == "forces"):
         yield _force_figure(group, study, labels, pt)
     if study.census is not None:
-        yield from census_figures(study, census_data(group, labels, study.classify))
+        yield from census_figures(study, census_data(group, labels, study.classify.settings))
 
 
 def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) -> list[FigureEntry]:

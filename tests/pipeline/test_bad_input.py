@@ -287,8 +287,6 @@ CASES = [
                  id="cluster-kind-unknown"),
     pytest.param(Case(setv("figures.detail.s", [0.51]), ("figures.detail.s[0]", "0.51", "not on the grid",
                                                          "nearest", "0.5")), id="figure-point-off-grid"),
-    pytest.param(Case(delete("figures"), ("figures.detail.s[1]", "0.55", "not on the grid", "default")),
-                 id="default-figure-point-off-grid"),
     # --- census and its settings
     pytest.param(Case(setv("census.directions", ["down"]), ("census.directions", "['down']", "'up'")),
                  id="census-without-up"),

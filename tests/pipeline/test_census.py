@@ -49,7 +49,7 @@ def serial_census(tmp, segment_points: int) -> tuple:
         for t in tasks:
             start = run_segment(str(path), t, start)
         ups[tasks[0].cell] = start
-    ctx = CensusContext(study.model, study.numerics, study.classify, study.initial_state, CENSUS)
+    ctx = CensusContext(study.model.params, study.numerics, study.classify.settings, study.initial_state, CENSUS)
     cp = census_plan(study, CENSUS)
     for chain in cp.down_chains:
         start = ups[chain[0].cell]
@@ -138,7 +138,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     study, path, c = runs[0]
     root = zarr.open_group(str(path), mode="r+", zarr_format=3)
     labels = classify_store(root, study)
-    data = census_data(root, labels, study.classify)
+    data = census_data(root, labels, study.classify.settings)
     assert data.down_code is not None and data.n_attractors is not None
     paths, section = write_layers_and_comparison(tmp_path, study, data,
                                                  load_published(REPO / "jobs" / "paper-table1.json"))

@@ -99,7 +99,7 @@ def test_plan_properties(tmp_path, nz, np_, ns, k, transient, record, spr):
             assert (t.cell.zeta0, t.cell.p) == (study.zeta0[iz], study.p[ip])
             assert t.s == study.s[t.segment.start:t.segment.stop]
             assert t.restart_state == study.initial_state
-            assert t.numerics == study.numerics and t.model == study.model
+            assert t.numerics == study.numerics and t.model == study.model.params
 
     # task names: unique and stable (the same plan twice gives the same names)
     names = [t.name for t in p.tasks]

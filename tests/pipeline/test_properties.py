@@ -16,7 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.plan import plan, segments
-from pipeline.study import load_study, s_grid
+from pipeline.grid import s_grid
+from pipeline.study import load_study
 from pipeline.table import periodic_intervals
 
 FAST = settings(derandomize=True, max_examples=60, deadline=None)
