@@ -17,8 +17,8 @@ def load_study(path: str | os.PathLike, *, force: bool = False) -> Study:
     """Read and validate a study file (YAML) into a frozen :class:`Study`.
 
     ``force`` accepts a study above the size limit (``rotorpipe run --force``).
-    Raises :class:`UserError` (a :class:`StudyError`) whose one-line message names
-    the field, the value and what is allowed.
+    Raises :class:`UserError` (a :class:`StudyError`) whose message has one line per
+    problem, each naming the field, the value and what is allowed.
     """
     return _load_study(path, force=force)
 

@@ -22,9 +22,11 @@ from rotorkernel.starts import StartBox
 
 from tests.pipeline.conftest import study_data
 
-CENSUS = Census(directions=("up", "down"), ensemble_size=3, seed=5, box=StartBox(perturbed=1), extend_revs=300)
 CENSUS_YAML = {"directions": ["up", "down"], "ensemble": {"size": 3, "seed": 5}, "box": {"perturbed": 1},
                "extend_revs": 300}
+CENSUS = Census.model_validate(CENSUS_YAML)
+assert (CENSUS.directions, CENSUS.ensemble_size, CENSUS.seed, CENSUS.box.start_box, CENSUS.extend_revs) == \
+    (("up", "down"), 3, 5, StartBox(perturbed=1), 300)
 DATA = study_data(name="census-tiny", model={}, grid={"zeta0": [0.05], "p": [2, 3], "s": [2.9, 3.0, 3.1]},
                   numerics={"steps_per_rev": 300, "transient_revs": 60, "record_revs": 20, "max_steps_per_rev": 1200},
                   report={"s_window": [2.9, 3.1]},
