@@ -22,9 +22,11 @@ from rotorkernel.starts import StartBox
 
 from tests.pipeline.conftest import study_data
 
-CENSUS = Census(directions=("up", "down"), ensemble_size=3, seed=5, box=StartBox(perturbed=1), extend_revs=300)
 CENSUS_YAML = {"directions": ["up", "down"], "ensemble": {"size": 3, "seed": 5}, "box": {"perturbed": 1},
                "extend_revs": 300}
+CENSUS = Census.model_validate(CENSUS_YAML)
+assert (CENSUS.directions, CENSUS.ensemble_size, CENSUS.seed, CENSUS.box.start_box, CENSUS.extend_revs) == \
+    (("up", "down"), 3, 5, StartBox(perturbed=1), 300)
 DATA = study_data(name="census-tiny", model={}, grid={"zeta0": [0.05], "p": [2, 3], "s": [2.9, 3.0, 3.1]},
                   numerics={"steps_per_rev": 300, "transient_revs": 60, "record_revs": 20, "max_steps_per_rev": 1200},
                   report={"s_window": [2.9, 3.1]},
@@ -49,7 +51,7 @@ def serial_census(tmp, segment_points: int) -> tuple:
         for t in tasks:
             start = run_segment(str(path), t, start)
         ups[tasks[0].cell] = start
-    ctx = CensusContext(study.model, study.numerics, study.classify, study.initial_state, CENSUS)
+    ctx = CensusContext(study.model.params, study.numerics, study.classify.settings, study.initial_state, CENSUS)
     cp = census_plan(study, CENSUS)
     for chain in cp.down_chains:
         start = ups[chain[0].cell]
@@ -137,7 +139,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     study, path, c = runs[0]
     root = zarr.open_group(str(path), mode="r+", zarr_format=3)
     labels = classify_store(root, study)
-    data = census_data(root, labels, study.classify)
+    data = census_data(root, labels, study.classify.settings)
     assert data.down_code is not None and data.n_attractors is not None
     paths, section = write_layers_and_comparison(tmp_path, study, data,
                                                  load_published(REPO / "jobs" / "paper-table1.json"))
