@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .audit import AuditPoint, audit_paths, audit_tasks, run_audit
+from rotorkernel.classify import label_text
+
 from .cluster import connect
 from .errors import StoreError
 from .lock import output_lock
@@ -70,6 +72,29 @@ def audit_markdown(study: Study, result: AuditResult) -> str:
     return "\n".join(lines)
 
 
+def read_audit(out: Path | str) -> AuditResult | None:
+    """The audit a ``rotorpipe audit`` left in ``out`` (its audit.json), None when there is none."""
+    js, md = audit_paths(out)
+    if not (js.is_file() and md.is_file()):
+        return None
+    raw = json.loads(js.read_text(encoding="utf-8"))
+    return AuditResult(tuple(AuditPoint(float(pt["zeta0"]), float(pt["p"]), float(pt["s"]), pt["label"],
+                                        pt["label_fine_step"], pt["label_long_transient"])
+                             for pt in raw["points"]))
+
+
+def audit_is_current(result: AuditResult, study: Study, labels) -> bool:
+    """Whether every audited point still has the label the audit recorded (``labels``: this report's)."""
+    for pt in result.points:
+        try:
+            idx = study.zeta0.index(pt.zeta0), study.p.index(pt.p), study.s.index(pt.s)
+        except ValueError:
+            return False
+        if label_text(int(labels.code[idx]), int(labels.period[idx])) != pt.label:
+            return False
+    return True
+
+
 def audit_group_store(group, study: Study, conn) -> AuditResult:
     """Audit the boundary points of ``group`` on the connected cluster."""
     return AuditResult(tuple(run_audit(conn, audit_tasks(group, study))))
@@ -95,7 +120,7 @@ def audit_study(study: Study | None, output: Path | str, *, workers: int | None 
 
     The labels are the ones the last report wrote; the output lock is held
     throughout. The audit files are written, not added to the manifest (the
-    next ``report`` with ``report.audit`` does that).
+    next ``report`` shows them on its page and lists them).
     """
     output = Path(output)
     path = store_path(output)

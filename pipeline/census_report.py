@@ -25,7 +25,7 @@ from .census_store import GROUP
 from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
 from .figures.style import param_title
 from .layers import LAYERS, cell_evidence, layer_masks
-from .table import Table1, table1, table1_csv, table1_json, table1_latex, table1_markdown
+from .table import Table1, grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown, window_text
 
 
 @dataclass(frozen=True)
@@ -151,7 +151,7 @@ def write_layers_and_comparison(out: Path, study, data: CensusData,
         rows = comparison(study, tables, data, published)
         paths += [_write(out / "compare.md", compare_markdown(rows, published, np.array(study.s))),
                   _write(out / "compare.json", compare_json(rows, published) + "\n")]
-    return paths, page_section(study, tables, rows)
+    return paths, page_section(study, tables, rows, None if published is None else published.s_window)
 
 
 def _html_table(study, t: Table1) -> str:
@@ -162,14 +162,18 @@ def _html_table(study, t: Table1) -> str:
     return f"<table><thead><tr><th>zeta0</th>{head}</tr></thead><tbody>{body}</tbody></table>\n"
 
 
-def page_section(study, tables, rows) -> str:
-    """HTML: every layer of Table 1, then the comparison's summary (when there is one)."""
-    parts = ["<h2>Table 1 in layers</h2>\n<p>Files: <a href=\"table1_layers.md\">md</a>, "
+def page_section(study, tables, rows, published_window: tuple[float, float] | None = None) -> str:
+    """HTML: every layer of Table 1, then the comparison's summary over ``published_window`` (when there is one)."""
+    d = grid_decimals(study.s)
+    parts = ["<h2 id=\"layers\">Table 1 in layers</h2>\n"
+             f"<p>Periodic ranges of s in {window_text(study.s_window, d)} by layer. "
+             "Files: <a href=\"table1_layers.md\">md</a>, "
              "<a href=\"table1_layers.csv\">csv</a>, <a href=\"table1_layers.tex\">tex</a>, "
              "<a href=\"table1_layers.json\">json</a>.</p>\n"]
     parts += [f"<h3>{html.escape(name)}</h3>\n{_html_table(study, t)}" for name, t, _ in tables]
     if rows is not None:
-        parts.append("<h2>Comparison with the published Table 1</h2>\n<p>Jaccard index over grid points "
+        parts.append("<h2 id=\"comparison\">Comparison with the published Table 1</h2>\n<p>Jaccard index over grid "
+                     f"points of s in {window_text(published_window, d)} "
                      "(<a href=\"compare.md\">compare.md</a>, <a href=\"compare.json\">compare.json</a>; "
                      "a report, not a target).</p>\n<table><thead><tr><th>layer</th><th>mean Jaccard</th>"
                      "<th>exact cells</th><th>readable cells</th></tr></thead><tbody>")

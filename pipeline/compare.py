@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .table import EDGE_RTOL, Interval, format_intervals, grid_decimals
+from .table import EDGE_RTOL, Interval, format_intervals, grid_decimals, window_text
 
 #: The explanation kinds, in the order they are tried.
 REASONS = ("coexisting attractor", "k-band torus", "refined near-wall path", "unexplained")
@@ -297,9 +297,8 @@ def _point_runs(points: tuple[float, ...], grid: np.ndarray, decimals: int) -> s
 def compare_markdown(rows: list[CellComparison], published: PublishedTable, grid: np.ndarray) -> str:
     """The comparison as Markdown: a summary per layer, then one line per cell."""
     d = grid_decimals(grid)
-    lo, hi = published.s_window
     names = [a.layer for a in rows[0].layers] if rows else []
-    lines = [f"# Table 1 compared with the published one (s in [{lo:.{d}f}, {hi:.{d}f}])", "",
+    lines = [f"# Table 1 compared with the published one (s in {window_text(published.s_window, d)})", "",
              f"Published: {published.source}", "",
              "Agreement is the Jaccard index over the grid points of s inside the window. "
              "This is a report, not a target: nothing was tuned to it.", "",

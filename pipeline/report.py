@@ -21,18 +21,21 @@ import zarr
 from rotorkernel.classify import Label
 
 from .census_report import census_data, write_layers_and_comparison
-from .audit_report import audit_store
+from .audit import audit_paths
+from .audit_report import audit_is_current, audit_store, read_audit
 from .classification import classify_store
 from .detail import check_details
 from .figures.catalogue import FIGURES_DIR, write_figures
-from .index_page import index_html
+from .index_page import Provenance, index_html
 from .labels_csv import labels_csv
 from .lock import output_lock
 from .manifest import write_manifest, write_text
 from .repair import require_verified
-from .store import open_store, record_study, require_identity, store_path, stored_study
+from .store import ATTR, open_store, record_study, require_identity, store_path, stored_study
 from .study import Study, study_from_canonical
 from .numerics_note import numerics_note
+from .store_meta import creation_time
+from .versions import versions
 from .table import table1, write_table1
 
 
@@ -58,12 +61,24 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     entries = write_figures(group, study, labels, out)
     for e in entries:
         paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]
-    audit = None
+    audit, current = None, True
     if study.audit:
         audit, audit_files = audit_store(group, study, out, workers=study.execution.workers)
         paths += audit_files
-    paths.append(write_text(out / "index.html", index_html(study, note, tab, entries, audit, section)))
+    else:  # an audit that `rotorpipe audit` wrote earlier: shown, and said whether it is still current
+        audit = read_audit(out)
+        if audit is not None:
+            current = audit_is_current(audit, study, labels)
+            paths += list(audit_paths(out))
+    page = index_html(study, note, tab, entries, provenance(group), audit, section, current)
+    paths.append(write_text(out / "index.html", page))
     return write_manifest(out, study, paths)
+
+
+def provenance(group: zarr.Group) -> Provenance:
+    """The store's creation time and rotorpipe version, and this rotorpipe's version."""
+    attrs = group.attrs.asdict()
+    return Provenance(creation_time(attrs), str(attrs[ATTR]["versions"]["rotorpipe"]), versions()["rotorpipe"])
 
 
 def report_study(output: Path | str, study: Study | None = None) -> Path:

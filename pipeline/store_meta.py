@@ -70,3 +70,21 @@ def drop_consolidated(group: zarr.Group) -> None:
     writes the root ``zarr.json`` without the consolidated copy.
     """
     group.attrs.update(dict(group.attrs))
+
+
+def creation_time(attrs) -> str | None:
+    """When the store was created (the run's start), as the ISO time its CF ``history`` records.
+
+    ``attrs`` are the store's root attributes; None when the store has no such history (stores
+    written before the CF attributes existed). The report shows this, never the time it runs,
+    so a report of the same store gives the same bytes.
+    """
+    history = attrs.get("history")
+    if not isinstance(history, str) or " created by " not in history:
+        return None
+    stamp = history.split(" ", 1)[0]
+    try:
+        datetime.strptime(stamp, "%Y-%m-%dT%H:%M:%SZ")
+    except ValueError:
+        return None
+    return stamp

@@ -161,8 +161,25 @@ def _param(v: float) -> str:
     return f"{v:g}"
 
 
+def window_text(window: tuple[float, float], decimals: int) -> str:
+    """The one text of an s-window, e.g. ``"[2.35, 6.00]"``, used by every artefact that states it.
+
+    Both edges get the same number of decimals: the grid's ``decimals``, or more where an edge
+    needs them to be exact (a window [2.35, 6.0] on a grid of step 0.1 is ``[2.35, 6.00]``,
+    never ``[2.4, 6.0]``).
+    """
+    lo, hi = _check_window(window)
+    d = max(int(decimals), grid_decimals(np.array([lo, hi])))
+    return f"[{lo:.{d}f}, {hi:.{d}f}]"
+
+
 def _window_text(t: Table1) -> str:
-    return f"[{t.s_window[0]:.{t.decimals}f}, {t.s_window[1]:.{t.decimals}f}]"
+    return window_text(t.s_window, t.decimals)
+
+
+def _csv_corner(t: Table1) -> str:
+    """First header cell of table1.csv: the row variable and the window the table covers."""
+    return f"zeta0 (s in {_window_text(t)})"
 
 
 def table1_markdown(t: Table1) -> str:
@@ -181,10 +198,13 @@ def table1_markdown(t: Table1) -> str:
 
 
 def table1_csv(t: Table1) -> str:
-    """CSV, rows zeta0, columns ``p=<value>``; cells as in the Markdown table."""
+    """CSV, rows zeta0, columns ``p=<value>``; cells as in the Markdown table.
+
+    The first header cell names the rows and the window, e.g. ``zeta0 (s in [2.35, 6.00])``.
+    """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["zeta0"] + [f"p={_param(v)}" for v in t.p])
+    writer.writerow([_csv_corner(t)] + [f"p={_param(v)}" for v in t.p])
     for i, z in enumerate(t.zeta0):
         writer.writerow([_param(z)] + [t.cell(i, j) for j in range(len(t.p))])
     return buf.getvalue()

@@ -3,7 +3,8 @@
 Chromium is driven through the DevTools protocol over ``--remote-debugging-pipe``
 (JSON messages ending in NUL on file descriptors 3 and 4), so no port is opened and
 no browser is downloaded. The test checks that every image loads, every link
-resolves to a file (or to an element of the page), and that Table 1 is visible and
+resolves to a file (or to an element of the page), that the table of contents leads to every
+section and figure, and that Table 1 is visible and
 shows table1.csv's cells; the page's screenshot is kept in pytest's temporary folder.
 """
 
@@ -34,7 +35,8 @@ REPLY_TIMEOUT_S = 90.0
 VIEWPORT = {"width": 1280, "height": 900, "deviceScaleFactor": 1, "mobile": False}
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
-#: What the page shows, gathered in the page: images, links, and the table under the "Table 1" heading.
+#: What the page shows, gathered in the page: images, links, the table under the "Table 1" heading, the
+#: table of contents' links with the tag of the element each leads to, and the ids of the sections.
 PAGE_FACTS_JS = r"""
 (() => {
   const images = [...document.images].map(i => ({src: i.getAttribute("src"), url: i.src,
@@ -55,7 +57,11 @@ PAGE_FACTS_JS = r"""
       rows: [...table.rows].map(row => [...row.cells].map(c => c.innerText.trim()))};
     window.scrollTo(0, 0);
   }
-  return {title: document.title, images, links, table: facts,
+  const toc = [...document.querySelectorAll("nav#contents a[href]")].map(a => ({href: a.getAttribute("href"),
+    target: a.hash && document.getElementById(decodeURIComponent(a.hash.slice(1))) ?
+      document.getElementById(decodeURIComponent(a.hash.slice(1))).tagName : null}));
+  const sections = [...document.querySelectorAll("h2[id]")].map(h => h.id);
+  return {title: document.title, images, links, table: facts, toc, sections,
     pageHeight: document.documentElement.scrollHeight};
 })()
 """
@@ -200,6 +206,14 @@ def test_report_page_in_chromium(smoke_run, tmp_path, record_property):
         assert target.is_file(), f"link to a missing file: {link}"
         if link["fragment"]:
             assert target != index or link["fragmentFound"], f"link to a missing element: {link}"
+
+    toc = {link["href"]: link["target"] for link in facts["toc"]}
+    assert facts["sections"] and all(toc.get(f"#{sid}") == "H2" for sid in facts["sections"]), (facts["toc"],
+                                                                                             facts["sections"])
+    for png_file in (smoke_run / "figures").glob("fig*.png"):
+        assert toc.get(f"#{png_file.stem}") == "FIGURE", f"contents lack {png_file.stem}: {facts['toc']}"
+    assert all(href.startswith("#") and target for href, target in toc.items()), facts["toc"]
+    assert {"table1", "model", "figures"} <= set(facts["sections"])
 
     table = facts["table"]
     assert table is not None, "no table right under the 'Table 1' heading"
