@@ -134,13 +134,14 @@ def _figures_section(entries: list[FigureEntry]) -> str:
 
 
 def table_of_contents(body: str, entries: list[FigureEntry]) -> str:
-    """A list of links to every ``<h2 id=...>`` of ``body``; the figures section lists each figure."""
+    """A list of links to every ``<h2 id=...>`` of ``body``; the figures section lists each figure
+    with its caption's first sentence."""
     items = []
     for anchor, title in _H2.findall(body):
         sub = ""
         if anchor == "figures" and entries:
-            sub = "<ul>" + "".join(f'<li><a href="#{e.stem}">Fig. {e.number}</a>: {_e(e.caption)}</li>'
-                                   for e in entries) + "</ul>"
+            sub = "<ul>" + "".join(f'<li><a href="#{e.stem}">Fig. {e.number}</a>: '
+                                   f'{_e(e.caption.split(". ")[0])}</li>' for e in entries) + "</ul>"
         items.append(f'<li><a href="#{anchor}">{title}</a>{sub}</li>')
     return "<nav id=\"contents\"><h2>Contents</h2><ul>" + "".join(items) + "</ul></nav>\n"
 

@@ -12,8 +12,8 @@ from rotorkernel import journal_position
 from rotorkernel.params import STATE_VARS
 from rotorkernel.status import CONTINUED, DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES
 
-from .style import (BIFURCATION_FIGSIZE, BIFURCATION_VARS, S_LABEL, STATE_INDEX, SYMBOL, new_figure,
-                    param_title, style)
+from .style import (BIFURCATION_FIGSIZE, BIFURCATION_MARKER_PT, BIFURCATION_VARS, S_LABEL, STATE_INDEX,
+                    axis_label, new_figure, panel_title, param_title, style)
 
 
 def _var_values(section: np.ndarray, var: str) -> np.ndarray:
@@ -29,9 +29,10 @@ def _var_values(section: np.ndarray, var: str) -> np.ndarray:
 
 
 def _section_label(var: str) -> str:
+    """The variable on the section with its unit, e.g. ``$x_2(nT)\ [\delta]$``."""
     if var == "phi":
-        return r"$\varphi(nT)\ \mathrm{mod}\ 2\pi$"
-    return "$" + SYMBOL[var] + "(nT)$"
+        return r"$\varphi(nT)\ \mathrm{mod}\ 2\pi\ [\mathrm{rad}]$"
+    return axis_label(var, at_section=True)
 
 
 def _check_bifurcation_inputs(s, section, status):
@@ -111,8 +112,8 @@ def _draw_bifurcation(ax, s, sec, status, var) -> None:
         xs[ok],
         ys[ok],
         linestyle="none",
-        marker=".",
-        markersize=1.0,
+        marker="o",
+        markersize=BIFURCATION_MARKER_PT,
         markeredgewidth=0.0,
         color="k",
         rasterized=True,
@@ -151,7 +152,7 @@ def bifurcation_figure(
     status codes. One panel per name in ``vars`` (state names, or ``x1``/``y1`` for the journal).
     Diverged points are marked by red crosses on the bottom axis, restarted points by dotted
     vertical lines, points not run by grey ticks; whatever finite samples a point has
-    are drawn.
+    are drawn, as dots of :data:`BIFURCATION_MARKER_PT` points. Panels are lettered (a), (b), ...
     """
     vars = tuple(vars)
     if not vars:
@@ -166,6 +167,8 @@ def bifurcation_figure(
         for i, var in enumerate(vars):
             ax = fig.add_subplot(nrows, ncols, i + 1)
             _draw_bifurcation(ax, s, sec, st, var)
+            if len(vars) > 1:
+                panel_title(ax, i)
         if title:
             fig.suptitle(title)
     return fig
@@ -203,7 +206,7 @@ def bifurcation_grid_figure(
             ax = fig.add_subplot(nrows, ncols, i + 1, sharex=first)
             first = first or ax
             _draw_bifurcation(ax, s_i, sec, st, var)
-            ax.set_title(f"({chr(ord('a') + i)}) " + param_title(p=p), loc="left")
+            panel_title(ax, i, param_title(p=p))
         if title:
             fig.suptitle(title)
     return fig

@@ -27,6 +27,9 @@ from .style import param_title, save_figure
 FIGURES_DIR = "figures"
 #: Number of the first figure (the published study's Figs. 1-2 are sketches of the model).
 FIRST_FIGURE = 3
+#: What the axes' units mean, said in the captions (docs/model.md).
+UNITS_NOTE = ("Positions in units of the bearings' radial clearance delta; x2' = dx2/dtau, the velocity per "
+              "radian of the rotor angle tau.")
 
 
 @dataclass(frozen=True)
@@ -42,9 +45,11 @@ def _orbit_figure(group: zarr.Group, study: Study, labels: Labels, pt: DetailPoi
     iz, ip, i_s = study.zeta0.index(pt.zeta0), study.p.index(pt.p), study.s.index(pt.s)
     label = labels.text(iz, ip, i_s)
     fig = detail_figure(stored_detail(group, study, pt), study.numerics.steps_per_rev,
-                        f"{param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {label}")
+                        f"{param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {label}",
+                        noise=study.numerics.tolerance)
     return fig, (f"Rotor orbit, phase portraits, Poincaré map and spectra; zeta0 = {pt.zeta0:g}, p = {pt.p:g}, "
-                 f"s = {pt.s:g} ({label}).")
+                 f"s = {pt.s:g} ({label}). {UNITS_NOTE} Poincaré points spread less than the error tolerance "
+                 f"{study.numerics.tolerance:g} are drawn as one point.")
 
 
 def _force_figure(group: zarr.Group, study: Study, labels: Labels, pt: DetailPoint):
@@ -52,7 +57,8 @@ def _force_figure(group: zarr.Group, study: Study, labels: Labels, pt: DetailPoi
     label = labels.text(iz, ip, i_s)
     fig = force_figure(stored_detail(group, study, pt), f"{param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {label}")
     return fig, (f"Bearing transmitted force, journal orbit and rotor orbit; zeta0 = {pt.zeta0:g}, "
-                 f"p = {pt.p:g}, s = {pt.s:g} ({label}).")
+                 f"p = {pt.p:g}, s = {pt.s:g} ({label}). Forces in units of k2 delta, positions in units of "
+                 "the bearings' radial clearance delta.")
 
 
 def _figures(group: zarr.Group, study: Study, labels: Labels):
@@ -64,7 +70,8 @@ def _figures(group: zarr.Group, study: Study, labels: Labels):
     iz, ip = study.zeta0.index(bz), study.p.index(bp)
     yield (bifurcation_figure(s, section[iz, ip], status[iz, ip], ("x0", "y0", "x2", "y2"),
                               f"Bifurcation diagrams, {param_title(zeta0=bz, p=bp)}"),
-           f"Bifurcation diagrams x0(nT), y0(nT), x2(nT), y2(nT) against s; zeta0 = {bz:g}, p = {bp:g}.")
+           f"Bifurcation diagrams x0(nT), y0(nT), x2(nT), y2(nT) against s; zeta0 = {bz:g}, p = {bp:g}. "
+           "Positions in units of the bearings' radial clearance delta, on the section tau = 2 pi n.")
     pts = detail_points(study)
     for pt in (p for p in pts if p.kind == "orbit"):
         yield _orbit_figure(group, study, labels, pt)
@@ -72,7 +79,8 @@ def _figures(group: zarr.Group, study: Study, labels: Labels):
         yield (bifurcation_grid_figure(s, [section[iz, ip] for ip in range(len(study.p))],
                                        [status[iz, ip] for ip in range(len(study.p))], study.p, "y2",
                                        f"Bifurcation diagrams of $y_2$, {param_title(zeta0=z)}"),
-               f"Bifurcation diagrams of y2(nT) against s for each p; zeta0 = {z:g}.")
+               f"Bifurcation diagrams of y2(nT) against s for each p; zeta0 = {z:g}. y2 in units of the "
+               "bearings' radial clearance delta.")
     for pt in (p for p in pts if p.kind == "forces"):
         yield _force_figure(group, study, labels, pt)
     if study.census is not None:

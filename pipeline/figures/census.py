@@ -14,7 +14,13 @@ from matplotlib.figure import Figure
 from rotorkernel.classify import Label
 from rotorkernel.params import STATE_VARS
 
-from .style import new_figure, param_title, style
+from .style import (BIFURCATION_FIGSIZE, BIFURCATION_MARKER_PT, DOUBLE_COLUMN_IN, S_LABEL, axis_label, new_figure,
+                    panel_title, param_title, style)
+
+#: Height (inches) of one row of cells in the multistability map, and what title and axis take.
+MAP_ROW_IN, MAP_EXTRA_IN = 1.35, 0.8
+#: Size of the figure of a point's attractors: two panels side by side on the full page width.
+ATTRACTORS_FIGSIZE = (DOUBLE_COLUMN_IN, 3.5)
 
 #: Colours of the two sweep directions.
 UP_COLOUR, DOWN_COLOUR = "k", "tab:orange"
@@ -41,7 +47,7 @@ def _scatter(ax, s: np.ndarray, values: np.ndarray, colour: str, label: str, off
     xs = np.broadcast_to(s[:, None] + offset, values.shape).ravel()
     ys = values.ravel()
     ok = np.isfinite(ys)
-    ax.plot(xs[ok], ys[ok], linestyle="none", marker=".", markersize=1.2, markeredgewidth=0.0,
+    ax.plot(xs[ok], ys[ok], linestyle="none", marker="o", markersize=BIFURCATION_MARKER_PT, markeredgewidth=0.0,
             color=colour, rasterized=True, label=label)
 
 
@@ -54,15 +60,16 @@ def updown_figure(s, up_section, down_section, vars=("x0", "y0", "x2", "y2"), ti
     """
     s = np.asarray(s, dtype=np.float64)
     shift = 0.2 * float(np.min(np.diff(s))) if s.size > 1 else 0.0
-    fig = _figure((10.0, 7.0))
+    fig = _figure(BIFURCATION_FIGSIZE)
     for i, var in enumerate(vars):
         ax = fig.add_subplot(2, 2, i + 1)
         _scatter(ax, s, np.asarray(up_section)[..., _IDX[var]], UP_COLOUR, "run-up", 0.0)
         _scatter(ax, s, np.asarray(down_section)[..., _IDX[var]], DOWN_COLOUR, "coast-down", shift)
-        ax.set_xlabel(r"$s=\omega/\omega_n$")
-        ax.set_ylabel(f"{var}(nT)")
+        ax.set_xlabel(S_LABEL)
+        ax.set_ylabel(axis_label(var, at_section=True))
+        panel_title(ax, i)
         if i == 0:
-            ax.legend(loc="upper left", markerscale=8, frameon=False)
+            ax.legend(loc="upper left", markerscale=4, frameon=False)
     if title:
         fig.suptitle(title)
     return fig
@@ -83,7 +90,7 @@ def multistability_figure(s, zeta0, p, n_attractors, shares, labels, title: str 
     s = np.asarray(s, dtype=np.float64)
     nz, npp = len(zeta0), len(p)
     width = float(np.min(np.diff(s))) if s.size > 1 else 0.05
-    fig = _figure((3.2 * npp, 1.9 * nz + 0.8))
+    fig = _figure((DOUBLE_COLUMN_IN, MAP_ROW_IN * nz + MAP_EXTRA_IN))
     for i in range(nz):
         for j in range(npp):
             ax = fig.add_subplot(nz, npp, i * npp + j + 1)
@@ -100,11 +107,15 @@ def multistability_figure(s, zeta0, p, n_attractors, shares, labels, title: str 
             twin.step(s, n, where="mid", color="k", linewidth=0.8)
             twin.set_ylim(0, max(4, np.nanmax(n, initial=1) + 1))
             ax.set_ylim(0, 1)
-            ax.set_title(param_title(zeta0=zeta0[i], p=p[j]), fontsize=8, loc="left")
-            ax.tick_params(labelsize=7)
-            twin.tick_params(labelsize=7)
+            panel_title(ax, i * npp + j, param_title(zeta0=zeta0[i], p=p[j]))
+            ax.tick_params(labelleft=j == 0)  # tick labels on the outer edges only: panels sit close
+            twin.tick_params(labelright=j == npp - 1)
+            if j == 0:
+                ax.set_ylabel("share")
+            if j == npp - 1:
+                twin.set_ylabel("attractors")
             if i == nz - 1:
-                ax.set_xlabel(r"$s$", fontsize=8)
+                ax.set_xlabel(r"$s$")
     fig.suptitle(title or "share of the random starts per attractor (bars) and number of attractors (line)")
     return fig
 
@@ -116,7 +127,7 @@ def attractors_figure(sections, codes, names, shares, reached, title: str = "") 
     ``sections`` (A, R, 10); ``codes`` label codes (colours), ``names`` label texts such as
     ``"period-2"``, ``shares`` (A,), ``reached`` texts such as ``"up, ensemble"``.
     """
-    fig = _figure((11.0, 4.8))
+    fig = _figure(ATTRACTORS_FIGSIZE)
     planes = (("x0", "y0"), ("x2", "y2"))
     axes = [fig.add_subplot(1, 2, k + 1) for k in range(2)]
     for a in range(len(codes)):
@@ -125,10 +136,11 @@ def attractors_figure(sections, codes, names, shares, reached, title: str = "") 
         for ax, (xv, yv) in zip(axes, planes):
             ax.plot(sections[a][:, _IDX[xv]], sections[a][:, _IDX[yv]], linestyle="none", marker="o",
                     markersize=2.5, color=colour, label=text)
-    for ax, (xv, yv) in zip(axes, planes):
-        ax.set_xlabel(f"{xv}(nT)")
-        ax.set_ylabel(f"{yv}(nT)")
-    axes[0].legend(loc="best", fontsize=7, frameon=False)
+    for k, (ax, (xv, yv)) in enumerate(zip(axes, planes)):
+        ax.set_xlabel(axis_label(xv, at_section=True))
+        ax.set_ylabel(axis_label(yv, at_section=True))
+        panel_title(ax, k, "bearing housing" if xv == "x0" else "disk")
+    axes[0].legend(loc="best", frameon=False)
     if title:
         fig.suptitle(title)
     return fig

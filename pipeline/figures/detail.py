@@ -7,10 +7,16 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
+from rotorkernel.refine import TOLERANCE
 from rotorkernel.spectrum import amplitude_spectrum
 
-from .style import (DETAIL_FIGSIZE, FREQ_LABEL, RASTER_THRESHOLD, STATE_INDEX, annotate_diverged, as_states,
-                    equal_aspect, finite_prefix, new_figure, plot_curve, style)
+from .style import (DETAIL_FIGSIZE, FREQ_LABEL, RASTER_THRESHOLD, STATE_INDEX, UNIT, annotate_diverged, as_states,
+                    axis_label, equal_aspect, finite_prefix, new_figure, plot_curve, style)
+
+#: Spread (clearance units) below which the Poincaré points are one point: the refinement's
+#: error tolerance, the accuracy one revolution of the integration is held to. Two section
+#: points of a period-1 orbit 1e-12 apart differ by integration noise, not by motion.
+POINCARE_NOISE = TOLERANCE
 
 
 def _draw_spectrum(ax, signal, steps_per_rev, f_max, name) -> None:
@@ -23,45 +29,62 @@ def _draw_spectrum(ax, signal, steps_per_rev, f_max, name) -> None:
     ax.set_xticks(np.arange(0.5, f_max, 1.0), minor=True)
     ax.grid(True, which="minor", axis="x", alpha=0.15)
     ax.set_xlabel(FREQ_LABEL)
-    ax.set_ylabel(f"amplitude of ${name}$")
+    ax.set_ylabel(_amplitude_label(name))
 
 
-def _orbit_panels(axs, good: np.ndarray, spr: int) -> None:
+def _amplitude_label(name: str) -> str:
+    return rf"amplitude of ${name}\ [{UNIT['x2']}]$"
+
+
+def _poincare_panel(ax, sec: np.ndarray, box: tuple[np.ndarray, np.ndarray], noise: float) -> None:
+    """Panel (d): the section points (x2, y2); a set spread less than ``noise`` is drawn as one point
+    (their mean) in the frame of the rotor orbit ``box`` (lower, upper corner), with its spread stated."""
+    pts = sec[:, [STATE_INDEX["x2"], STATE_INDEX["y2"]]]
+    spread = float(np.max(np.ptp(pts, axis=0))) if pts.shape[0] else 0.0
+    if pts.shape[0] and spread < noise:
+        centre = pts.mean(axis=0)
+        ax.plot([centre[0]], [centre[1]], linestyle="none", marker="o", markersize=3, color="k")
+        lo, hi = box
+        pad = 0.05 * float(np.max(hi - lo)) or 1.0
+        ax.update_datalim([lo - pad, hi + pad])  # the orbit's frame, kept under the equal aspect
+        ax.autoscale_view()
+        if pts.shape[0] > 1:
+            ax.text(0.03, 0.96, f"{pts.shape[0]} points within {spread:.1g} δ\n(below the noise {noise:g} δ)",
+                    transform=ax.transAxes, ha="left", va="top", color="0.3")
+    else:
+        ax.plot(pts[:, 0], pts[:, 1], linestyle="none", marker=".", markersize=3, color="k",
+                rasterized=pts.shape[0] > RASTER_THRESHOLD)
+
+
+def _orbit_panels(axs, good: np.ndarray, spr: int, noise: float) -> None:
     """Panels (a)-(d): rotor orbit, the two phase portraits and the Poincaré map."""
     x2, vx2 = good[:, STATE_INDEX["x2"]], good[:, STATE_INDEX["vx2"]]
     y2, vy2 = good[:, STATE_INDEX["y2"]], good[:, STATE_INDEX["vy2"]]
     ax = axs[0]
     plot_curve(ax, x2, y2)
-    ax.set_xlabel("$x_2$")
-    ax.set_ylabel("$y_2$")
+    ax.set_xlabel(axis_label("x2"))
+    ax.set_ylabel(axis_label("y2"))
     ax.set_title("(a) rotor orbit")
     equal_aspect(ax)
 
     ax = axs[1]
     plot_curve(ax, x2, vx2)
-    ax.set_xlabel("$x_2$")
-    ax.set_ylabel("$x_2'$")
+    ax.set_xlabel(axis_label("x2"))
+    ax.set_ylabel(axis_label("vx2"))
     ax.set_title("(b) phase portrait")
 
     ax = axs[2]
     plot_curve(ax, y2, vy2)
-    ax.set_xlabel("$y_2$")
-    ax.set_ylabel("$y_2'$")
+    ax.set_xlabel(axis_label("y2"))
+    ax.set_ylabel(axis_label("vy2"))
     ax.set_title("(c) phase portrait")
 
     ax = axs[3]
-    sec = good[::spr]
-    ax.plot(
-        sec[:, STATE_INDEX["x2"]],
-        sec[:, STATE_INDEX["y2"]],
-        linestyle="none",
-        marker=".",
-        markersize=3,
-        color="k",
-        rasterized=sec.shape[0] > RASTER_THRESHOLD,
-    )
-    ax.set_xlabel("$x_2(nT)$")
-    ax.set_ylabel("$y_2(nT)$")
+    box = (np.array([x2.min(), y2.min()]), np.array([x2.max(), y2.max()])) if good.shape[0] else (
+        np.zeros(2), np.ones(2))
+    _poincare_panel(ax, good[::spr], box, noise)
+    ax.set_xlabel(axis_label("x2", at_section=True))
+    ax.set_ylabel(axis_label("y2", at_section=True))
     ax.set_title("(d) Poincaré map")
     equal_aspect(ax)
 
@@ -77,22 +100,26 @@ def _spectrum_panels(axs, x2: np.ndarray, y2: np.ndarray, n_ok: int, spr: int, f
         else:
             ax.set_xlim(0.0, f_max)
             ax.set_xlabel(FREQ_LABEL)
-            ax.set_ylabel(f"amplitude of ${name}$")
+            ax.set_ylabel(_amplitude_label(name))
             ax.text(
                 0.5, 0.5, "no complete revolution", transform=ax.transAxes,
                 ha="center", va="center", color="0.4",
             )
 
 
-def detail_figure(traj, steps_per_rev: int, title: str = "", f_max: float = 5.0) -> Figure:
+def detail_figure(traj, steps_per_rev: int, title: str = "", f_max: float = 5.0,
+                  noise: float = POINCARE_NOISE) -> Figure:
     """Six-panel detail of one attractor (Figs. 4-8).
 
     ``traj`` (n_steps + 1, 10): the state at every integration step, starting on the section
     (tau = 0 mod 2 pi); ``n_steps`` is a multiple of ``steps_per_rev``. Panels: (a) rotor orbit
     (x2, y2), (b) phase portrait (x2, x2'), (c) phase portrait (y2, y2'), (d) Poincare map
     (x2, y2) at every revolution, (e)/(f) amplitude spectra of x2/y2 up to ``f_max`` (units of
-    the rotation frequency, see :func:`amplitude_spectrum`). A trajectory with non-finite rows
-    (diverged) is drawn up to its first bad row and annotated "diverged".
+    the rotation frequency, see :func:`amplitude_spectrum`). Positions are in clearances delta,
+    x2' = dx2/dtau. Poincaré points spread less than ``noise`` (clearance units; default
+    :data:`POINCARE_NOISE`, the refinement tolerance) are drawn as one point in the rotor orbit's
+    frame. A trajectory with non-finite rows (diverged) is drawn up to its first bad row and
+    annotated "diverged".
     """
     u = as_states(traj)
     spr = int(steps_per_rev)
@@ -106,6 +133,8 @@ def detail_figure(traj, steps_per_rev: int, title: str = "", f_max: float = 5.0)
         )
     if not f_max > 0:
         raise ValueError(f"f_max = {f_max!r}: must be > 0")
+    if not noise >= 0:
+        raise ValueError(f"noise = {noise!r}: must be >= 0 (clearance units)")
     n_ok = finite_prefix(u)
     diverged = n_ok < u.shape[0]
     good = u[:n_ok]
@@ -115,7 +144,7 @@ def detail_figure(traj, steps_per_rev: int, title: str = "", f_max: float = 5.0)
         fig = new_figure(DETAIL_FIGSIZE)
         axs = [fig.add_subplot(2, 3, i + 1) for i in range(6)]
 
-        _orbit_panels(axs, good, spr)
+        _orbit_panels(axs, good, spr, float(noise))
         _spectrum_panels(axs, x2, y2, n_ok, spr, f_max)
 
         if diverged:

@@ -7,8 +7,8 @@ from matplotlib.figure import Figure
 
 from rotorkernel import bearing_force, journal_position
 
-from .style import (FORCE_FIGSIZE, FORCE_UNIT, STATE_INDEX, annotate_diverged, as_states, equal_aspect,
-                    finite_prefix, new_figure, plot_curve, style)
+from .style import (FORCE_FIGSIZE, FORCE_UNIT, STATE_INDEX, annotate_diverged, as_states, axis_label,
+                    equal_aspect, finite_prefix, new_figure, plot_curve, style)
 
 
 def force_figure(traj, title: str = "") -> Figure:
@@ -37,15 +37,15 @@ def force_figure(traj, title: str = "") -> Figure:
 
         ax = axs[1]
         plot_curve(ax, j[:, 0], j[:, 1])
-        ax.set_xlabel("$x_1$")
-        ax.set_ylabel("$y_1$")
+        ax.set_xlabel(axis_label("x1"))
+        ax.set_ylabel(axis_label("y1"))
         ax.set_title("(b) journal orbit")
         equal_aspect(ax)
 
         ax = axs[2]
         plot_curve(ax, good[:, STATE_INDEX["x2"]], good[:, STATE_INDEX["y2"]])
-        ax.set_xlabel("$x_2$")
-        ax.set_ylabel("$y_2$")
+        ax.set_xlabel(axis_label("x2"))
+        ax.set_ylabel(axis_label("y2"))
         ax.set_title("(c) rotor orbit")
         equal_aspect(ax)
 

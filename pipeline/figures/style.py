@@ -16,36 +16,60 @@ from matplotlib.figure import Figure
 
 from rotorkernel.params import STATE_VARS
 
-#: Resolution of the PNG files (and of the rasterized layers inside the SVG files).
-PNG_DPI = 130
+#: Resolution of the PNG files (and of the rasterized layers inside the SVG files): the
+#: 300 dpi journals ask of halftone figures.
+PNG_DPI = 300
 #: Fixed salt for the ids matplotlib writes into SVG files (determinism).
 SVG_HASHSALT = "rotorpipe"
 
-BIFURCATION_FIGSIZE = (10.0, 7.0)
-DETAIL_FIGSIZE = (12.0, 7.5)
-FORCE_FIGSIZE = (12.0, 4.2)
+#: Widths of a two-column journal page, inches: one column and the full text width.
+SINGLE_COLUMN_IN = 3.5
+DOUBLE_COLUMN_IN = 7.2
+
+BIFURCATION_FIGSIZE = (DOUBLE_COLUMN_IN, 5.0)
+DETAIL_FIGSIZE = (DOUBLE_COLUMN_IN, 4.9)
+FORCE_FIGSIZE = (DOUBLE_COLUMN_IN, 2.7)
+
+#: Diameter (points) of a sample dot in bifurcation diagrams: 1.2 pt = 0.42 mm, five pixels at
+#: PNG_DPI, the smallest dot that a 300 dpi print still shows as a dot (not sub-pixel).
+BIFURCATION_MARKER_PT = 1.2
 
 #: Line plots with more points than this are rasterized in vector output.
 RASTER_THRESHOLD = 2000
 
+#: Text sizes (points) of a journal figure printed at its own size: 8 pt, titles 9 pt.
 STYLE = {
-    "font.size": 9,
-    "axes.titlesize": 9,
-    "axes.labelsize": 9,
+    "font.size": 8,
+    "axes.titlesize": 8,
+    "axes.labelsize": 8,
     "xtick.labelsize": 8,
     "ytick.labelsize": 8,
-    "legend.fontsize": 7,
-    "figure.titlesize": 11,
-    "lines.linewidth": 0.6,
+    "legend.fontsize": 8,
+    "figure.titlesize": 9,
+    "lines.linewidth": 0.5,
+    "axes.linewidth": 0.6,
+    "xtick.major.width": 0.6,
+    "ytick.major.width": 0.6,
     "axes.grid": True,
     "grid.alpha": 0.3,
-    "grid.linewidth": 0.5,
+    "grid.linewidth": 0.4,
+    "axes.formatter.useoffset": False,
+    "axes.formatter.limits": (-4, 5),
     "mathtext.fontset": "dejavusans",
+    "figure.constrained_layout.h_pad": 0.02,
+    "figure.constrained_layout.w_pad": 0.02,
 }
 
 S_LABEL = r"$s=\omega/\omega_n$"
 FREQ_LABEL = "frequency / rotation frequency"
-FORCE_UNIT = r"(in units of $k_2\delta$)"
+FORCE_UNIT = r"$[k_2\delta]$"
+#: Units of the state variables in axis labels (docs/model.md): positions in clearances delta,
+#: velocities d/dtau in delta per radian of the rotor angle tau.
+UNIT = {
+    "x0": r"\delta", "y0": r"\delta", "x2": r"\delta", "y2": r"\delta", "x1": r"\delta", "y1": r"\delta",
+    "vx0": r"\delta/\mathrm{rad}", "vy0": r"\delta/\mathrm{rad}", "vx2": r"\delta/\mathrm{rad}",
+    "vy2": r"\delta/\mathrm{rad}", "eps": "1", "phi": r"\mathrm{rad}",
+}
 
 STATE_INDEX = {name: i for i, name in enumerate(STATE_VARS)}
 
@@ -71,6 +95,38 @@ BIFURCATION_VARS = tuple(STATE_VARS) + ("x1", "y1")
 
 
 # --------------------------------------------------------------------------- helpers
+
+
+def axis_label(var: str, at_section: bool = False) -> str:
+    """Mathtext axis label with its unit: ``$x_2\ [\delta]$``, ``$x_2'=dx_2/d\tau\ [\delta/rad]$``.
+
+    A velocity says what the prime means (d/dtau, tau the rotor angle); ``at_section`` adds
+    ``(nT)``, the value on the stroboscopic section.
+    """
+    sym = SYMBOL[var]
+    nt = "(nT)" if at_section else ""
+    if var.startswith("v"):
+        base = SYMBOL[var[1:]]
+        text = rf"{sym}{nt}=\mathrm{{d}}{base}/\mathrm{{d}}\tau"
+    else:
+        text = f"{sym}{nt}"
+    unit = UNIT[var]
+    return f"${text}$" if unit == "1" else rf"${text}\ [{unit}]$"
+
+
+def panel_letter(i: int) -> str:
+    """``(a)``, ``(b)``, ... ``(z)``, ``(aa)``, ... for panel ``i`` (from 0)."""
+    text = ""
+    i += 1
+    while i:
+        i, r = divmod(i - 1, 26)
+        text = chr(ord("a") + r) + text
+    return f"({text})"
+
+
+def panel_title(ax, i: int, text: str = "", **kw) -> None:
+    """Title of panel ``i``: its letter, then ``text``, on the left."""
+    ax.set_title(f"{panel_letter(i)} {text}".rstrip(), loc="left", **kw)
 
 
 def fmt_number(value: float) -> str:

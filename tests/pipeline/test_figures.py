@@ -94,7 +94,7 @@ def test_bifurcation_figure_panels_labels_and_data():
     fig = bifurcation_figure(s, sec, status, vars_, "t")
     assert len(fig.axes) == 4
     for ax, v in zip(fig.axes, vars_):
-        assert ax.get_ylabel() == "$" + {"x0": "x_0", "y0": "y_0", "x2": "x_2", "y2": "y_2"}[v] + "(nT)$"
+        assert ax.get_ylabel() == "$" + {"x0": "x_0", "y0": "y_0", "x2": "x_2", "y2": "y_2"}[v] + r"(nT)\ [\delta]$"
         assert ax.get_xlabel() == r"$s=\omega/\omega_n$"
         dots = ax.lines[0].get_xydata()
         assert dots.shape == (sec.shape[0] * sec.shape[1], 2)
@@ -153,7 +153,7 @@ def test_bifurcation_grid_figure_one_panel_per_p():
     assert len(fig.axes) == 4
     for k, ax in enumerate(fig.axes):
         assert f"p={figures.fmt_number(p_values[k])}" in ax.get_title(loc="left")
-        assert ax.get_ylabel() == "$y_2(nT)$"
+        assert ax.get_ylabel() == r"$y_2(nT)\ [\delta]$"
         np.testing.assert_array_equal(ax.lines[0].get_ydata(), secs[k][:, :, I["y2"]].ravel())
     assert fig.axes[2].get_legend() is not None
     assert fig.axes[0].get_legend() is None
