@@ -100,6 +100,7 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
         import os
 
         from .census_plan import census_plan, census_steps
+        from .estimate import kernels_cached, study_estimate
         from .plan import plan
         from .run import calibrate_ns_per_step, estimated_seconds
         from .scaling import plan_chain_costs, scaling_prediction
@@ -110,17 +111,21 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
         cluster = the_study.execution.cluster
         batch_jobs = cluster.jobs if cluster.kind != "local" else None
         n_workers = workers or batch_jobs or the_study.execution.workers or os.cpu_count() or 1
+        cached = kernels_cached()  # before the calibration, which compiles and fills the cache
         ns = calibrate_ns_per_step(the_study)
         costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(the_study, task.steps, ns, 1))
         scale = scaling_prediction(costs, n_workers)
         census_rows: tuple = ()
+        c_seconds = 0.0
         if the_study.census is not None:
             c_steps = census_steps(the_study, the_study.census)
+            c_seconds = estimated_seconds(the_study, c_steps, ns, n_workers)
             census_rows = (("census tasks", str(census_plan(the_study, the_study.census).n_tasks)),
                            ("census RK4 steps", f"{c_steps:.4g} (down sweep and {the_study.census.ensemble_size} "
                                                 "starts per point; orbit extensions not counted)"),
-                           ("census wall time", f"{estimated_seconds(the_study, c_steps, ns, n_workers):.0f} s on "
+                           ("census wall time", f"{c_seconds:.0f} s on "
                                                 f"{n_workers} workers (perfect scaling; extensions not counted)"))
+        whole = study_estimate(the_study, sweep=scale.wall_seconds, census=c_seconds, ns_per_step=ns, cached=cached)
         t = Table(title=f"study {the_study.name}", show_header=False)
         for k, v in (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(the_study.zeta0)} x {len(the_study.p)}"),
                      ("s-points per cell", f"{len(the_study.s)} ({the_study.s[0]:g} ... {the_study.s[-1]:g})"),
@@ -130,10 +135,13 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
                                    f"at {the_study.numerics.steps_per_rev} steps per revolution)"),
                      *census_rows,
                      ("kernel speed here", f"{ns:.0f} ns per step"),
-                     ("critical path", f"{scale.critical_path_seconds:.0f} s (the longest chain of segments)"),
+                     ("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of segments)"),
                      ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
-                     ("predicted wall time",
-                      f"{scale.wall_seconds:.0f} s on {n_workers} workers (sweep, list-scheduled chains)"),
+                     ("sweep wall time",
+                      f"{scale.wall_seconds:.1f} s on {n_workers} workers (list-scheduled chains)"),
+                     ("predicted wall time", f"{whole.text()} on {n_workers} workers"),
+                     ("numba cache", "" if cached else "was empty: this plan compiled the kernels, so a run "
+                                                       "now loads them from the cache"),
                      ("refinement", refinement_caveat(the_study)),
                      ("output", str(the_study.output))):
             if v:

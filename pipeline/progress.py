@@ -20,7 +20,7 @@ LOG_EVERY_S = 15.0
 class SweepProgress:
     """Context manager; :meth:`advance` is called with each finished segment."""
 
-    def __init__(self, console: Console | None, n_pending: int, n_total: int, conn, eta_seconds: float):
+    def __init__(self, console: Console | None, n_pending: int, n_total: int, conn, estimate: str):
         self.console = console or Console(stderr=True)
         self.n_pending = n_pending
         self.n_total = n_total
@@ -31,7 +31,7 @@ class SweepProgress:
         self.live = self.console.is_terminal
         self.header = (f"{conn.description}; dashboard: {conn.dashboard or 'not available'}\n"
                        f"{n_pending} of {n_total} segments to compute ({self.done} already stored); "
-                       f"estimated {eta_seconds:.0f} s")
+                       f"estimated {estimate}")
         self.progress = Progress(
             TextColumn("[bold]segments"), BarColumn(), MofNCompleteColumn(),
             TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),

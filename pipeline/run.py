@@ -13,11 +13,13 @@ import numpy as np
 from rotorkernel import DIVERGED, sweep
 from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 
+from .census_plan import census_steps
 from .census_run import CensusStats, census_pending, run_census
 from .chain import pending_chains
 from .cluster import Connection, connect
 from .detail import compute_details
 from .errors import UserError
+from .estimate import study_estimate
 from .execute import RunStats, execute
 from .interrupts import DeferredInterrupts
 from .lock import output_lock
@@ -165,10 +167,22 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
                       time.perf_counter() - t_start, diverged, census)
 
 
+def remaining_estimate(study: Study, chains, ns_per_step: float, workers: int, census: bool) -> str:
+    """What is left of a run once the cluster answers and the kernels are compiled: the workers'
+    first task, the pending ``chains`` (no chain shorter than its own time), the census (if
+    ``census``), the detail trajectories and the report."""
+    steps = sum(t.steps for tasks, _ in chains for t in tasks)
+    longest = max((estimated_seconds(study, sum(t.steps for t in tasks), ns_per_step, 1) for tasks, _ in chains),
+                  default=0.0)
+    sweep_s = max(estimated_seconds(study, steps, ns_per_step, workers), longest)
+    census_s = estimated_seconds(study, census_steps(study, study.census), ns_per_step, workers) if census else 0.0
+    whole = study_estimate(study, sweep=sweep_s, census=census_s, ns_per_step=ns_per_step, cached=True)
+    return whole.text(first=2)
+
+
 def _execute_with_progress(study: Study, conn: Connection, path: Path, chains, n_pending: int,
                            n_total: int, ns_per_step: float, console) -> RunStats:
-    steps = sum(t.steps for tasks, _ in chains for t in tasks)
-    eta = estimated_seconds(study, steps, ns_per_step, conn.workers)
-    with SweepProgress(console, n_pending, n_total, conn, eta) as progress:
+    estimate = remaining_estimate(study, chains, ns_per_step, conn.workers, census_pending(path, study))
+    with SweepProgress(console, n_pending, n_total, conn, estimate) as progress:
         return execute(conn, path, chains, progress.advance)
 

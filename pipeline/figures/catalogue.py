@@ -87,6 +87,15 @@ def _figures(group: zarr.Group, study: Study, labels: Labels):
         yield from census_figures(study, census_data(group, labels, study.classify))
 
 
+def figure_count(study: Study) -> int:
+    """How many figures a report of ``study`` draws (census figures where the census has them)."""
+    pts = detail_points(study)
+    n = 1 + sum(p.kind == "orbit" for p in pts) + len(study.zeta0) + sum(p.kind == "forces" for p in pts)
+    if study.census is not None:
+        n += (len(study.zeta0) * len(study.p) if study.census.down else 0) + 1
+    return n
+
+
 def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) -> list[FigureEntry]:
     """Draw and save every figure of the catalogue into ``out/figures``; returns them in order.
 

@@ -59,8 +59,8 @@ def test_batch_cluster_is_closed_when_its_client_cannot_be_made(monkeypatch):
 
 def test_progress_prints_nothing_until_it_is_entered():
     console = Console(file=io.StringIO(), force_terminal=False, width=200)
-    progress = SweepProgress(console, 2, 4, Connection(None, 1, None, "test cluster", 1), 1.0)
+    progress = SweepProgress(console, 2, 4, Connection(None, 1, None, "test cluster", 1), "about 1.0 s")
     assert console.file.getvalue() == ""
     with progress:
         pass
-    assert "2 of 4 segments to compute (2 already stored)" in console.file.getvalue()
+    assert "2 of 4 segments to compute (2 already stored); estimated about 1.0 s" in console.file.getvalue()

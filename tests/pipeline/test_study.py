@@ -60,8 +60,10 @@ def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
     # 20 equal chains on 4 workers: 5 chains each, so the sweep takes 5 critical paths
     critical = float(re.search(r"critical path │ ([0-9.]+) s", text).group(1))
-    wall = float(re.search(r"predicted wall time │ ([0-9.]+) s on 4 workers", text).group(1))
+    wall = float(re.search(r"sweep wall time │ ([0-9.]+) s on 4 workers", text).group(1))
     assert wall == pytest.approx(5 * critical, rel=0.02, abs=1.0), text
+    total = float(re.search(r"predicted wall time │ about ([0-9.]+) s: start-up", text).group(1))
+    assert total > wall and "report" in text.split("predicted wall time", 1)[1], text
 
 
 def test_plan_of_a_batch_study_predicts_for_its_jobs(tmp_path):
@@ -69,7 +71,7 @@ def test_plan_of_a_batch_study_predicts_for_its_jobs(tmp_path):
     assert res.returncode == 0, describe(res)
     text = flat(res.stdout)
     critical = float(re.search(r"critical path │ ([0-9.]+) s", text).group(1))
-    wall = float(re.search(r"predicted wall time │ ([0-9.]+) s on 20 workers", text).group(1))
+    wall = float(re.search(r"sweep wall time │ ([0-9.]+) s on 20 workers", text).group(1))
     assert wall == critical, text  # one job per chain: the sweep takes the longest chain's time
 
 
