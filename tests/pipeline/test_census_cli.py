@@ -55,7 +55,7 @@ def test_run_writes_the_census_and_its_report(census_run):
     assert [t["layer"] for t in layers["tables"]][0] == "upward, strict"
     page = (out / "index.html").read_text()
     assert "Table 1 in layers" in page and "Comparison with the published Table 1" in page
-    figures = page.split("<h2>Figures")[1]
+    figures = page.split('<h2 id="figures">Figures')[1]
     assert figures.count("upward (black) and downward (orange)") == 2 and "Multistability map" in figures
 
 
