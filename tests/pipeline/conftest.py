@@ -180,6 +180,26 @@ def assert_same_arrays(got: dict[str, np.ndarray], want: dict[str, np.ndarray], 
         assert a.tobytes() == b.tobytes(), f"{what}{name}: equal values but different bits (signed zero or NaN payload)"
 
 
+def _undated_page(out: Path) -> str:
+    """The report page of ``out`` with its store's creation time (the one date it shows) blanked."""
+    from pipeline.store_meta import creation_time
+
+    created = creation_time(zarr.open_group(str(out / "store.zarr"), mode="r").attrs.asdict())
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert created is not None and created in page, f"{out}: the page does not show its store's creation time"
+    return page.replace(created, "<created>")
+
+
+def assert_same_report(out: Path, reference: Path) -> None:
+    """The reports of two runs (two stores) are equal byte for byte, but for the date each store was
+    created, which the page shows: the manifests agree on every other artefact."""
+    mine, theirs = (json.loads((d / "manifest.json").read_text()) for d in (out, reference))
+    for m in (mine, theirs):
+        m["artefacts"].pop("index.html")
+    assert mine == theirs
+    assert _undated_page(out) == _undated_page(reference)
+
+
 def tree_digest(root: Path) -> dict[str, str]:
     """SHA-256 of every file under ``root`` by relative path (a bitwise fingerprint of a store)."""
     return {p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import (LONG, LONG_TASKS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, cli_env, cluster_logs,
+from conftest import (LONG, LONG_TASKS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, assert_same_report, cli_env,
+                      cluster_logs,
                       dask_processes, describe, done_count, flat, read_arrays, reference_store, run_cli,
                       study_data, tree_digest)
 from pipeline.cluster import connect
@@ -124,7 +125,7 @@ def test_disk_full_is_one_line_then_the_same_command_resumes(tiny_reference, tmp
     assert rc == 0, f"exit {rc}\n{stdout}\n{stderr}"
     if stage == "report":
         assert f"all {n} segments were already stored; report rewritten" in flat(stdout), stdout
-        assert (keep / "manifest.json").read_text() == (tiny_reference.out / "manifest.json").read_text()
+        assert_same_report(keep, tiny_reference.out)
     _assert_store_equal(keep / "store.zarr", tiny_reference.store, f"after disk full ({stage}): ")
 
 
