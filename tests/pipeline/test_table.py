@@ -132,7 +132,7 @@ def test_markdown_cells(table):
 def test_csv_round_trips(table):
     rows = list(csv.reader(io.StringIO(T.table1_csv(table))))
     assert rows == [
-        ["zeta0", "p=0.5", "p=3"],
+        ["zeta0 (s in [2.35, 6.00])", "p=0.5", "p=3"],
         ["0.05", "2.35–2.80, 4.10", "5.00–6.00"],
         ["0.1", "–", "–"],
     ]
