@@ -132,8 +132,6 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     from pipeline.figures import save_figure
     from pipeline.compare import load_published
     from pipeline.classification import classify_store
-    from rotorkernel.bands import BandSettings
-
     from tests.pipeline.conftest import REPO
 
     study, path, c = runs[0]
@@ -145,7 +143,9 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
                                                  load_published(REPO / "jobs" / "paper-table1.json"))
     assert section.count("<h3>") == 4 and "Comparison with the published Table 1" in section
     assert sorted(p.name for p in paths) == sorted(
-        ["table1_layers.md", "table1_layers.csv", "table1_layers.tex", "table1_layers.json", "compare.md", "compare.json"])
+        ["table1_layers.md", "table1_layers.csv", "table1_layers.tex", "table1_layers.json", "compare.md", "compare.json",
+         "multistability.md", "multistability.json"])
+    assert "Multistability per cell" in section
     doc = json.loads((tmp_path / "table1_layers.json").read_text())
     assert [t["layer"] for t in doc["tables"]] == list(LAYERS)
     cmp = json.loads((tmp_path / "compare.json").read_text())
