@@ -284,6 +284,25 @@ def audit_cmd(
     _guard(body)
 
 
+def _cell_table(zeta0: float, p: float, points) -> Table:
+    """The rich table ``rotorpipe cell`` prints: one row per point."""
+    t = Table(title=f"cell zeta0 = {zeta0:g}, p = {p:g}")
+    for col in ("s", "status", "label", "period", "lambda", "spread", "eps range", "steps/rev", "error", "bitwise"):
+        t.add_column(col, justify="right")
+
+    def f(x, fmt):
+        return "-" if x is None else format(x, fmt)
+
+    for pt in points:
+        t.add_row(f"{pt.s:g}", pt.status, pt.label + (" (creeping)" if pt.creeping else ""),
+                  str(pt.period), f(pt.lyapunov, "+.4f"), f(pt.spread, ".3g"),
+                  "-" if pt.eps_min is None else f"{pt.eps_min:.4f}-{pt.eps_max:.4f}",
+                  f"{pt.steps_per_rev}" + (" (refined)" if pt.refined else ""),
+                  f(pt.error_estimate, ".2g"),
+                  "-" if pt.bitwise is None else ("yes" if pt.bitwise else "NO"))
+    return t
+
+
 @app.command("cell")
 def cell_cmd(
     study: StudyArg,
@@ -328,22 +347,7 @@ def cell_cmd(
         if as_json:
             out.print_json(json.dumps([pt.as_json() for pt in run.points]))
         else:
-            t = Table(title=f"cell zeta0 = {zeta0:g}, p = {p:g}")
-            for col in ("s", "status", "label", "period", "lambda", "spread", "eps range", "steps/rev",
-                        "error", "bitwise"):
-                t.add_column(col, justify="right")
-
-            def f(x, fmt):
-                return "-" if x is None else format(x, fmt)
-
-            for pt in run.points:
-                t.add_row(f"{pt.s:g}", pt.status, pt.label + (" (creeping)" if pt.creeping else ""),
-                          str(pt.period), f(pt.lyapunov, "+.4f"), f(pt.spread, ".3g"),
-                          "-" if pt.eps_min is None else f"{pt.eps_min:.4f}-{pt.eps_max:.4f}",
-                          f"{pt.steps_per_rev}" + (" (refined)" if pt.refined else ""),
-                          f(pt.error_estimate, ".2g"),
-                          "-" if pt.bitwise is None else ("yes" if pt.bitwise else "NO"))
-            out.print(t)
+            out.print(_cell_table(zeta0, p, run.points))
         if plot:
             paths = write_plots(the_study, run, plot, store)
             progress.print(f"{len(paths)} figure files written to {plot}")

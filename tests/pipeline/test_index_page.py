@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import shutil
-from dataclasses import fields
 
 import zarr
 
@@ -29,8 +28,8 @@ def test_page_shows_the_store_creation_time_versions_model_and_numerics(smoke_ru
     assert f"report written by rotorpipe {versions()['rotorpipe']}" in page
     study = load_study(SMOKE)
     for obj in (study.model, study.numerics):
-        for f in fields(obj):
-            assert f"<tr><th>{f.name}</th><td>{getattr(obj, f.name)}</td>" in page, f.name
+        for name in type(obj).model_fields:
+            assert f"<tr><th>{name}</th><td>{getattr(obj, name)}</td>" in page, name
     assert page.index('<nav id="contents">') < page.index('<h2 id="table1">')
 
 
