@@ -29,7 +29,7 @@ def _var_values(section: np.ndarray, var: str) -> np.ndarray:
 
 
 def _section_label(var: str) -> str:
-    """The variable on the section with its unit, e.g. ``$x_2(nT)\ [\delta]$``."""
+    r"""The variable on the section with its unit, e.g. ``$x_2(nT)\ [\delta]$``."""
     if var == "phi":
         return r"$\varphi(nT)\ \mathrm{mod}\ 2\pi\ [\mathrm{rad}]$"
     return axis_label(var, at_section=True)

@@ -98,7 +98,7 @@ BIFURCATION_VARS = tuple(STATE_VARS) + ("x1", "y1")
 
 
 def axis_label(var: str, at_section: bool = False) -> str:
-    """Mathtext axis label with its unit: ``$x_2\ [\delta]$``, ``$x_2'=dx_2/d\tau\ [\delta/rad]$``.
+    r"""Mathtext axis label with its unit: ``$x_2\ [\delta]$``, ``$x_2'=dx_2/d\tau\ [\delta/rad]$``.
 
     A velocity says what the prime means (d/dtau, tau the rotor angle); ``at_section`` adds
     ``(nT)``, the value on the stroboscopic section.
