@@ -66,7 +66,9 @@ def run_down_segment(store: str, ctx: CensusContext, task: DownTask, start) -> S
     return SegmentResult(task.name, end, seconds, result.steps, len(task.s), int(np.sum(result.status == DIVERGED)))
 
 
-def _record(g, prefix: str, iz: int, ip: int, i: int) -> tuple[np.ndarray, np.ndarray, int, float]:
+def stored_record(g, prefix: str, iz: int, ip: int, i: int) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """(section, final state, status, lyapunov) of point ``i`` of cell (iz, ip) in a sweep's arrays
+    (``prefix`` "" for the upward sweep in the root group, "down_" in the census group)."""
     return (np.asarray(g[f"{prefix}section"][iz, ip, i]), np.asarray(g[f"{prefix}final_state"][iz, ip, i]),
             int(g[f"{prefix}status"][iz, ip, i]), float(g[f"{prefix}lyapunov"][iz, ip, i]))
 
@@ -83,9 +85,12 @@ def _members(ctx: CensusContext, starts: np.ndarray, s: float, zeta0: float, p: 
                     max_steps_per_rev=n.max_steps_per_rev or n.steps_per_rev, tolerance=n.tolerance)
 
 
-def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float):
+def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float, *,
+                 members=_members, extension=ensemble_extension):
     """Integrate ``starts`` at one point and group them with ``records`` [(source, section, final, status, lyap)].
 
+    ``members`` integrates the starts and ``extension`` makes the continuations of the grouping
+    (both in SIMD lanes by default; a benchmark passes scalar ones with the same signatures).
     Returns (PointAttractors, member statuses, index of the first member record).
     """
     sources, sections, finals, labels = [], [], [], []
@@ -97,15 +102,15 @@ def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p:
         finals.append(final)
         labels.append(classify_section(section, lyap, ctx.classify, diverged=status == DIVERGED))
     first = len(sources)
-    r = _members(ctx, starts, s, zeta0, p)
+    r = members(ctx, starts, s, zeta0, p)
     for m in range(len(starts)):
         sources.append("ensemble")
         sections.append(r.section[m])
         finals.append(r.final_state[m])
         labels.append(classify_section(r.section[m], r.lyapunov[m], ctx.classify, diverged=r.status[m] == DIVERGED))
     member_status = np.asarray(r.status, dtype=np.int8)
-    ext = ensemble_extension(finals, s, zeta0, p, ctx.model, steps_per_rev=ctx.numerics.steps_per_rev,
-                          extend_revs=ctx.census.extend_revs)
+    ext = extension(finals, s, zeta0, p, ctx.model, steps_per_rev=ctx.numerics.steps_per_rev,
+                    extend_revs=ctx.census.extend_revs)
     found: PointAttractors = group_attractors(np.stack(sections), labels, sources, extension=ext)
     return found, member_status, first
 
@@ -118,9 +123,9 @@ def run_ensemble_segment(store: str, ctx: CensusContext, task: EnsembleTask, *af
     t0 = time.perf_counter()
     points = []
     for i, s in zip(range(task.segment.start, task.segment.stop), task.s):
-        records = [("up", *_record(root, "", iz, ip, i))]
+        records = [("up", *stored_record(root, "", iz, ip, i))]
         if down is not None:
-            records.append(("down", *_record(down, "down_", iz, ip, i)))
+            records.append(("down", *stored_record(down, "down_", iz, ip, i)))
         start = np.asarray(root["start_state"][iz, ip, i])
         starts = ensemble_starts(ctx.census.ensemble_size, ctx.census.seed, (iz, ip, i), continuation=start,
                                  box=ctx.census.box.start_box)
