@@ -26,7 +26,7 @@ from .census_store import GROUP
 from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
 from .figures.style import param_title
 from .layers import LAYERS, cell_evidence, layer_masks
-from .multistability import multistability_json, multistability_markdown, multistability_rows
+from .multistability import SIZE_RATIO, multistability_json, multistability_markdown, multistability_rows
 from .table import Table1, grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown, window_text
 
 
@@ -45,6 +45,7 @@ class CensusData:
     attractor_share: np.ndarray | None
     refined: np.ndarray
     n_diverged: np.ndarray | None = None
+    attractor_size: np.ndarray | None = None
 
 
 def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
@@ -75,7 +76,7 @@ def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_
         return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
     return CensusData(up_code, up_section, k, w, down_code, down_section, n,
                       np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined,
-                      np.asarray(g["n_diverged"][...]))
+                      np.asarray(g["n_diverged"][...]), np.asarray(g["attractor_size"][...]))
 
 
 def layer_tables(study, data: CensusData) -> list[tuple[str, Table1, np.ndarray]]:
@@ -199,14 +200,16 @@ def multistability_section(rows) -> str:
     if rows is None:
         return ""
     head = "".join(f"<th>{h}</th>" for h in ("zeta0", "p", "points", "several attractors", "of different kinds",
-                                             "most at a point", "up &ne; down", "diverged starts"))
+                                             "of different sizes", "most at a point", "up &ne; down",
+                                             "diverged starts"))
     body = "".join(f"<tr><td>{r.zeta0:g}</td><td>{r.p:g}</td><td>{r.points}</td><td>{r.several}</td>"
-                   f"<td>{r.different_kinds}</td><td>{r.max_attractors}</td>"
+                   f"<td>{r.different_kinds}</td><td>{r.different_sizes}</td><td>{r.max_attractors}</td>"
                    f"<td>{'&ndash;' if r.up_down_differ is None else r.up_down_differ}</td>"
                    f"<td>{r.diverged_starts}</td></tr>" for r in rows)
     return ("<h2>Multistability per cell</h2>\n<p>Points with more than one attractor "
             "(<a href=\"multistability.md\">multistability.md</a>, <a href=\"multistability.json\">json</a>); "
-            "&ldquo;of different kinds&rdquo; is the firm count, &ldquo;several&rdquo; an upper bound.</p>\n"
+            "&ldquo;several&rdquo; is an upper bound (groups of one label may be arcs of one slow torus), "
+            f"&ldquo;of different sizes&rdquo; (more than {SIZE_RATIO:g}x apart) a lower bound.</p>\n"
             f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>\n")
 
 
