@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
 from importlib.metadata import version
 
-from conftest import TINY, describe, flat, run_cli, write_study
+from conftest import REPO, ROTORPIPE, TINY, cli_env, describe, flat, run_cli, write_study
 
 
 def test_version():
@@ -27,9 +28,14 @@ def test_cell_help_says_the_whole_cell_runs_without_s():
 
 
 def test_shell_completion_script():
-    proc = run_cli("--show-completion", "bash")
+    # Without a shell among its parent processes (a detached or batch run) typer cannot detect
+    # one and prints "Shell  not supported"; its own tests' switch makes the option take the
+    # shell by name, so the script is checked wherever the suite runs.
+    env = {**cli_env(), "_TYPER_COMPLETE_TEST_DISABLE_SHELL_DETECTION": "1"}
+    proc = subprocess.run([str(ROTORPIPE), "--show-completion", "bash"], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, describe(proc)
-    assert "_ROTORPIPE_COMPLETE" in proc.stdout
+    assert "_ROTORPIPE_COMPLETE" in proc.stdout and "complete -o default -F" in proc.stdout, describe(proc)
 
 
 def test_quiet_and_verbose_exclude_each_other():
