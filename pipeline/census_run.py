@@ -19,7 +19,7 @@ from rich.console import Console
 
 from .census_plan import CensusPlan, DownTask, EnsembleTask, census_plan
 from .census_store import GROUP, census_group
-from .census_tasks import CensusContext, EnsembleResult, run_down_segment, run_ensemble_segment
+from .census_tasks import CensusContext, EnsembleResult, census_context, run_down_segment, run_ensemble_segment
 from .chain import Continuation, continuation_after
 
 #: dask retries of a census task (as for the sweep's segment tasks).
@@ -103,7 +103,7 @@ def run_census(client, path: Path, study, console=None) -> CensusStats:
     from distributed import as_completed
 
     cp = census_plan(study, census)
-    ctx = CensusContext(study.model.params, study.numerics, study.classify.settings, study.initial_state, census)
+    ctx = census_context(study)
     downs, ensembles = pending_down(path, study, cp), pending_ensembles(path, cp)
     t0 = time.perf_counter()
     down_f, ens_f = submit_census(client, path, ctx, downs, ensembles)

@@ -37,6 +37,12 @@ class CensusContext:
     census: Census
 
 
+def census_context(study) -> CensusContext:
+    """The census tasks' context of ``study`` (which has a census section)."""
+    return CensusContext(study.model.params, study.numerics, study.classify.settings, study.initial_state,
+                         study.census)
+
+
 @dataclass(frozen=True)
 class EnsembleResult:
     """What a finished ensemble task reports back (its arrays are in the store)."""
@@ -71,6 +77,19 @@ def stored_record(g, prefix: str, iz: int, ip: int, i: int) -> tuple[np.ndarray,
     (``prefix`` "" for the upward sweep in the root group, "down_" in the census group)."""
     return (np.asarray(g[f"{prefix}section"][iz, ip, i]), np.asarray(g[f"{prefix}final_state"][iz, ip, i]),
             int(g[f"{prefix}status"][iz, ip, i]), float(g[f"{prefix}lyapunov"][iz, ip, i]))
+
+
+def point_inputs(ctx: CensusContext, root, down, iz: int, ip: int, i: int):
+    """(records, ensemble starts) of point ``i`` of cell (iz, ip): the upward record from the store's
+    ``root`` group, the downward one from the census group ``down`` (None without a coast-down), and
+    the seeded starts around the point's upward start state."""
+    records = [("up", *stored_record(root, "", iz, ip, i))]
+    if down is not None:
+        records.append(("down", *stored_record(down, "down_", iz, ip, i)))
+    start = np.asarray(root["start_state"][iz, ip, i])
+    starts = ensemble_starts(ctx.census.ensemble_size, ctx.census.seed, (iz, ip, i), continuation=start,
+                             box=ctx.census.box.start_box)
+    return records, starts
 
 
 def _members(ctx: CensusContext, starts: np.ndarray, s: float, zeta0: float, p: float):
@@ -123,12 +142,7 @@ def run_ensemble_segment(store: str, ctx: CensusContext, task: EnsembleTask, *af
     t0 = time.perf_counter()
     points = []
     for i, s in zip(range(task.segment.start, task.segment.stop), task.s):
-        records = [("up", *stored_record(root, "", iz, ip, i))]
-        if down is not None:
-            records.append(("down", *stored_record(down, "down_", iz, ip, i)))
-        start = np.asarray(root["start_state"][iz, ip, i])
-        starts = ensemble_starts(ctx.census.ensemble_size, ctx.census.seed, (iz, ip, i), continuation=start,
-                                 box=ctx.census.box.start_box)
+        records, starts = point_inputs(ctx, root, down, iz, ip, i)
         points.append(point_census(ctx, records, starts, s, task.cell.zeta0, task.cell.p))
     seconds = time.perf_counter() - t0
     write_ensemble_segment(store, task, ctx.census, points, seconds)

@@ -20,22 +20,21 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-import zarr
 
 from pipeline.census_store import census_group
+from pipeline.grid import grid_index, nearest_text
 from pipeline.study import load_study
 from rotorkernel import ensemble
 from rotorkernel.attractors import visited_by
 from rotorkernel.classify import classify_section, label_text, section_features
 
 
-def grid_index(values, value: float, name: str) -> int:
-    """Index of ``value`` in the study's ``values`` (exits naming the allowed values if absent)."""
-    hits = [i for i, v in enumerate(values) if abs(v - value) <= 1e-9 * max(1.0, abs(v))]
-    if not hits:
-        raise SystemExit(f"--{name} {value:g} is not on the study's grid; allowed: "
-                         + ", ".join(f"{v:g}" for v in values))
-    return hits[0]
+def point_index(values: tuple[float, ...], value: float, name: str) -> int:
+    """Index of ``value`` on the study's grid ``values``; exits naming the nearest ones if absent."""
+    i = grid_index(values, value)
+    if i is None:
+        raise SystemExit(f"--{name} {value:g} is not on the study's grid; nearest: {nearest_text(values, value)}")
+    return i
 
 
 def main() -> None:
@@ -52,9 +51,9 @@ def main() -> None:
 
     study = load_study(args.study)
     store = str(Path(study.output) / "store.zarr")
-    iz = grid_index(study.grid.zeta0, args.zeta0, "zeta0")
-    ip = grid_index(study.grid.p, args.p, "p")
-    i = grid_index(study.grid.s, args.s, "s")
+    iz = point_index(study.grid.zeta0, args.zeta0, "zeta0")
+    ip = point_index(study.grid.p, args.p, "p")
+    i = point_index(study.grid.s, args.s, "s")
     g = census_group(store)
     n = int(g["n_attractors"][iz, ip, i])
     if n < 1:

@@ -25,11 +25,10 @@ import numpy as np
 import zarr
 
 from pipeline.census_store import census_group
-from pipeline.census_tasks import CensusContext, point_census, stored_record
+from pipeline.census_tasks import census_context, point_census, point_inputs
 from pipeline.study import load_study
 from rotorkernel import ModelParams, sweep
 from rotorkernel.ensemble import EnsembleResult
-from rotorkernel.starts import ensemble_starts
 
 
 def scalar_members(ctx, starts, s, zeta0, p):
@@ -59,18 +58,6 @@ def scalar_extension(final_states, s, zeta0, p, params: ModelParams, *, steps_pe
     return extension
 
 
-def point_inputs(store: str, ctx, iz: int, ip: int, i: int):
-    """The records and ensemble starts an ensemble task uses at point ``i`` of cell (iz, ip)."""
-    root = zarr.open_group(store, mode="r", zarr_format=3)
-    records = [("up", *stored_record(root, "", iz, ip, i))]
-    if ctx.census.down:
-        records.append(("down", *stored_record(census_group(store), "down_", iz, ip, i)))
-    start = np.asarray(root["start_state"][iz, ip, i])
-    starts = ensemble_starts(ctx.census.ensemble_size, ctx.census.seed, (iz, ip, i), continuation=start,
-                             box=ctx.census.box.start_box)
-    return records, starts
-
-
 def timed_census(ctx, records, starts, s, zeta0, p, scalar: bool):
     """(CPU seconds, [(label code, period)] of the attractors) of one point in one mode."""
     paths = dict(members=scalar_members, extension=scalar_extension) if scalar else {}
@@ -90,8 +77,9 @@ def main() -> None:
 
     study = load_study(args.study)
     store = str(Path(study.output) / "store.zarr")
-    ctx = CensusContext(study.model.params, study.numerics, study.classify.settings, study.initial_state,
-                        study.census)
+    ctx = census_context(study)
+    root = zarr.open_group(store, mode="r", zarr_format=3)
+    down = census_group(store) if ctx.census.down else None
     out = Path(args.out or study.output)
     rng = np.random.default_rng(args.seed)
     s_grid = np.asarray(study.grid.s)
@@ -102,14 +90,14 @@ def main() -> None:
 
     rows = []
     # Compile both paths before timing (the first call of each kernel compiles or loads it).
-    records, starts = point_inputs(store, ctx, 0, 0, 0)
+    records, starts = point_inputs(ctx, root, down, 0, 0, 0)
     for scalar in (False, True):
         timed_census(ctx, records, starts[:2], float(s_grid[0]), study.grid.zeta0[0], study.grid.p[0], scalar)
     for iz, zeta0 in enumerate(study.grid.zeta0):
         for ip, p in enumerate(study.grid.p):
             for i in sorted(rng.choice(len(s_grid), size=args.per_cell, replace=False)):
                 s = float(s_grid[i])
-                records, starts = point_inputs(store, ctx, iz, ip, int(i))
+                records, starts = point_inputs(ctx, root, down, iz, ip, int(i))
                 lanes_cpu, lanes_found = timed_census(ctx, records, starts, s, zeta0, p, scalar=False)
                 scalar_cpu, scalar_found = timed_census(ctx, records, starts, s, zeta0, p, scalar=True)
                 rows.append({"zeta0": zeta0, "p": p, "s": s, "lanes_cpu_s": lanes_cpu, "scalar_cpu_s": scalar_cpu,
