@@ -21,11 +21,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pipeline.plan import plan  # noqa: E402
-from pipeline.run import estimated_seconds  # noqa: E402
-from pipeline.scaling import (plan_chain_costs, predicted_wall_seconds, scaling_prediction,  # noqa: E402
+from pipeline.plan.sweep import plan  # noqa: E402
+from pipeline.commands.run import estimated_seconds  # noqa: E402
+from pipeline.plan.scaling import (plan_chain_costs, predicted_wall_seconds, scaling_prediction,  # noqa: E402
                               with_independent_tasks)
-from pipeline.study import load_study  # noqa: E402
+from pipeline.study.study import load_study  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: ns per RK4 step of the kernel benchmark on the development machine (README, p = 3).

@@ -14,8 +14,8 @@ from rich.markup import escape
 from rich.table import Table
 
 from .errors import UserError
-from .faults import DEBUG_ENV, FaultContext, stored_segments
-from .interrupts import EXIT_INTERRUPTED, NO_CONTEXT, guarded
+from .execute.faults import DEBUG_ENV, FaultContext, stored_segments
+from .execute.interrupts import EXIT_INTERRUPTED, NO_CONTEXT, guarded
 
 # plain click help: flags without a <bool> metavar, -h beside --help, shell completion installable
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
@@ -85,7 +85,7 @@ def _guard(fn, interrupted: Callable[[], str] = lambda: "",
 
 
 def _load(study: Path, force: bool = False):
-    from .study import load_study
+    from .study.study import load_study
 
     return load_study(study, force=force)
 
@@ -99,11 +99,11 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
     def body():
         import os
 
-        from .census_plan import census_plan, census_steps
-        from .estimate import kernels_cached, study_estimate
-        from .plan import plan
-        from .run import calibrate_ns_per_step, estimated_seconds
-        from .scaling import plan_chain_costs, scaling_prediction
+        from .plan.census import census_plan, census_steps
+        from .commands.estimate import kernels_cached, study_estimate
+        from .plan.sweep import plan
+        from .commands.run import calibrate_ns_per_step, estimated_seconds
+        from .plan.scaling import plan_chain_costs, scaling_prediction
 
         _positive("--workers", workers)
         the_study = _load(study, force)
@@ -166,7 +166,7 @@ def run_cmd(
     target: list[Path] = []
 
     def body():
-        from .run import RunOptions, run_study
+        from .commands.run import RunOptions, run_study
 
         _positive("--workers", workers)
         if workers is not None and (scheduler or scheduler_file):
@@ -199,7 +199,7 @@ def run_cmd(
         return f": {where}run the same command again to resume"
 
     def context() -> FaultContext:
-        from .store import store_path
+        from .store.layout import store_path
 
         if not target:
             return NO_CONTEXT
@@ -217,7 +217,7 @@ def report_cmd(
     """Redo classification, Table 1 and every figure from an existing store, without integrating."""
 
     def body():
-        from .report import report_study
+        from .report.write import report_study
 
         manifest = report_study(output, _load(study) if study else None)
         out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
@@ -236,9 +236,9 @@ def verify_cmd(
 
     def body():
         from .errors import CorruptStore
-        from .repair import unchecked_store
-        from .store import STORE_NAME, store_path
-        from .verify import verify_store
+        from .store.repair import unchecked_store
+        from .store.layout import STORE_NAME, store_path
+        from .store.verify import verify_store
 
         path = store_path(output)
         if not (path / "zarr.json").exists():
@@ -270,7 +270,7 @@ def audit_cmd(
     """Recompute the points next to label changes at a doubled step and transient; write audit.json/md."""
 
     def body():
-        from .audit_report import audit_study
+        from .report.audit import audit_study
 
         _positive("--workers", workers)
         result = audit_study(_load(study), store, workers=workers, scheduler=scheduler,
@@ -324,7 +324,7 @@ def cell_cmd(
     def body():
         import json
 
-        from .cell import run_cell, write_plots
+        from .commands.cell import run_cell, write_plots
 
         _positive("--transient-revs", transient_revs, 0)
         _positive("--record-revs", record_revs, 1)
@@ -336,7 +336,7 @@ def cell_cmd(
             note = ", ".join(f"{k} = {v}" for k, v in changes.items())
             err.print(f"[yellow]note:[/] {note} overrides the study: the results no longer match "
                       f"{'the store' if store else 'a run of the study'}", soft_wrap=True)
-        from .run import check_output, remove_empty
+        from .commands.run import check_output, remove_empty
 
         created = check_output(plot, "--plot") if plot else []
         try:

@@ -31,8 +31,8 @@ def _check_internal_package() -> None:
 _check_internal_package()
 
 from pipeline.errors import StoreError, StudyError, UserError  # noqa: E402
-from pipeline.run import RunSummary  # noqa: E402
-from pipeline.study import Study  # noqa: E402
+from pipeline.commands.run import RunSummary  # noqa: E402
+from pipeline.study.study import Study  # noqa: E402
 
 from .plots import (  # noqa: E402
     bifurcation_figure,

@@ -17,7 +17,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-from pipeline import figures as fg
+from pipeline.report import figures as fg
 
 from .results import detail_trajectory, grid_value
 

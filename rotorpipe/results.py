@@ -21,11 +21,11 @@ from rotorkernel.bands import Band, band_label
 from rotorkernel.classify import label_text
 
 from pipeline.errors import UserError
-from pipeline.store import open_store, store_path
-from pipeline.grid import grid_index, nearest_text
-from pipeline.table import periodic_intervals, table1
+from pipeline.store.layout import open_store, store_path
+from pipeline.study.grid import grid_index, nearest_text
+from pipeline.report.table import periodic_intervals, table1
 
-#: Name of the store's sub-group with the detail trajectories (see ``pipeline.detail``).
+#: Name of the store's sub-group with the detail trajectories (see ``pipeline.stages.detail``).
 DETAIL_GROUP = "detail"
 #: Levels of the ``point`` index of the detail trajectories.
 POINT_LEVELS = ("kind", "point_zeta0", "point_p", "point_s")

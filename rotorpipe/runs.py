@@ -8,9 +8,9 @@ from pathlib import Path
 from rich.console import Console
 
 from pipeline.errors import UserError
-from pipeline.run import RunOptions, RunSummary, run_study
-from pipeline.study import Study
-from pipeline.study import load_study as _load_study
+from pipeline.commands.run import RunOptions, RunSummary, run_study
+from pipeline.study.study import Study
+from pipeline.study.study import load_study as _load_study
 
 
 def load_study(path: str | os.PathLike, *, force: bool = False) -> Study:

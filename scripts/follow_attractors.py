@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.census_store import census_group
-from pipeline.grid import grid_index, nearest_text
-from pipeline.study import load_study
+from pipeline.store.census import census_group
+from pipeline.study.grid import grid_index, nearest_text
+from pipeline.study.study import load_study
 from rotorkernel import ensemble
 from rotorkernel.attractors import visited_by
 from rotorkernel.classify import classify_section, label_text, section_features

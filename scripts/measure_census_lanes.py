@@ -5,7 +5,7 @@
 
 Needs a finished census store (``rotorpipe run`` of the study). Draws ``--per-cell`` points of
 every cell at random (seeded) and computes each point's census twice in this one process, as an
-ensemble task does (:func:`pipeline.census_tasks.point_census`): once as the pipeline does it (the
+ensemble task does (:func:`pipeline.stages.census_tasks.point_census`): once as the pipeline does it (the
 ensemble starts, then the 8000-revolution continuations of the groups, in SIMD lanes), once with
 the scalar kernel (one :func:`rotorkernel.sweep` per start and per continuation). Same starts, same
 upward and downward records, same grouping. Prints and writes ``census_lanes.json`` and ``.txt``
@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from pipeline.census_store import census_group
-from pipeline.census_tasks import census_context, point_census, point_inputs
-from pipeline.study import load_study
+from pipeline.store.census import census_group
+from pipeline.stages.census_tasks import census_context, point_census, point_inputs
+from pipeline.study.study import load_study
 from rotorkernel import ModelParams, sweep
 from rotorkernel.ensemble import EnsembleResult
 

@@ -2,11 +2,11 @@
 
     python scripts/measure_overheads.py OUTPUT_OF_A_RUN [--repeats 3]
 
-Measures, on this machine, the constants of :mod:`pipeline.estimate`:
+Measures, on this machine, the constants of :mod:`pipeline.commands.estimate`:
 
 - first call of the sweep kernels in a fresh process (import included) with an empty numba
   cache (compilation) and with a filled one (loading), every damper exponent of jobs/paper.yaml;
-- starting and closing the local dask cluster of 2 workers (``pipeline.cluster.connect``);
+- starting and closing the local dask cluster of 2 workers (``pipeline.execute.cluster.connect``);
 - the report stage on ``OUTPUT_OF_A_RUN`` (a copy is used, so nothing there changes):
   classification per point and drawing plus saving per figure.
 
@@ -53,8 +53,8 @@ def compile_times(repeats: int) -> tuple[float, float]:
 
 
 def cluster_seconds(repeats: int) -> float:
-    from pipeline.cluster import connect
-    from pipeline.study import load_study
+    from pipeline.execute.cluster import connect
+    from pipeline.study.study import load_study
 
     study = load_study(Path(__file__).resolve().parents[1] / "jobs" / "smoke.yaml")
     times = []
@@ -68,11 +68,11 @@ def cluster_seconds(repeats: int) -> float:
 
 def report_seconds(output: Path) -> tuple[float, float, int, int]:
     """(seconds per classified point, seconds per figure, points, figures) on a copy of ``output``."""
-    from pipeline.classification import classify_store
-    from pipeline.figures.catalogue import _figures
-    from pipeline.figures.style import save_figure
-    from pipeline.store import open_store, store_path, stored_study
-    from pipeline.study import study_from_canonical
+    from pipeline.stages.classify import classify_store
+    from pipeline.report.figures.catalogue import _figures
+    from pipeline.report.figures.style import save_figure
+    from pipeline.store.layout import open_store, store_path, stored_study
+    from pipeline.study.study import study_from_canonical
 
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "copy"

@@ -23,7 +23,7 @@ TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(classify table model integrate lyapunov forces)
 
 declare -A MODULE=(
-  [classify]=rotorkernel/classify.py [table]=pipeline/table.py [model]=rotorkernel/model.py
+  [classify]=rotorkernel/classify.py [table]=pipeline/report/table.py [model]=rotorkernel/model.py
   [integrate]=rotorkernel/integrate.py [lyapunov]=rotorkernel/lyapunov.py [forces]=rotorkernel/forces.py
 )
 declare -A TESTS=(

@@ -10,9 +10,9 @@ import numpy as np
 import xarray as xr
 import zarr
 
-from pipeline.report import report_study
-from pipeline.store_meta import FORCE_UNITS, STATE_UNITS, consolidate
-from pipeline.study import load_study, study_from_data
+from pipeline.report.write import report_study
+from pipeline.store.meta import FORCE_UNITS, STATE_UNITS, consolidate
+from pipeline.study.study import load_study, study_from_data
 
 from .conftest import SMOKE
 

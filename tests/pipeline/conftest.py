@@ -25,12 +25,12 @@ import pytest
 import yaml
 import zarr
 
-from pipeline.execute import execute
-from pipeline.plan import plan
-from pipeline.chain import pending_chains
-from pipeline.run import RunOptions, run_study
-from pipeline.store import open_store, prepare_store, store_path
-from pipeline.study import Study, load_study
+from pipeline.execute.chains import execute
+from pipeline.plan.sweep import plan
+from pipeline.stages.chain import pending_chains
+from pipeline.commands.run import RunOptions, run_study
+from pipeline.store.layout import open_store, prepare_store, store_path
+from pipeline.study.study import Study, load_study
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -182,7 +182,7 @@ def assert_same_arrays(got: dict[str, np.ndarray], want: dict[str, np.ndarray], 
 
 def _undated_page(out: Path) -> str:
     """The report page of ``out`` with its store's creation time (the one date it shows) blanked."""
-    from pipeline.store_meta import creation_time
+    from pipeline.store.meta import creation_time
 
     created = creation_time(zarr.open_group(str(out / "store.zarr"), mode="r").attrs.asdict())
     page = (out / "index.html").read_text(encoding="utf-8")

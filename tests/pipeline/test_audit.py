@@ -11,9 +11,9 @@ import numpy as np
 import yaml
 
 from conftest import SMOKE, describe, run_cli
-from pipeline.audit import boundary_points
-from pipeline.report import report_study
-from pipeline.study import study_from_data
+from pipeline.stages.audit import boundary_points
+from pipeline.report.write import report_study
+from pipeline.study.study import study_from_data
 from rotorkernel.status import NOT_RUN, OK
 
 

@@ -23,8 +23,8 @@ from typing import Any
 import pytest
 import yaml
 
-from pipeline.cluster import CONNECT_TIMEOUT_S
-from pipeline.schema import MAX_REFINED_STEPS_PER_REV
+from pipeline.execute.cluster import CONNECT_TIMEOUT_S
+from pipeline.study.schema import MAX_REFINED_STEPS_PER_REV
 
 ROTORPIPE = Path(sys.executable).parent / "rotorpipe"
 SMOKE = Path(__file__).resolve().parents[2] / "jobs" / "smoke.yaml"

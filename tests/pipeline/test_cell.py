@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import zarr
 
-from pipeline.study import load_study
+from pipeline.study.study import load_study
 from rotorkernel.classify import label_text
 
 ROOT = Path(__file__).resolve().parents[2]

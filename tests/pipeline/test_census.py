@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 import zarr
 
-from pipeline.census import Census
-from pipeline.census_plan import census_plan
-from pipeline.census_store import MEMBER_DIVERGED, REACHED_BITS, census_group
-from pipeline.census_tasks import CensusContext, run_down_segment, run_ensemble_segment
-from pipeline.layers import LAYERS
-from pipeline.plan import plan
-from pipeline.chain import pending_chains
-from pipeline.store import open_store, prepare_store, store_path
-from pipeline.study import study_from_data
-from pipeline.tasks import run_segment
+from pipeline.study.census import Census
+from pipeline.plan.census import census_plan
+from pipeline.store.census import MEMBER_DIVERGED, REACHED_BITS, census_group
+from pipeline.stages.census_tasks import CensusContext, run_down_segment, run_ensemble_segment
+from pipeline.report.layers import LAYERS
+from pipeline.plan.sweep import plan
+from pipeline.stages.chain import pending_chains
+from pipeline.store.layout import open_store, prepare_store, store_path
+from pipeline.study.study import study_from_data
+from pipeline.stages.sweep import run_segment
 from rotorkernel.starts import StartBox
 
 from tests.pipeline.conftest import study_data
@@ -107,9 +107,9 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
     """2 worker processes, segments of 2: the same bits as the serial runs; a second run has nothing to do."""
     from distributed import Client, LocalCluster
 
-    from pipeline.census_run import run_census
-    from pipeline.cluster import Connection
-    from pipeline.execute import execute
+    from pipeline.stages.census import run_census
+    from pipeline.execute.cluster import Connection
+    from pipeline.execute.chains import execute
 
     study = study_from_data(study_data(DATA, segment_points=2))
     the_plan = plan(study)
@@ -128,10 +128,10 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
 
 
 def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
-    from pipeline.census_report import census_data, census_figures, write_layers_and_comparison
-    from pipeline.figures import save_figure
-    from pipeline.compare import load_published
-    from pipeline.classification import classify_store
+    from pipeline.report.census import census_data, census_figures, write_layers_and_comparison
+    from pipeline.report.figures import save_figure
+    from pipeline.study.published import load_published
+    from pipeline.stages.classify import classify_store
     from tests.pipeline.conftest import REPO
 
     study, path, c = runs[0]
@@ -162,7 +162,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
 
 
 def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
-    from pipeline.census_cell import plot_attractors, point_attractors
+    from pipeline.report.census_cell import plot_attractors, point_attractors
     from rotorkernel.bands import BandSettings
 
     study, path, c = runs[0]

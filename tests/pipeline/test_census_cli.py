@@ -9,8 +9,8 @@ import pytest
 import yaml
 import zarr
 
-from pipeline.census_store import GROUP
-from pipeline.study import load_study, study_from_data
+from pipeline.store.census import GROUP
+from pipeline.study.study import load_study, study_from_data
 from tests.pipeline.conftest import REPO, describe, run_cli, study_data, write_study
 from tests.pipeline.test_census import CENSUS_YAML, DATA
 

@@ -10,9 +10,9 @@ import pytest
 from distributed.core import Status
 from rich.console import Console
 
-from pipeline.cluster import Connection, connect
-from pipeline.progress import SweepProgress
-from pipeline.study import study_from_data
+from pipeline.execute.cluster import Connection, connect
+from pipeline.execute.progress import SweepProgress
+from pipeline.study.study import study_from_data
 
 from conftest import TINY
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline import compare as K
+from pipeline.report import compare as K
 from tests.pipeline.conftest import REPO
 
 PUBLISHED = REPO / "jobs" / "paper-table1.json"

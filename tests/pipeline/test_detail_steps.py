@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.detail import DetailPoint, detail_states
-from pipeline.study import load_study
+from pipeline.stages.detail import DetailPoint, detail_states
+from pipeline.study.study import load_study
 from rotorkernel import static_state, sweep, trajectory
 
 from conftest import SMOKE

@@ -8,15 +8,15 @@ import sys
 
 import pytest
 
-from pipeline import estimate as E
-from pipeline.study import load_study
+from pipeline.commands import estimate as E
+from pipeline.study.study import load_study
 
 from tests.pipeline.conftest import REPO, SMOKE
 
 #: Asks a fresh process whether the sweep kernels are in numba's cache, then (with "fill") fills it.
 PROBE = """
 import sys
-from pipeline.estimate import kernels_cached
+from pipeline.commands.estimate import kernels_cached
 print(kernels_cached())
 if sys.argv[1] == "fill":
     from rotorkernel import static_state, sweep
@@ -80,6 +80,6 @@ def test_a_short_study_is_not_estimated_at_zero():
 
 
 def test_figure_count_is_what_the_report_draws(smoke_run):
-    from pipeline.figures.catalogue import figure_count
+    from pipeline.report.figures.catalogue import figure_count
 
     assert figure_count(load_study(SMOKE)) == len(list((smoke_run / "figures").glob("fig*.png")))

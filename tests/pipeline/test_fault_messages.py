@@ -9,7 +9,7 @@ import os
 import pytest
 
 from pipeline.errors import CorruptStore, SegmentFailed
-from pipeline.faults import DEBUG_ENV, FaultContext, debug_requested, fault_message
+from pipeline.execute.faults import DEBUG_ENV, FaultContext, debug_requested, fault_message
 
 CTX = FaultContext("writing out/store.zarr", lambda: "4 of 8 segments are stored in out/store.zarr")
 

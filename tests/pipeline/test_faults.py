@@ -18,9 +18,9 @@ import pytest
 from conftest import (LONG, LONG_TASKS, ROTORPIPE, assert_same_arrays, cli_env, dask_processes, describe,
                       done_count, flat, group_gone, read_arrays, reference_store, run_cli, study_data)
 from pipeline.errors import StoreError
-from pipeline.cluster import connect
-from pipeline.lock import LOCK_NAME, output_lock
-from pipeline.study import study_from_data
+from pipeline.execute.cluster import connect
+from pipeline.store.lock import LOCK_NAME, output_lock
+from pipeline.study.study import study_from_data
 
 #: The long study with twice the transient: about 5 s on 2 workers, so faults land mid-run.
 FAULTS = study_data(LONG, name="faults", numerics={"transient_revs": 6000})
@@ -176,7 +176,7 @@ def test_a_lock_file_nobody_holds_is_taken_whatever_it_says(tmp_path, content):
 def test_a_held_lock_is_refused_naming_the_holder_and_released_when_it_dies(tmp_path):
     holder = subprocess.Popen(
         [sys.executable, "-c",
-         "import sys, time; from pathlib import Path; from pipeline.lock import output_lock\n"
+         "import sys, time; from pathlib import Path; from pipeline.store.lock import output_lock\n"
          "with output_lock(Path(sys.argv[1])):\n    print('held', flush=True); time.sleep(60)", str(tmp_path)],
         stdout=subprocess.PIPE, text=True)
     try:

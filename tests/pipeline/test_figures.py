@@ -1,4 +1,4 @@
-"""Tests of pipeline.figures on real matplotlib output (Agg)."""
+"""Tests of pipeline.report.figures on real matplotlib output (Agg)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from matplotlib import image as mpimg
 
-from pipeline import figures
-from pipeline.figures import (
+from pipeline.report import figures
+from pipeline.report.figures import (
     bifurcation_figure,
     bifurcation_grid_figure,
     detail_figure,

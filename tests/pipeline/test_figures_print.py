@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
-from pipeline.figures import (PNG_DPI, bifurcation_figure, bifurcation_grid_figure, detail_figure, force_figure,
+from pipeline.report.figures import (PNG_DPI, bifurcation_figure, bifurcation_grid_figure, detail_figure, force_figure,
                               save_figure)
-from pipeline.figures import census as cf
-from pipeline.figures.detail import POINCARE_NOISE
-from pipeline.figures.style import BIFURCATION_MARKER_PT, DOUBLE_COLUMN_IN, SINGLE_COLUMN_IN, panel_letter
+from pipeline.report.figures import census as cf
+from pipeline.report.figures.detail import POINCARE_NOISE
+from pipeline.report.figures.style import BIFURCATION_MARKER_PT, DOUBLE_COLUMN_IN, SINGLE_COLUMN_IN, panel_letter
 from rotorkernel.params import STATE_VARS
 from rotorkernel.refine import TOLERANCE
 

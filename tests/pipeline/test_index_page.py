@@ -8,12 +8,12 @@ import shutil
 
 import zarr
 
-from pipeline.audit import audit_paths
-from pipeline.manifest import verify_manifest
-from pipeline.report import report_study
-from pipeline.store import store_path
-from pipeline.store_meta import creation_time
-from pipeline.study import load_study
+from pipeline.stages.audit import audit_paths
+from pipeline.report.manifest import verify_manifest
+from pipeline.report.write import report_study
+from pipeline.store.layout import store_path
+from pipeline.store.meta import creation_time
+from pipeline.study.study import load_study
 from pipeline.versions import versions
 
 from tests.pipeline.conftest import SMOKE

@@ -16,8 +16,8 @@ import zarr
 
 from conftest import CLI_TIMEOUT_S, COMPARED_ARRAYS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, cli_env, \
     describe, flat, read_arrays, run_cli, tree_digest
-from pipeline.faults import DEBUG_ENV, EXIT_FAULT
-from pipeline.store import UNCHECKED_FORMATS
+from pipeline.execute.faults import DEBUG_ENV, EXIT_FAULT
+from pipeline.store.layout import UNCHECKED_FORMATS
 
 #: Seed of the random byte positions flipped.
 SEED = 20261215

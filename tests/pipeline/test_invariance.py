@@ -9,11 +9,11 @@ import pytest
 import zarr
 
 from conftest import RESULT_ARRAYS, TINY, TINY_REFINED, assert_same_arrays, read_arrays, study_data, sweep_only
-from pipeline.chain import pending_chains
-from pipeline.cluster import connect
-from pipeline.plan import plan
-from pipeline.store import store_path
-from pipeline.study import study_from_data
+from pipeline.stages.chain import pending_chains
+from pipeline.execute.cluster import connect
+from pipeline.plan.sweep import plan
+from pipeline.store.layout import store_path
+from pipeline.study.study import study_from_data
 from rotorkernel import CONTINUED, DIVERGED, NOT_RUN, OK, RESTARTED
 
 

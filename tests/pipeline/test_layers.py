@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.figures import census as cf
-from pipeline import layers as L
-from pipeline.figures import save_figure
+from pipeline.report.figures import census as cf
+from pipeline.report import layers as L
+from pipeline.report.figures import save_figure
 from rotorkernel.bands import BandSettings, band_arrays
 from rotorkernel.classify import Label
 from rotorkernel.params import IPHI, IX0

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.multistability import cell_counts, multistability_json, multistability_markdown
+from pipeline.report.multistability import cell_counts, multistability_json, multistability_markdown
 
 P1, P2, QP = 1, 2, 3  # label codes: only their equality matters here
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from conftest import TINY, study_data
-from pipeline.numerics_note import numerics_note
-from pipeline.study import study_from_data
+from pipeline.report.numerics_note import numerics_note
+from pipeline.study.study import study_from_data
 from rotorkernel.status import CONTINUED, DIVERGED, OK
 
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import zarr
 
-from pipeline.plan import Segment, plan, segments
-from pipeline.store import prepare_store, store_path
-from pipeline.study import study_from_data
+from pipeline.plan.sweep import Segment, plan, segments
+from pipeline.store.layout import prepare_store, store_path
+from pipeline.study.study import study_from_data
 
 from conftest import TINY, study_data
 

@@ -15,10 +15,10 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.plan import plan, segments
-from pipeline.grid import s_grid
-from pipeline.study import load_study
-from pipeline.table import periodic_intervals
+from pipeline.plan.sweep import plan, segments
+from pipeline.study.grid import s_grid
+from pipeline.study.study import load_study
+from pipeline.report.table import periodic_intervals
 
 FAST = settings(derandomize=True, max_examples=60, deadline=None)
 

@@ -13,9 +13,9 @@ import numpy as np
 import xarray as xr
 import yaml
 
-from pipeline.manifest import verify_manifest
-from pipeline.run import RunOptions, run_study
-from pipeline.study import load_study, study_from_data
+from pipeline.report.manifest import verify_manifest
+from pipeline.commands.run import RunOptions, run_study
+from pipeline.study.study import load_study, study_from_data
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "jobs" / "smoke.yaml"
@@ -170,7 +170,7 @@ def test_refused_report_study_leaves_store_and_artefacts_untouched(smoke_run, tm
 
 
 def test_report_is_refused_while_a_run_holds_the_output(smoke_run, tmp_path):
-    from pipeline.lock import output_lock
+    from pipeline.store.lock import output_lock
 
     copy = tmp_path / "copy"
     shutil.copytree(smoke_run, copy)
@@ -185,7 +185,7 @@ def test_report_is_refused_while_a_run_holds_the_output(smoke_run, tmp_path):
 def test_report_checks_the_identity_only_under_the_lock(smoke_run, tmp_path):
     """The identity check runs under the output lock: while a run holds it, even a study of
     another computation is refused as "in use", never judged against a store about to be replaced."""
-    from pipeline.lock import output_lock
+    from pipeline.store.lock import output_lock
 
     copy = tmp_path / "copy"
     shutil.copytree(smoke_run, copy)

@@ -15,9 +15,9 @@ import zarr
 
 from conftest import (COMPARED_ARRAYS, LONG, LONG_TASKS, ROTORPIPE, done_count, group_gone, assert_same_arrays, cli_env, describe, flat,
                       read_arrays, reference_store, run_cli, study_data, sweep_only)
-from pipeline.cluster import connect
-from pipeline.lock import LOCK_NAME
-from pipeline.study import study_from_data
+from pipeline.execute.cluster import connect
+from pipeline.store.lock import LOCK_NAME
+from pipeline.study.study import study_from_data
 from rotorkernel import DIVERGED, NOT_RUN
 
 RESUME = study_data(LONG, name="resume")

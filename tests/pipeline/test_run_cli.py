@@ -13,8 +13,8 @@ import zarr
 
 from conftest import (COMPARED_ARRAYS, SMOKE, describe, flat, read_arrays, run_cli, tree_digest,
                       write_study)
-from pipeline.lock import LOCK_NAME
-from pipeline.study import load_study, study_from_data
+from pipeline.store.lock import LOCK_NAME
+from pipeline.study.study import load_study, study_from_data
 from rotorkernel import DIVERGED, NOT_RUN, OK, RESTARTED, STATE_VARS
 
 #: The sweep's part of the store: what a rerun must leave untouched, byte for byte.

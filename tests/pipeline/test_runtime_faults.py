@@ -22,9 +22,9 @@ from conftest import (LONG, LONG_TASKS, RESULT_ARRAYS, ROTORPIPE, assert_same_ar
                       cluster_logs,
                       dask_processes, describe, done_count, flat, read_arrays, reference_store, run_cli,
                       study_data, tree_digest)
-from pipeline.cluster import connect
-from pipeline.faults import EXIT_FAULT
-from pipeline.study import study_from_data
+from pipeline.execute.cluster import connect
+from pipeline.execute.faults import EXIT_FAULT
+from pipeline.study.study import study_from_data
 
 #: Bound on one scenario (several CLI runs on a loaded machine).
 SCENARIO_TIMEOUT_S = 1200

@@ -1,4 +1,4 @@
-"""The list-scheduling model of pipeline.scaling: hand-computed schedules and the bounds any schedule obeys."""
+"""The list-scheduling model of pipeline.plan.scaling: hand-computed schedules and the bounds any schedule obeys."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from conftest import SMOKE
-from pipeline.plan import plan
-from pipeline.scaling import (critical_path_seconds, plan_chain_costs, predicted_wall_seconds, scaling_prediction,
+from pipeline.plan.sweep import plan
+from pipeline.plan.scaling import (critical_path_seconds, plan_chain_costs, predicted_wall_seconds, scaling_prediction,
                               useful_workers, with_independent_tasks, work_seconds)
-from pipeline.study import load_study
+from pipeline.study.study import load_study
 
 #: (chains, workers, wall, critical path, useful workers), each schedule worked out by hand.
 CASES = [

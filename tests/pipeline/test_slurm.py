@@ -18,9 +18,9 @@ import yaml
 
 from conftest import (LONG, LONG_TASKS, ROTORPIPE, SMOKE, assert_same_arrays, cli_env, describe, done_count,
                       flat, read_arrays, reference_store, run_cli, study_data, write_study)
-from pipeline.cluster import connect, submission_error
-from pipeline.store import store_path
-from pipeline.study import study_from_data
+from pipeline.execute.cluster import connect, submission_error
+from pipeline.store.layout import store_path
+from pipeline.study.study import study_from_data
 from slurm_local import SlurmUnavailable, local_slurm
 
 #: Environment variable that turns a missing SLURM into a failure (CI).

@@ -10,8 +10,8 @@ from decimal import Decimal
 import pytest
 
 from conftest import REPO, describe, flat, run_cli, study_data, write_study
-from pipeline.grid import s_grid
-from pipeline.study import load_study
+from pipeline.study.grid import s_grid
+from pipeline.study.study import load_study
 
 
 @pytest.mark.parametrize(

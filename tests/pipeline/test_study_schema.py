@@ -11,8 +11,8 @@ import yaml
 
 from conftest import REPO, describe, run_cli, write_study
 from pipeline.errors import StudyError
-from pipeline.index_page import picked_figures_note
-from pipeline.study import Study, load_study, study_from_canonical, study_from_data
+from pipeline.report.page import picked_figures_note
+from pipeline.study.study import Study, load_study, study_from_canonical, study_from_data
 
 #: Identity hashes of the shipped studies, recorded before the schema became the domain object:
 #: a change here means every existing store of these studies is refused.

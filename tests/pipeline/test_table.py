@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from pipeline import table as T
+from pipeline.report import table as T
 from rotorkernel.classify import Label, classify_cell
 
 PERIODIC = Label.PERIODIC

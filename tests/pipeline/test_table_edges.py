@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline import table as T
+from pipeline.report import table as T
 
 S_GRID = np.array([float(f"{0.05 * k:.2f}") for k in range(1, 121)])
 

@@ -13,12 +13,12 @@ import zarr
 from numcodecs import Zstd
 
 from conftest import TINY, study_data, sweep_only, write_study
-from pipeline.checksums import for_writing
-from pipeline.cluster import connect
-from pipeline.plan import plan
-from pipeline.store import SWEEP_ARRAYS
-from pipeline.study import load_study
-from pipeline.verify import verify_store
+from pipeline.store.checksums import for_writing
+from pipeline.execute.cluster import connect
+from pipeline.plan.sweep import plan
+from pipeline.store.layout import SWEEP_ARRAYS
+from pipeline.study.study import load_study
+from pipeline.store.verify import verify_store
 
 #: Seed of the random choice of the byte to flip.
 SEED = 20261214

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline import table as T
-from pipeline.report import report_study
-from pipeline.study import load_study
+from pipeline.report import table as T
+from pipeline.report.write import report_study
+from pipeline.study.study import load_study
 
 from tests.pipeline.conftest import REPO, SMOKE
 

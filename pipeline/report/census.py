@@ -1,0 +1,232 @@
+"""Report artefacts of the census: Table 1 in layers, the comparison with the published table, figures.
+
+Reads only the store (and the published table); writes ``table1_layers.{md,csv,tex,json}``,
+``compare.{md,json}`` (when the study names a published table), ``multistability.{md,json}``
+(when the store holds attractors) and the census figures, and
+returns what it wrote so that the manifest and the report page list it.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import zarr
+
+from rotorkernel import DIVERGED
+from rotorkernel.classify import DEFAULT_SETTINGS, ClassifySettings, classify_section
+
+from .figures import census as cf
+from ..store.census import GROUP
+from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
+from .figures.style import param_title
+from .layers import LAYERS, cell_evidence, layer_masks
+from .multistability import SIZE_RATIO, multistability_json, multistability_markdown, multistability_rows
+from .table import Table1, grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown, window_text
+
+
+@dataclass(frozen=True)
+class CensusData:
+    """What the report needs from a store with (or without) a census group; arrays (nz, np, ns, ...)."""
+
+    up_code: np.ndarray
+    up_section: np.ndarray
+    band_k: np.ndarray
+    band_width: np.ndarray
+    down_code: np.ndarray | None
+    down_section: np.ndarray | None
+    n_attractors: np.ndarray | None
+    attractor_label: np.ndarray | None
+    attractor_share: np.ndarray | None
+    refined: np.ndarray
+    n_diverged: np.ndarray | None = None
+    attractor_size: np.ndarray | None = None
+
+
+def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
+    if "down_section" not in g or not np.any(np.asarray(g["down_done"][...])):
+        return None, None
+    sec, status, lyap = (np.asarray(g[n][...]) for n in ("down_section", "down_status", "down_lyapunov"))
+    codes = np.full(status.shape, -1, np.int8)
+    for idx in zip(*np.nonzero(status >= 0)):
+        codes[idx] = classify_section(sec[idx], lyap[idx], settings, diverged=status[idx] == DIVERGED).code
+    return codes, sec
+
+
+def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_SETTINGS) -> CensusData:
+    """Collect the report's inputs from the store and the classification stage's ``labels``.
+
+    A point counts as refined where the store's ``refined`` says the upward sweep refined it.
+    The census parts are None for a store without a census group.
+    """
+    up_section = np.asarray(group["section"][...])
+    up_code, k, w = labels.code, labels.band_k, labels.band_width
+    refined = np.asarray(group["refined"][...]).astype(bool)
+    if GROUP not in group:
+        return CensusData(up_code, up_section, k, w, None, None, None, None, None, refined)
+    g = group[GROUP]
+    down_code, down_section = _down_codes(g, classify)
+    n = np.asarray(g["n_attractors"][...])
+    if not np.any(n >= 0):
+        return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
+    return CensusData(up_code, up_section, k, w, down_code, down_section, n,
+                      np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined,
+                      np.asarray(g["n_diverged"][...]), np.asarray(g["attractor_size"][...]))
+
+
+def layer_tables(study, data: CensusData) -> list[tuple[str, Table1, np.ndarray]]:
+    """(layer, its Table 1, its periodic mask) for every layer the data allow."""
+    masks = layer_masks(data.up_code, data.band_k, data.down_code, data.attractor_label)
+    s, z, p = np.array(study.s), np.array(study.zeta0), np.array(study.p)
+    return [(name, table1(s, z, p, masks[name], study.s_window), masks[name]) for name in LAYERS if name in masks]
+
+
+def layers_markdown(tables) -> str:
+    return "\n".join(f"## Layer: {name}\n\n{table1_markdown(t)}" for name, t, _ in tables)
+
+
+def layers_csv(tables) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for k, (name, t, _) in enumerate(tables):
+        rows = list(csv.reader(io.StringIO(table1_csv(t))))
+        for r, row in enumerate(rows):
+            if r > 0 or k == 0:
+                w.writerow(["layer" if r == 0 else name] + row)
+    return buf.getvalue()
+
+
+def layers_latex(tables) -> str:
+    return "\n".join(f"% Layer: {name}\n{table1_latex(t)}" for name, t, _ in tables)
+
+
+def layers_json(tables) -> str:
+    docs = [{"layer": name, **json.loads(table1_json(t))} for name, t, _ in tables]
+    return json.dumps({"tables": docs}, indent=2, sort_keys=True)
+
+
+def comparison(study, tables, data: CensusData, published: PublishedTable) -> list:
+    """One CellComparison per cell of the study that the published table has."""
+    s = np.array(study.s)
+    inside = interval_mask(s, [published.s_window], published.s_window)
+    rows = []
+    for iz, z in enumerate(study.zeta0):
+        for ip, p in enumerate(study.p):
+            try:
+                ref = published.cell(z, p)
+            except KeyError:
+                continue
+            layers = {name: (t.intervals[iz][ip], mask[iz, ip]) for name, t, mask in tables}
+            ev = None
+            if ref is not None:
+                share = None if data.attractor_share is None else data.attractor_share[iz, ip]
+                ev = cell_evidence(s, inside, interval_mask(s, ref, published.s_window), data.up_code[iz, ip],
+                                   data.band_k[iz, ip], data.band_width[iz, ip],
+                                   None if data.down_code is None else data.down_code[iz, ip],
+                                   None if data.attractor_label is None else data.attractor_label[iz, ip],
+                                   share, data.refined[iz, ip])
+            rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev))
+    return rows
+
+
+def _write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(text.encode("utf-8"))
+    return path
+
+
+def write_layers_and_comparison(out: Path, study, data: CensusData,
+                                published: PublishedTable | None) -> tuple[list[Path], str]:
+    """Write the layered tables and, with a published table, the comparison.
+
+    Returns the paths written and the report page's HTML section for them.
+    """
+    tables = layer_tables(study, data)
+    paths = [_write(out / "table1_layers.md", layers_markdown(tables)),
+             _write(out / "table1_layers.csv", layers_csv(tables)),
+             _write(out / "table1_layers.tex", layers_latex(tables)),
+             _write(out / "table1_layers.json", layers_json(tables) + "\n")]
+    rows = None
+    if published is not None:
+        rows = comparison(study, tables, data, published)
+        paths += [_write(out / "compare.md", compare_markdown(rows, published, np.array(study.s))),
+                  _write(out / "compare.json", compare_json(rows, published) + "\n")]
+    multi = None
+    if data.n_attractors is not None:
+        multi = multistability_rows(study, data, data.n_diverged)
+        paths += [_write(out / "multistability.md", multistability_markdown(multi)),
+                  _write(out / "multistability.json", multistability_json(multi) + "\n")]
+    return paths, page_section(study, tables, rows, None if published is None else published.s_window) + \
+        multistability_section(multi)
+
+
+def _html_table(study, t: Table1) -> str:
+    head = "".join(f"<th>p = {p:g}</th>" for p in study.p)
+    body = "".join(f"<tr><th>{z:g}</th>" + "".join(f"<td>{html.escape(t.cell(i, j))}</td>"
+                                                   for j in range(len(study.p))) + "</tr>"
+                   for i, z in enumerate(study.zeta0))
+    return f"<table><thead><tr><th>zeta0</th>{head}</tr></thead><tbody>{body}</tbody></table>\n"
+
+
+def page_section(study, tables, rows, published_window: tuple[float, float] | None = None) -> str:
+    """HTML: every layer of Table 1, then the comparison's summary over ``published_window`` (when there is one)."""
+    d = grid_decimals(study.s)
+    parts = ["<h2 id=\"layers\">Table 1 in layers</h2>\n"
+             f"<p>Periodic ranges of s in {window_text(study.s_window, d)} by layer. "
+             "Files: <a href=\"table1_layers.md\">md</a>, "
+             "<a href=\"table1_layers.csv\">csv</a>, <a href=\"table1_layers.tex\">tex</a>, "
+             "<a href=\"table1_layers.json\">json</a>.</p>\n"]
+    parts += [f"<h3>{html.escape(name)}</h3>\n{_html_table(study, t)}" for name, t, _ in tables]
+    if rows is not None:
+        parts.append("<h2 id=\"comparison\">Comparison with the published Table 1</h2>\n<p>Jaccard index over grid "
+                     f"points of s in {window_text(published_window, d)} "
+                     "(<a href=\"compare.md\">compare.md</a>, <a href=\"compare.json\">compare.json</a>; "
+                     "a report, not a target).</p>\n<table><thead><tr><th>layer</th><th>mean Jaccard</th>"
+                     "<th>exact cells</th><th>readable cells</th></tr></thead><tbody>")
+        for name, _, _ in tables:
+            mean, exact, n = layer_summary(rows, name)
+            parts.append(f"<tr><td>{html.escape(name)}</td><td>{mean:.3f}</td><td>{exact}</td><td>{n}</td></tr>")
+        parts.append("</tbody></table>\n")
+    return "".join(parts)
+
+
+def multistability_section(rows) -> str:
+    """HTML: the multistability counts per cell (empty without attractors)."""
+    if rows is None:
+        return ""
+    head = "".join(f"<th>{h}</th>" for h in ("zeta0", "p", "points", "several attractors", "of different kinds",
+                                             "of different sizes", "most at a point", "up &ne; down",
+                                             "diverged starts"))
+    body = "".join(f"<tr><td>{r.zeta0:g}</td><td>{r.p:g}</td><td>{r.points}</td><td>{r.several}</td>"
+                   f"<td>{r.different_kinds}</td><td>{r.different_sizes}</td><td>{r.max_attractors}</td>"
+                   f"<td>{'&ndash;' if r.up_down_differ is None else r.up_down_differ}</td>"
+                   f"<td>{r.diverged_starts}</td></tr>" for r in rows)
+    return ("<h2>Multistability per cell</h2>\n<p>Points with more than one attractor "
+            "(<a href=\"multistability.md\">multistability.md</a>, <a href=\"multistability.json\">json</a>); "
+            "&ldquo;several&rdquo; is an upper bound (groups of one label may be arcs of one slow torus), "
+            f"&ldquo;of different sizes&rdquo; (more than {SIZE_RATIO:g}x apart) a lower bound.</p>\n"
+            f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>\n")
+
+
+def census_figures(study, data: CensusData):
+    """(figure, caption) of the census figures, drawn one at a time: for every cell with a downward
+    sweep the up/down overlay (bifurcation cell first), then the multistability map."""
+    if data.down_section is not None:
+        first = (study.zeta0.index(study.figures.bifurcation.zeta0), study.p.index(study.figures.bifurcation.p))
+        cells = [first] + [(i, j) for i in range(len(study.zeta0)) for j in range(len(study.p)) if (i, j) != first]
+        for iz, ip in cells:
+            z, p = study.zeta0[iz], study.p[ip]
+            yield (cf.updown_figure(np.array(study.s), data.up_section[iz, ip], data.down_section[iz, ip],
+                                    title=f"Run-up and coast-down, {param_title(zeta0=z, p=p)}"),
+                   f"Bifurcation diagrams of the upward (black) and downward (orange) sweeps; "
+                   f"zeta0 = {z:g}, p = {p:g}.")
+    if data.n_attractors is not None:
+        yield (cf.multistability_figure(np.array(study.s), study.zeta0, study.p, data.n_attractors,
+                                        data.attractor_share, data.attractor_label),
+               "Multistability map: per cell, the share of the random starts reaching each attractor "
+               "(bars; periodic in blues) and the number of attractors (line) along s.")

@@ -1,0 +1,150 @@
+"""The census tasks: plain functions a dask worker runs (they know nothing of dask).
+
+``run_down_segment`` integrates one segment of a downward chain and writes it;
+``run_ensemble_segment`` integrates the random starts of one segment's points, groups every
+record of each point into attractors and writes them. Both are idempotent.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import zarr
+
+from rotorkernel import DIVERGED, NOT_RUN, ModelParams, ensemble
+from rotorkernel.attractors import PointAttractors, ensemble_extension, group_attractors
+from rotorkernel.classify import ClassifySettings, classify_section
+from rotorkernel.starts import ensemble_starts
+
+from ..study.census import Census
+from ..plan.census import DownTask, EnsembleTask
+from ..store.census import census_group, write_down_segment, write_ensemble_segment
+from .chain import Continuation, SegmentResult, continuation_after
+from ..study.schema import Numerics
+from .sweep import sweep_points
+
+
+@dataclass(frozen=True)
+class CensusContext:
+    """What every census task of a study needs besides its own points."""
+
+    model: ModelParams
+    numerics: Numerics
+    classify: ClassifySettings
+    restart_state: tuple[float, ...]
+    census: Census
+
+
+def census_context(study) -> CensusContext:
+    """The census tasks' context of ``study`` (which has a census section)."""
+    return CensusContext(study.model.params, study.numerics, study.classify.settings, study.initial_state,
+                         study.census)
+
+
+@dataclass(frozen=True)
+class EnsembleResult:
+    """What a finished ensemble task reports back (its arrays are in the store)."""
+
+    name: str
+    kernel_seconds: float
+    steps: int
+    n_points: int
+    max_attractors: int
+
+
+def _sweep(ctx: CensusContext, u0, s_values, zeta0: float, p: float, restarted: bool = False):
+    """The study's own sweep call (as the upward chain makes it, step refinement included)."""
+    start = Continuation(tuple(float(x) for x in u0), restarted)
+    return sweep_points(ctx.model, ctx.numerics, start, s_values, zeta0, p, ctx.restart_state)
+
+
+def run_down_segment(store: str, ctx: CensusContext, task: DownTask, start) -> SegmentResult:
+    """Compute and store one downward segment; ``start`` is a Continuation or the previous result."""
+    begin = start.end if isinstance(start, SegmentResult) else start
+    t0 = time.perf_counter()
+    result = _sweep(ctx, begin.state, task.s, task.cell.zeta0, task.cell.p, begin.follows_divergence)
+    seconds = time.perf_counter() - t0
+    write_down_segment(store, task, result)
+    end = continuation_after(ctx.numerics, ctx.restart_state, result.status[-1], result.start_state[-1],
+                             result.final_state[-1])
+    return SegmentResult(task.name, end, seconds, result.steps, len(task.s), int(np.sum(result.status == DIVERGED)))
+
+
+def stored_record(g, prefix: str, iz: int, ip: int, i: int) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """(section, final state, status, lyapunov) of point ``i`` of cell (iz, ip) in a sweep's arrays
+    (``prefix`` "" for the upward sweep in the root group, "down_" in the census group)."""
+    return (np.asarray(g[f"{prefix}section"][iz, ip, i]), np.asarray(g[f"{prefix}final_state"][iz, ip, i]),
+            int(g[f"{prefix}status"][iz, ip, i]), float(g[f"{prefix}lyapunov"][iz, ip, i]))
+
+
+def point_inputs(ctx: CensusContext, root, down, iz: int, ip: int, i: int):
+    """(records, ensemble starts) of point ``i`` of cell (iz, ip): the upward record from the store's
+    ``root`` group, the downward one from the census group ``down`` (None without a coast-down), and
+    the seeded starts around the point's upward start state."""
+    records = [("up", *stored_record(root, "", iz, ip, i))]
+    if down is not None:
+        records.append(("down", *stored_record(down, "down_", iz, ip, i)))
+    start = np.asarray(root["start_state"][iz, ip, i])
+    starts = ensemble_starts(ctx.census.ensemble_size, ctx.census.seed, (iz, ip, i), continuation=start,
+                             box=ctx.census.box.start_box)
+    return records, starts
+
+
+def _members(ctx: CensusContext, starts: np.ndarray, s: float, zeta0: float, p: float):
+    """The ensemble starts of one point, all at once in SIMD lanes (:func:`rotorkernel.ensemble`).
+
+    Numerics as the upward chain's sweep (:func:`pipeline.stages.sweep.sweep_points`): the study's step
+    refinement (``max_steps_per_rev``, ``tolerance``), per lane.
+    """
+    n = ctx.numerics
+    return ensemble(np.asarray(starts, dtype=np.float64), s, zeta0, p, ctx.model, steps_per_rev=n.steps_per_rev,
+                    transient_revs=n.transient_revs, record_revs=n.record_revs, lyapunov=n.lyapunov,
+                    max_steps_per_rev=n.max_steps_per_rev or n.steps_per_rev, tolerance=n.tolerance)
+
+
+def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float, *,
+                 members=_members, extension=ensemble_extension):
+    """Integrate ``starts`` at one point and group them with ``records`` [(source, section, final, status, lyap)].
+
+    ``members`` integrates the starts and ``extension`` makes the continuations of the grouping
+    (both in SIMD lanes by default; a benchmark passes scalar ones with the same signatures).
+    Returns (PointAttractors, member statuses, index of the first member record).
+    """
+    sources, sections, finals, labels = [], [], [], []
+    for source, section, final, status, lyap in records:
+        if status == NOT_RUN:
+            continue
+        sources.append(source)
+        sections.append(section)
+        finals.append(final)
+        labels.append(classify_section(section, lyap, ctx.classify, diverged=status == DIVERGED))
+    first = len(sources)
+    r = members(ctx, starts, s, zeta0, p)
+    for m in range(len(starts)):
+        sources.append("ensemble")
+        sections.append(r.section[m])
+        finals.append(r.final_state[m])
+        labels.append(classify_section(r.section[m], r.lyapunov[m], ctx.classify, diverged=r.status[m] == DIVERGED))
+    member_status = np.asarray(r.status, dtype=np.int8)
+    ext = extension(finals, s, zeta0, p, ctx.model, steps_per_rev=ctx.numerics.steps_per_rev,
+                    extend_revs=ctx.census.extend_revs)
+    found: PointAttractors = group_attractors(np.stack(sections), labels, sources, extension=ext)
+    return found, member_status, first
+
+
+def run_ensemble_segment(store: str, ctx: CensusContext, task: EnsembleTask, *after) -> EnsembleResult:
+    """Census of each point of one segment; ``after``: results of the tasks it waits for (not used)."""
+    root = zarr.open_group(store, mode="r", zarr_format=3)
+    down = census_group(store) if ctx.census.down else None
+    iz, ip = task.cell.iz, task.cell.ip
+    t0 = time.perf_counter()
+    points = []
+    for i, s in zip(range(task.segment.start, task.segment.stop), task.s):
+        records, starts = point_inputs(ctx, root, down, iz, ip, i)
+        points.append(point_census(ctx, records, starts, s, task.cell.zeta0, task.cell.p))
+    seconds = time.perf_counter() - t0
+    write_ensemble_segment(store, task, ctx.census, points, seconds)
+    steps = len(task.s) * ctx.census.ensemble_size * ctx.numerics.steps_per_point
+    return EnsembleResult(task.name, seconds, steps, len(task.s), max(f.count for f, _, _ in points))
