@@ -102,7 +102,8 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
         from .plan.census import census_plan, census_steps
         from .commands.estimate import kernels_cached, study_estimate
         from .plan.sweep import plan
-        from .commands.run import calibrate_ns_per_step, estimated_seconds
+        from .commands.run import calibrate_ns_per_step
+        from .stages.sweep import estimated_seconds
         from .plan.scaling import plan_chain_costs, scaling_prediction
 
         _positive("--workers", workers)

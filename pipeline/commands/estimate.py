@@ -10,7 +10,7 @@ magnitude they are. Whether the kernels compile or load depends on numba's cache
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 #: Start-up of the ``rotorpipe`` command (Python, imports): a smoke run took 21.0 s of wall time
 #: against the 18.0 s total it printed.
@@ -47,6 +47,7 @@ class RunEstimate:
     detail : the detail trajectories of the figures.
     report : classification, figures and the other artefacts.
     cached : whether the kernels were found in numba's cache.
+    others : (name, seconds) of the stages other than the sweep and the census, after the census.
     """
 
     startup: float
@@ -57,6 +58,7 @@ class RunEstimate:
     detail: float
     report: float
     cached: bool
+    others: tuple[tuple[str, float], ...] = ()
 
     @property
     def total(self) -> float:
@@ -66,7 +68,7 @@ class RunEstimate:
         """(name, seconds) of every part, in the order a run goes through them."""
         kernels = "kernels (numba cache)" if self.cached else "kernels (compiled: numba cache empty)"
         return [("start-up", self.startup), (kernels, self.compile), ("workers ready", self.workers),
-                ("sweep", self.sweep), ("census", self.census), ("detail trajectories", self.detail),
+                ("sweep", self.sweep), ("census", self.census), *self.others, ("detail trajectories", self.detail),
                 ("report", self.report)]
 
     def text(self, first: int = 0) -> str:
@@ -128,3 +130,10 @@ def study_estimate(study, *, sweep: float, census: float, ns_per_step: float, ca
     return run_estimate(sweep=sweep, census=census, detail=detail_steps(study) * ns_per_step * 1e-9,
                         n_points=len(study.zeta0) * len(study.p) * len(study.s), n_figures=figure_count(study),
                         local_cluster=local, cached=cached)
+
+
+def stages_estimate(study, seconds: dict[str, float], *, ns_per_step: float, cached: bool) -> RunEstimate:
+    """The estimate of a whole run whose stages take ``seconds`` (by stage name)."""
+    whole = study_estimate(study, sweep=seconds.get("sweep", 0.0), census=seconds.get("census", 0.0),
+                           ns_per_step=ns_per_step, cached=cached)
+    return replace(whole, others=tuple((k, v) for k, v in seconds.items() if k not in ("sweep", "census")))

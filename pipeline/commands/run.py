@@ -1,4 +1,4 @@
-"""``rotorpipe run``: prepare the store, execute the pending chains, then detail and report stages."""
+"""``rotorpipe run``: prepare the store, run the study's stages (:mod:`pipeline.stages.registry`), then detail and report."""
 
 from __future__ import annotations
 
@@ -11,24 +11,24 @@ from pathlib import Path
 import numpy as np
 
 from rotorkernel import DIVERGED, sweep
-from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 
-from ..plan.census import census_steps
-from ..stages.census import CensusStats, census_pending, run_census
-from ..stages.chain import pending_chains
-from ..execute.cluster import Connection, connect
-from ..stages.detail import compute_details
 from ..errors import UserError
-from .estimate import study_estimate
-from ..execute.chains import RunStats, execute
+from ..execute.cluster import Connection, connect
 from ..execute.interrupts import DeferredInterrupts
-from ..store.lock import output_lock
+from ..execute.progress import stage_display
+from ..execute.stages import run_stage
 from ..plan.sweep import plan
-from ..execute.progress import SweepProgress
-from ..store.repair import repaired_store
 from ..report.write import write_report
+from ..stages.detail import compute_details
+from ..stages.registry import study_stages
 from ..store.layout import create_store, open_store, record_study, require_study_store, store_path
+from ..store.lock import output_lock
+from ..store.repair import repaired_store
 from ..study.study import Study
+from .estimate import stages_estimate
+from .summary import RunSummary
+
+__all__ = ["RunOptions", "RunSummary", "run_study"]
 
 #: Revolutions of the calibration run that times the kernel for the plan's estimate.
 CALIBRATION_REVS = 20
@@ -43,20 +43,6 @@ class RunOptions:
     scheduler: str | None = None
     scheduler_file: str | None = None
     overwrite: bool = False
-
-
-@dataclass(frozen=True)
-class RunSummary:
-    """What a run did: segments computed and skipped, execution statistics, where things are."""
-
-    store: Path
-    manifest: Path
-    computed: int
-    skipped: int
-    stats: RunStats | None
-    total_seconds: float
-    diverged: int
-    census: CensusStats | None = None
 
 
 def check_output(out: Path, flag: str = "--out") -> list[Path]:
@@ -102,14 +88,6 @@ def calibrate_ns_per_step(study: Study) -> float:
     return float(np.median(times))
 
 
-def estimated_seconds(study: Study, steps: int, ns_per_step: float, workers: int) -> float:
-    """Wall-time estimate of ``steps`` sweep steps: the Lyapunov companion included, perfect scaling."""
-    n = study.numerics
-    companion = (n.record_revs + min(LYAPUNOV_WARMUP_REVS, n.transient_revs)) if n.lyapunov else 0
-    factor = 1.0 + companion / (n.transient_revs + n.record_revs)
-    return steps * factor * ns_per_step * 1e-9 / max(workers, 1)
-
-
 def run_study(study: Study, opts: RunOptions, console=None) -> RunSummary:
     """Compute whatever the store lacks, then write the detail trajectories and the report.
 
@@ -130,19 +108,18 @@ def run_study(study: Study, opts: RunOptions, console=None) -> RunSummary:
 
 def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: float) -> RunSummary:
     the_plan = plan(study)
+    stages = study_stages(study)
     path = store_path(out)
     fresh = opts.overwrite or not path.exists()
-    chains = None
+    first = None
     if not fresh:
         require_study_store(path, study)  # refuses a store made for another study
         repair = repaired_store(path, study, the_plan)
         if repair is not None and console is not None:
             console.print(repair.describe(), soft_wrap=True, highlight=False, markup=False)
-        chains = pending_chains(open_store(path, mode="r"), the_plan)
-    n_total = len(the_plan.tasks)
-    n_pending = 0
-    stats = census = None
-    if chains is None or chains or census_pending(path, study):
+        first = stages[0].pending(study, path)
+    stats: dict[str, object] = {}
+    if fresh or first or any(stage.pending(study, path) for stage in stages[1:]):
         with connect(study, workers=opts.workers, scheduler=opts.scheduler,
                      scheduler_file=opts.scheduler_file) as conn:
             # compiles the kernels here (filling numba's cache) before any task reaches a worker,
@@ -152,37 +129,35 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
                 with DeferredInterrupts() as creating:  # never leave a half-replaced store
                     create_store(path, study, the_plan)
                 creating.raise_if_received()
-                chains = pending_chains(open_store(path, mode="r"), the_plan)
-            n_pending = sum(len(tasks) for tasks, _ in chains)
-            if chains:
-                stats = _execute_with_progress(study, conn, path, chains, n_pending, n_total, ns, console)
-            if study.census is not None:
-                census = run_census(conn.client, path, study, console)
+            first, stats = run_stages(study, stages, conn, path, ns, console)
     group = open_store(path, mode="r+")
     compute_details(group, study)
     manifest = write_report(group, study, out)
     record_study(group, study)  # the settings of the report just written, for `rotorpipe report`
     diverged = int(np.sum(np.asarray(group["status"][...]) == DIVERGED))
-    return RunSummary(path, manifest, n_pending, n_total - n_pending, stats,
-                      time.perf_counter() - t_start, diverged, census)
+    return RunSummary(path, manifest, first.n_pending, first.n_total - first.n_pending,
+                      total_seconds=time.perf_counter() - t_start, diverged=diverged, **({"stats": None} | stats))
 
 
-def remaining_estimate(study: Study, chains, ns_per_step: float, workers: int, census: bool) -> str:
+def remaining_estimate(study: Study, stages, pendings, ns_per_step: float, workers: int) -> str:
     """What is left of a run once the cluster answers and the kernels are compiled: the workers'
-    first task, the pending ``chains`` (no chain shorter than its own time), the census (if
-    ``census``), the detail trajectories and the report."""
-    steps = sum(t.steps for tasks, _ in chains for t in tasks)
-    longest = max((estimated_seconds(study, sum(t.steps for t in tasks), ns_per_step, 1) for tasks, _ in chains),
-                  default=0.0)
-    sweep_s = max(estimated_seconds(study, steps, ns_per_step, workers), longest)
-    census_s = estimated_seconds(study, census_steps(study, study.census), ns_per_step, workers) if census else 0.0
-    whole = study_estimate(study, sweep=sweep_s, census=census_s, ns_per_step=ns_per_step, cached=True)
-    return whole.text(first=2)
+    first task, each stage's pending tasks, the detail trajectories and the report."""
+    seconds = {stage.name: stage.seconds(study, p, ns_per_step, workers) for stage, p in zip(stages, pendings)}
+    return stages_estimate(study, seconds, ns_per_step=ns_per_step, cached=True).text(first=2)
 
 
-def _execute_with_progress(study: Study, conn: Connection, path: Path, chains, n_pending: int,
-                           n_total: int, ns_per_step: float, console) -> RunStats:
-    estimate = remaining_estimate(study, chains, ns_per_step, conn.workers, census_pending(path, study))
-    with SweepProgress(console, n_pending, n_total, conn, estimate) as progress:
-        return execute(conn, path, chains, progress.advance)
+def run_stages(study: Study, stages, conn: Connection, path: Path, ns_per_step: float, console):
+    """Run each stage's pending tasks, in order, each once those before it are stored.
 
+    Returns the first stage's pending work as found (what the summary counts) and the statistics
+    of every stage, by the summary field each fills.
+    """
+    pendings = [stage.pending(study, path) for stage in stages]
+    estimate = remaining_estimate(study, stages, pendings, ns_per_step, conn.workers)
+    stats = {}
+    for k, stage in enumerate(stages):
+        pending = pendings[k] if k == 0 else stage.pending(study, path)  # what it needs is stored now
+        with stage_display(stage, console, pending, conn, estimate) as display:
+            stats[stage.summary] = run_stage(conn.client, path, study, stage, pending, display.advance,
+                                             conn.requested)
+    return pendings[0], stats

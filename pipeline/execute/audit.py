@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..stages.audit import AuditPoint, AuditTask, audit_group
-from .chains import TASK_RETRIES
+from .stages import TASK_RETRIES
 from .cluster import Connection
 
 

@@ -1,4 +1,4 @@
-"""Progress of a sweep: segments done/total, s-points per second, ETA.
+"""Progress of a stage: a sweep's segments done/total, s-points per second, ETA; or a line per task.
 
 On a terminal a rich progress bar; in a log (not a terminal) one line every
 ``LOG_EVERY_S`` seconds and at the end, so batch-job logs show progress too.
@@ -61,3 +61,50 @@ class SweepProgress:
             left = (self.n_pending - computed) * (now - self.t0) / max(computed, 1)
             self.console.print(f"segments {self.done}/{self.n_total}, {rate:.2f} s-points/s, "
                                f"about {left:.0f} s left")
+
+
+class TaskLines:
+    """Context manager for a stage shown line by line: a header, then one line per finished task."""
+
+    def __init__(self, console: Console | None, name: str, n_pending: int, n_total: int):
+        self.console = console or Console(stderr=True)
+        self.name = name
+        self.n_pending = n_pending
+        self.n_total = n_total
+        self.done = n_total - n_pending
+
+    def __enter__(self) -> TaskLines:
+        if self.n_pending:
+            self.console.print(f"{self.name}: {self.n_pending} of {self.n_total} tasks to compute "
+                               f"({self.done} already stored)")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def advance(self, result) -> None:
+        """Record one finished task (a result with ``name`` and ``kernel_seconds``)."""
+        self.done += 1
+        self.console.print(f"{self.name}: {self.done}/{self.n_total} tasks ({result.name}, "
+                           f"{result.kernel_seconds:.1f} s)")
+
+
+class _Silent:
+    def __enter__(self) -> _Silent:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def advance(self, result) -> None:
+        pass
+
+
+def stage_display(stage, console: Console | None, pending, conn, estimate: str):
+    """How ``stage`` shows its progress: a bar of segments (``display = "bar"``), one line per task
+    (``"lines"``), or nothing when it has nothing to compute."""
+    if not pending:
+        return _Silent()
+    if stage.display == "bar":
+        return SweepProgress(console, pending.n_pending, pending.n_total, conn, estimate)
+    return TaskLines(console, stage.name, pending.n_pending, pending.n_total)

@@ -1,4 +1,4 @@
-"""The census stage of ``rotorpipe run``: pending downward chains and ensemble tasks on dask.
+"""The census stage of ``rotorpipe run``: its pending downward chains and ensemble tasks.
 
 It runs after the upward chains are complete and stored. Each downward chain starts from the
 stored upward final state at the top s (or resumes from the last stored downward segment); each
@@ -8,22 +8,18 @@ reads every record it needs from the store. Done flags make the stage resumable 
 
 from __future__ import annotations
 
-import time
-import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import zarr
-from rich.console import Console
 
-from ..plan.census import CensusPlan, DownTask, EnsembleTask, census_plan
+from ..plan.census import CensusPlan, DownTask, EnsembleTask, census_plan, census_steps
 from ..store.census import GROUP, census_group
-from .census_tasks import CensusContext, EnsembleResult, census_context, run_down_segment, run_ensemble_segment
+from .base import After, Pending, Task
+from .census_tasks import EnsembleResult, census_context, run_down_segment, run_ensemble_segment
 from .chain import Continuation, continuation_after
-
-#: dask retries of a census task (as for the sweep's segment tasks).
-TASK_RETRIES = 3
+from .sweep import estimated_seconds
 
 
 @dataclass(frozen=True)
@@ -68,27 +64,6 @@ def pending_ensembles(path: Path, cp: CensusPlan) -> list[EnsembleTask]:
     return [t for tasks in cp.ensembles for t in tasks if not done[t.cell.iz, t.cell.ip, t.segment.index]]
 
 
-def submit_census(client, path: Path, ctx: CensusContext, downs, ensembles) -> tuple[list, list]:
-    """Submit the pending downward chains and ensemble tasks; returns (down futures, ensemble futures)."""
-    token = uuid.uuid4().hex[:8]
-    covering = {}
-    down_futures = []
-    for tasks, start in downs:
-        prev: object = start
-        for task in tasks:
-            prev = client.submit(run_down_segment, str(path), ctx, task, prev, key=f"down-{task.name}-{token}",
-                                 retries=TASK_RETRIES, pure=False)
-            covering[(task.cell, task.segment.index)] = prev
-            down_futures.append(prev)
-    ens_futures = []
-    for task in ensembles:
-        after = covering.get((task.cell, task.segment.index))
-        deps = () if after is None else (after,)
-        ens_futures.append(client.submit(run_ensemble_segment, str(path), ctx, task, *deps,
-                                         key=f"ensemble-{task.name}-{token}", retries=TASK_RETRIES, pure=False))
-    return down_futures, ens_futures
-
-
 def census_pending(path: Path, study) -> bool:
     """Whether the store at ``path`` (if any) lacks part of the census of ``study``."""
     if study.census is None or not Path(path).exists():
@@ -97,32 +72,51 @@ def census_pending(path: Path, study) -> bool:
     return bool(pending_down(path, study, cp) or pending_ensembles(path, cp))
 
 
-def run_census(client, path: Path, study, console=None) -> CensusStats:
-    """Run whatever the census of ``study`` (which has one) still lacks in the store at ``path``."""
-    census = study.census
-    from distributed import as_completed
+class CensusStage:
+    """The census: per cell a coast-down chain and one ensemble task per segment (docs/census.md).
 
-    cp = census_plan(study, census)
-    ctx = census_context(study)
-    downs, ensembles = pending_down(path, study, cp), pending_ensembles(path, cp)
-    t0 = time.perf_counter()
-    down_f, ens_f = submit_census(client, path, ctx, downs, ensembles)
-    futures = down_f + ens_f
-    results = []
-    total = cp.n_tasks
-    done = total - len(futures)
-    console = console or Console(stderr=True)
-    if futures:
-        console.print(f"census: {len(futures)} of {total} tasks to compute ({done} already stored)")
-    try:
-        for fut in as_completed(futures):
-            results.append(fut.result())
-            console.print(f"census: {done + len(results)}/{total} tasks ({results[-1].name}, "
-                          f"{results[-1].kernel_seconds:.1f} s)")
-    except BaseException:
-        for fut in futures:
-            fut.cancel()
-        raise
-    ens = [r for r in results if isinstance(r, EnsembleResult)]
-    return CensusStats(len(down_f), len(ens_f), time.perf_counter() - t0,
-                       sum(r.kernel_seconds for r in results), max((r.max_attractors for r in ens), default=0))
+    An ensemble task waits for the downward task that covers its segment, if that one is pending,
+    and reads every record it needs from the store.
+    """
+
+    name = "census"
+    needs = ("sweep",)
+    summary = "census"
+    display = "lines"
+
+    def applies(self, study) -> bool:
+        return study.census is not None
+
+    def pending(self, study, store: Path) -> Pending:
+        cp = census_plan(study, study.census)
+        downs, ensembles = pending_down(store, study, cp), pending_ensembles(store, cp)
+        return Pending((downs, ensembles), sum(len(t) for t, _ in downs) + len(ensembles), cp.n_tasks)
+
+    def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
+        downs, ensembles = pending.work
+        ctx = census_context(study)
+        out, covering = [], {}
+        for tasks, start in downs:
+            prev: object = start
+            for task in tasks:
+                out.append(Task(f"down-{task.name}", run_down_segment, (str(store), ctx, task, prev), _what(task)))
+                prev = covering[(task.cell, task.segment.index)] = After(out[-1].key)
+        for task in ensembles:
+            after = covering.get((task.cell, task.segment.index))
+            out.append(Task(f"ensemble-{task.name}", run_ensemble_segment,
+                            (str(store), ctx, task) + (() if after is None else (after,)), _what(task)))
+        return out
+
+    def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
+        """The whole census (any of it pending), perfectly scaled on ``workers``."""
+        return estimated_seconds(study, census_steps(study, study.census), ns_per_step, workers) if pending else 0.0
+
+    def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> CensusStats:
+        ens = [r for r in results if isinstance(r, EnsembleResult)]
+        return CensusStats(len(results) - len(ens), len(ens), wall_seconds,
+                           sum(r.kernel_seconds for r in results), max((r.max_attractors for r in ens), default=0))
+
+
+def _what(task) -> str:
+    return (f"{task.name} (zeta0 = {task.cell.zeta0:g}, p = {task.cell.p:g}, "
+            f"s = {min(task.s):g} to {max(task.s):g})")

@@ -1,4 +1,6 @@
-"""The segment task: a plain function run by a dask worker (or in-process).
+"""The upward sweep as a stage: its pending chains, its segment task, its estimate and statistics.
+
+The segment task is a plain function run by a dask worker (or in-process).
 
 It knows nothing of dask: it integrates one segment with the kernel, writes
 the segment's chunks and done flag to the store, and reports where the chain
@@ -9,15 +11,19 @@ after a lost worker is harmless.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
+from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 
-from ..plan.sweep import SegmentTask
-from .chain import Continuation, SegmentResult, continuation_after
-from ..store.layout import write_segment
+from ..plan.sweep import SegmentTask, plan
+from ..store.layout import open_store, write_segment
 from ..study.schema import Numerics
+from .base import After, Pending, Task
+from .chain import Continuation, SegmentResult, continuation_after, pending_chains
 
 
 def sweep_points(model: ModelParams, numerics: Numerics, start: Continuation, s, zeta0: float, p: float,
@@ -48,3 +54,89 @@ def run_segment(store: str, task: SegmentTask, start: Continuation | SegmentResu
                              result.final_state[-1])
     return SegmentResult(task.name, end, seconds, result.steps,
                          task.segment.size, int(np.sum(result.status == DIVERGED)))
+
+
+def estimated_seconds(study, steps: int, ns_per_step: float, workers: int) -> float:
+    """Wall-time estimate of ``steps`` sweep steps: the Lyapunov companion included, perfect scaling."""
+    n = study.numerics
+    companion = (n.record_revs + min(LYAPUNOV_WARMUP_REVS, n.transient_revs)) if n.lyapunov else 0
+    factor = 1.0 + companion / (n.transient_revs + n.record_revs)
+    return steps * factor * ns_per_step * 1e-9 / max(workers, 1)
+
+
+def describe_segment(task: SegmentTask) -> str:
+    """A segment in words: its name, cell and s-range, e.g. ``z0-p1-seg2 (zeta0 = 0.05, p = 3, s = 1 to 1.5)``."""
+    return (f"{task.name} (zeta0 = {task.cell.zeta0:g}, p = {task.cell.p:g}, "
+            f"s = {task.s[0]:g} to {task.s[-1]:g})")
+
+
+def chain_tasks(store: Path | str, chains) -> list[Task]:
+    """The tasks of ``chains`` (pending segment tasks and where each chain starts), chain by chain."""
+    out = []
+    for tasks, start in chains:
+        prev: object = start
+        for task in tasks:
+            out.append(Task(f"segment-{task.name}", run_segment, (str(store), task, prev), describe_segment(task)))
+            prev = After(out[-1].key)
+    return out
+
+
+@dataclass(frozen=True)
+class RunStats:
+    """Summary of an execution: wall time, kernel time, steps, and the workers that ran its tasks.
+
+    ``workers``: how many workers finished at least one task; ``requested``: how
+    many the cluster was asked for.
+    """
+
+    wall_seconds: float
+    kernel_seconds: float
+    steps: int
+    workers: int
+    requested: int
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.steps / self.wall_seconds if self.wall_seconds > 0 else 0.0
+
+    @property
+    def efficiency(self) -> float:
+        """Kernel time summed over tasks / (wall time x workers that took part)."""
+        denom = self.wall_seconds * self.workers
+        return self.kernel_seconds / denom if denom > 0 else 0.0
+
+
+class SweepStage:
+    """The upward sweep of every cell, one chain of segment tasks per cell (every study has it)."""
+
+    name = "sweep"
+    needs: tuple[str, ...] = ()
+    summary = "stats"
+    display = "bar"
+
+    def applies(self, study) -> bool:
+        return True
+
+    def pending(self, study, store: Path) -> Pending:
+        the_plan = plan(study)
+        chains = pending_chains(open_store(store, mode="r"), the_plan)
+        return Pending(chains, sum(len(tasks) for tasks, _ in chains), len(the_plan.tasks))
+
+    def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
+        return chain_tasks(store, pending.work)
+
+    def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
+        """The pending chains on ``workers``, and never less than the longest chain alone."""
+        chains = pending.work
+        steps = sum(t.steps for tasks, _ in chains for t in tasks)
+        longest = max((estimated_seconds(study, sum(t.steps for t in tasks), ns_per_step, 1)
+                       for tasks, _ in chains), default=0.0)
+        return max(estimated_seconds(study, steps, ns_per_step, workers), longest)
+
+    def stats(self, results: list[SegmentResult], wall_seconds: float, workers: int,
+              requested: int) -> RunStats | None:
+        """The run's statistics; None when no segment was computed."""
+        if not results:
+            return None
+        return RunStats(wall_seconds, sum(r.kernel_seconds for r in results), sum(r.steps for r in results),
+                        workers, requested)

@@ -107,7 +107,7 @@ def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
     """2 worker processes, segments of 2: the same bits as the serial runs; a second run has nothing to do."""
     from distributed import Client, LocalCluster
 
-    from pipeline.stages.census import run_census
+    from pipeline.commands.stages import run_census
     from pipeline.execute.cluster import Connection
     from pipeline.execute.chains import execute
 

@@ -1,0 +1,94 @@
+"""The one protocol every computation of ``rotorpipe run`` implements, and the tasks it hands out.
+
+A stage says what it needs from earlier stages, what the store still lacks of it (resumable:
+read from its done flags), the tasks that compute that (plain functions that run on a worker
+and write their results through :mod:`pipeline.store`, idempotently and checksummed), what it
+adds to the run's estimate, how its progress is shown and what a run reports of it. The
+execute layer runs any stage's tasks without knowing which stage they belong to, the way
+xarray's core opens a file through a ``BackendEntrypoint`` it does not name.
+
+Registering a stage: :mod:`pipeline.stages.registry`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, Protocol, runtime_checkable
+
+
+@dataclass(frozen=True)
+class After:
+    """An argument of a :class:`Task` that is the result of the task ``key`` (submitted before it)."""
+
+    key: str
+
+
+@dataclass(frozen=True)
+class Task:
+    """One call of a plain function on a worker.
+
+    key : unique within the run (the executor adds a token), e.g. ``segment-z0-p1-seg2``.
+    fn : the function; it writes its result into the store itself and returns a small summary.
+    args : its arguments; each :class:`After` is replaced by that task's result.
+    what : the task in words, for a fault message (``z0-p1-seg2 (zeta0 = 0.05, p = 3, s = 1 to 1.5)``).
+    """
+
+    key: str
+    fn: Callable[..., Any]
+    args: tuple
+    what: str
+
+    @property
+    def after(self) -> tuple[str, ...]:
+        """Keys of the tasks whose results this one receives."""
+        return tuple(a.key for a in self.args if isinstance(a, After))
+
+
+@dataclass(frozen=True)
+class Pending:
+    """What a stage still has to compute in a store.
+
+    work : the stage's own description of it (chains, task lists), handed back to its methods.
+    n_pending : tasks left; n_total : tasks of the whole stage.
+    """
+
+    work: Any
+    n_pending: int
+    n_total: int
+
+    def __bool__(self) -> bool:
+        return self.n_pending > 0
+
+
+@runtime_checkable
+class Stage(Protocol):
+    """A computation of ``rotorpipe run``.
+
+    name : its name, also its part of the estimate (``sweep``, ``census``).
+    needs : names of the stages whose stored results it reads; they run before it.
+    summary : the :class:`pipeline.commands.run.RunSummary` field its statistics fill.
+    display : ``"bar"`` (a progress bar of its tasks, for the run's main computation) or
+        ``"lines"`` (one line per finished task).
+    """
+
+    name: str
+    needs: tuple[str, ...]
+    summary: str
+    display: Literal["bar", "lines"]
+
+    def applies(self, study) -> bool:
+        """Whether ``study`` asks for this stage."""
+
+    def pending(self, study, store: Path) -> Pending:
+        """What the store at ``store`` lacks of this stage (the stages it needs are complete)."""
+
+    def tasks(self, study, store: Path, pending: Pending) -> Sequence[Task]:
+        """The tasks of ``pending``, each after the tasks whose results it receives."""
+
+    def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
+        """Its part of the estimate: wall seconds of ``pending`` at ``ns_per_step`` on ``workers``."""
+
+    def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> Any:
+        """What the run reports of it, from its tasks' results."""
