@@ -1,4 +1,5 @@
-"""The README's "Python API" example runs as written (from a copy of the repository's layout)."""
+"""The Python API page's first example (docs/api.md, linked from the README) runs as written,
+from a copy of the repository's layout."""
 
 from __future__ import annotations
 
@@ -15,9 +16,11 @@ from .conftest import REPO, SMOKE  # noqa: E402
 
 
 def readme_api_example() -> str:
-    """The first Python code block of the README's "## Python API" section."""
-    text = (REPO / "README.md").read_text(encoding="utf-8")
-    section = text.split("\n## Python API\n", 1)[1].split("\n## ", 1)[0]
+    """The first Python code block of docs/api.md, the page the README's "Where to go next" links."""
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert "](docs/api.md)" in readme.split("\n## Where to go next\n", 1)[1]
+    text = (REPO / "docs" / "api.md").read_text(encoding="utf-8")
+    section = text.split("\n# Python API\n", 1)[1].split("\n## ", 1)[0]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
@@ -32,7 +35,7 @@ def test_readme_example_runs(api_run, tmp_path, monkeypatch, capfd):
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}
     try:
-        exec(compile(readme_api_example(), "README.md", "exec"), namespace)  # noqa: S102 - the README's own code
+        exec(compile(readme_api_example(), "docs/api.md", "exec"), namespace)  # noqa: S102 - the README's own code
     finally:
         plt.close("all")
     out, err = capfd.readouterr()
@@ -42,3 +45,13 @@ def test_readme_example_runs(api_run, tmp_path, monkeypatch, capfd):
     assert namespace["ds"].motion.sel(zeta0=0.05, p=1.0, s=0.5).item() == "period-2"
     assert namespace["orbit"].dims == ("step", "var")
     assert (tmp_path / "fig03.png").stat().st_size > 0
+
+
+def test_readme_is_short_and_its_pages_exist():
+    """The README stays a newcomer's page (at most 200 lines) and every page it links exists."""
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert len(readme.splitlines()) <= 200
+    links = re.findall(r"\]\((docs/[^)#]+)", readme)
+    assert {"docs/commands.md", "docs/api.md", "docs/store.md", "docs/faults.md", "docs/scaling.md",
+            "docs/numerics.md"} <= set(links)
+    assert [link for link in links if not (REPO / link).is_file()] == []

@@ -108,7 +108,7 @@ def test_section_points_are_the_finite_samples(api_run, results):
 
 
 def test_xarray_scatter_against_s_draws_every_sample(results):
-    """The idiom the README documents: the coordinate as ``x="s"``, marker size as matplotlib's ``s=``."""
+    """The idiom docs/api.md documents: the coordinate as ``x="s"``, marker size as matplotlib's ``s=``."""
     da = results.section.sel(zeta0=0.05, p=3.0, var="y2")
     fig, ax = plt.subplots()
     try:
