@@ -10,11 +10,10 @@ converged in the step or the transient.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 from ..execute.audit import run_audit
-from ..stages.audit import AuditPoint, audit_paths, audit_tasks
+from ..stages.audit import AuditPoint, AuditResult, audit_paths, audit_tasks
 from rotorkernel.classify import label_text
 
 from ..execute.cluster import connect
@@ -23,32 +22,6 @@ from ..store.lock import output_lock
 from .manifest import write_text
 from ..store.layout import open_store, require_identity, store_path, stored_study
 from ..study.study import Study, study_from_canonical
-
-
-@dataclass(frozen=True)
-class AuditResult:
-    """The audited points and their agreement (None when there were none)."""
-
-    points: tuple[AuditPoint, ...]
-
-    @property
-    def agreement(self) -> float | None:
-        """Fraction of audited points whose three labels agree."""
-        if not self.points:
-            return None
-        return sum(pt.agree for pt in self.points) / len(self.points)
-
-    @property
-    def moved(self) -> tuple[AuditPoint, ...]:
-        """The points whose label changed under a finer step or a longer transient."""
-        return tuple(pt for pt in self.points if not pt.agree)
-
-    def summary(self) -> str:
-        """One line: how many points were audited and how many agree."""
-        if not self.points:
-            return "audit: no label changes in any cell, nothing to audit"
-        return (f"audit: {len(self.points)} points next to label changes, {len(self.points) - len(self.moved)} "
-                f"agree (agreement {self.agreement:.3f}); {len(self.moved)} moved")
 
 
 def audit_json(result: AuditResult) -> str:

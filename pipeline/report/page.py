@@ -11,7 +11,7 @@ import html
 import re
 from dataclasses import dataclass
 
-from .audit import AuditResult
+from ..stages.audit import AuditResult
 from .figures.catalogue import FIGURES_DIR, FigureEntry
 from ..study.study import Study
 from .table import Table1, grid_decimals, window_text

@@ -73,6 +73,32 @@ class AuditPoint:
                 "agree": self.agree}
 
 
+@dataclass(frozen=True)
+class AuditResult:
+    """The audited points and their agreement (None when there were none)."""
+
+    points: tuple[AuditPoint, ...]
+
+    @property
+    def agreement(self) -> float | None:
+        """Fraction of audited points whose three labels agree."""
+        if not self.points:
+            return None
+        return sum(pt.agree for pt in self.points) / len(self.points)
+
+    @property
+    def moved(self) -> tuple[AuditPoint, ...]:
+        """The points whose label changed under a finer step or a longer transient."""
+        return tuple(pt for pt in self.points if not pt.agree)
+
+    def summary(self) -> str:
+        """One line: how many points were audited and how many agree."""
+        if not self.points:
+            return "audit: no label changes in any cell, nothing to audit"
+        return (f"audit: {len(self.points)} points next to label changes, {len(self.points) - len(self.moved)} "
+                f"agree (agreement {self.agreement:.3f}); {len(self.moved)} moved")
+
+
 def boundary_points(code: np.ndarray, period: np.ndarray, status: np.ndarray) -> list[int]:
     """Indices (along s) of every point next to a label change within one cell (both sides).
 
