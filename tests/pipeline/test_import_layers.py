@@ -86,12 +86,17 @@ def import_graph(mods: dict[str, Path]) -> dict[str, set[str]]:
     return graph
 
 
+#: Prefixes that place only the module of that name (``pipeline``'s own ``__init__``), not those below it.
+EXACT = {"pipeline"}
+
+
 def layer(mod: str) -> tuple[int, str]:
     """(layer index, the prefix that placed ``mod``): the longest matching prefix wins."""
     best = None
     for i, prefixes in enumerate(LAYERS):
         for pre in prefixes:
-            if (mod == pre or mod.startswith(pre + ".")) and (best is None or len(pre) > len(best[1])):
+            below = mod.startswith(pre + ".") and pre not in EXACT
+            if (mod == pre or below) and (best is None or len(pre) > len(best[1])):
                 best = (i, pre)
     if best is None:
         raise KeyError(mod)
@@ -180,6 +185,12 @@ def test_no_import_cycle_between_packages(graph):
     assert {"pipeline.study", "pipeline.stages", "pipeline.report", "rotorkernel"} <= set(packages)
     cycle = find_cycle(packages)
     assert cycle is None, " -> ".join(cycle)
+
+
+def test_a_new_top_level_module_of_pipeline_has_no_layer_until_placed():
+    with pytest.raises(KeyError):
+        layer("pipeline.newthing")
+    assert layer("pipeline") == (1, "pipeline") and layer("pipeline.report.figures.style") == (7, "pipeline.report")
 
 
 def test_the_checks_catch_a_planted_upward_import_and_cycle(tmp_path):
