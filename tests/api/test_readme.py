@@ -20,7 +20,8 @@ def readme_api_example() -> str:
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     assert "](docs/api.md)" in readme.split("\n## Where to go next\n", 1)[1]
     text = (REPO / "docs" / "api.md").read_text(encoding="utf-8")
-    section = text.split("\n# Python API\n", 1)[1].split("\n## ", 1)[0]
+    assert text.startswith("# Python API\n")
+    section = text.split("\n## ", 1)[0]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
