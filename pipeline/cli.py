@@ -13,6 +13,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from .dask_logs import route_dask_logs
 from .errors import UserError
 from .faults import DEBUG_ENV, FaultContext, stored_segments
 from .interrupts import EXIT_INTERRUPTED, NO_CONTEXT, guarded
@@ -54,14 +55,9 @@ def _options(
         raise typer.BadParameter("--quiet and --verbose exclude each other")
     if debug:
         os.environ[DEBUG_ENV] = "1"  # read where a fault is reported
-    import logging
-
     if quiet:
         progress.quiet = True
-        logging.getLogger("distributed").setLevel(logging.ERROR)
-    if verbose:
-        logging.basicConfig(level=logging.INFO)
-        logging.getLogger("distributed").setLevel(logging.INFO)
+    route_dask_logs(verbose)
 
 
 def refinement_caveat(study) -> str:

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from .dask_logs import keep_out_of_batch_jobs
 from .errors import UserError
 from .faults import debug_requested
 from .interrupts import DeferredInterrupts
@@ -37,7 +38,7 @@ WORKER_LOG_LEVEL = logging.CRITICAL
 EVENT_LOOP_LOG = logging.getLogger("tornado.application")
 #: Log level of this process's dask client: its errors (a lost scheduler, reconnection attempts)
 #: reach the user as the futures' exceptions, reported in one line (pipeline.faults); with
-#: ROTORPIPE_DEBUG set they are logged as well.
+#: ROTORPIPE_DEBUG set they are logged as well (shown with -v, pipeline.dask_logs).
 CLIENT_LOG_LEVEL = logging.CRITICAL
 #: dask-jobqueue cluster classes by study ``execution.cluster.kind``.
 JOBQUEUE_CLASSES = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
@@ -151,6 +152,7 @@ def _jobqueue(study: Study) -> Iterator[Connection]:
     cls = getattr(dask_jobqueue, JOBQUEUE_CLASSES[spec.kind])
 
     refusals = SubmissionRefusals()
+    keep_out_of_batch_jobs()
 
     def make_cluster():
         try:

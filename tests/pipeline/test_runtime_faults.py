@@ -185,10 +185,21 @@ def test_output_made_read_only_mid_run_is_one_line_then_resumes(long_reference, 
     _assert_store_equal(out / "store.zarr", reference, "after a read-only output: ")
 
 
-def _start_run(yml: Path, out: Path, log: Path, *extra: str) -> subprocess.Popen:
+def _start_run(yml: Path, out: Path, log: Path, *extra: str, env: dict[str, str] | None = None) -> subprocess.Popen:
     with open(log, "wb") as f:
-        return subprocess.Popen([str(ROTORPIPE), "run", str(yml), "--out", str(out), *extra], env=cli_env(),
-                                stdout=subprocess.PIPE, stderr=f, start_new_session=True)
+        return subprocess.Popen([str(ROTORPIPE), "run", str(yml), "--out", str(out), *extra],
+                                env={**cli_env(), **(env or {})}, stdout=subprocess.PIPE, stderr=f,
+                                start_new_session=True)
+
+
+#: Directory of the start-up hook that makes the lost-scheduler race happen every time (its docstring says how).
+BATCHED_RACE = Path(__file__).parent / "batched_race"
+
+
+def _batched_race_env(marker: Path) -> dict[str, str]:
+    """Environment of a run in which a client message waits in the batched stream when the scheduler dies."""
+    path = os.pathsep.join(p for p in (str(BATCHED_RACE), os.environ.get("PYTHONPATH", "")) if p)
+    return {"PYTHONPATH": path, "ROTORPIPE_TEST_RACE_MARKER": str(marker)}
 
 
 def _wait_done(out: Path, at_least: int, proc: subprocess.Popen, log: Path) -> None:
@@ -200,11 +211,13 @@ def _wait_done(out: Path, at_least: int, proc: subprocess.Popen, log: Path) -> N
 
 
 def test_scheduler_killed_mid_run_is_one_line_then_resumes_on_a_new_one(long_reference, tmp_path):
+    """With a client message waiting in the batched stream when the scheduler dies, which distributed
+    logs with a CommClosedError traceback: the log record must not reach the terminal."""
     yml, reference = long_reference
-    out, log = tmp_path / "out", tmp_path / "run.log"
+    out, log, race = tmp_path / "out", tmp_path / "run.log", tmp_path / "race"
     (tmp_path / "dask1").mkdir()
     with dask_processes(tmp_path / "dask1", n_workers=2) as (sched_file, procs, logs):
-        proc = _start_run(yml, out, log, "--scheduler-file", str(sched_file))
+        proc = _start_run(yml, out, log, "--scheduler-file", str(sched_file), env=_batched_race_env(race))
         try:
             _wait_done(out, 3, proc, log)
             os.killpg(procs[0].pid, signal.SIGKILL)  # the scheduler (its own process group)
@@ -213,6 +226,7 @@ def test_scheduler_killed_mid_run_is_one_line_then_resumes_on_a_new_one(long_ref
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
         stderr = log.read_text()
+    assert race.is_file(), "the race was not provoked: no batched write on the closed comm\n" + stderr
     message = _assert_one_line_fault(proc.returncode, stdout.decode(), stderr, "lost the connection to the dask "
                                      "scheduler", "segments are stored in", "run the same command again to resume")
     assert f"{LONG_TASKS} of {LONG_TASKS}" not in message, message
