@@ -42,3 +42,12 @@ def test_readme_example_runs(api_run, tmp_path, monkeypatch, capfd):
     assert namespace["ds"].motion.sel(zeta0=0.05, p=1.0, s=0.5).item() == "period-2"
     assert namespace["orbit"].dims == ("step", "var")
     assert (tmp_path / "fig03.png").stat().st_size > 0
+
+
+def test_ci_runs_the_readme_test_command():
+    """.ci/run calls the tests exactly as the README tells a user to."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    commands = re.findall(r"(python -m pytest[^\n`]*)", text.split("Install the test extras", 1)[1].split("```", 2)[1])
+    assert len(commands) == 1, commands
+    ci = [line.strip() for line in (REPO / ".ci" / "run").read_text(encoding="utf-8").splitlines()]
+    assert commands[0].strip() in ci, f"{commands[0]!r} is not a line of .ci/run"
