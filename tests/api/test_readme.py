@@ -56,3 +56,12 @@ def test_readme_is_short_and_its_pages_exist():
     assert {"docs/commands.md", "docs/api.md", "docs/store.md", "docs/faults.md", "docs/scaling.md",
             "docs/numerics.md"} <= set(links)
     assert [link for link in links if not (REPO / link).is_file()] == []
+
+
+def test_ci_runs_the_readme_test_command():
+    """.ci/run calls the tests exactly as the README tells a user to."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    commands = re.findall(r"(python -m pytest[^\n`]*)", text.split("Install the test extras", 1)[1].split("```", 2)[1])
+    assert len(commands) == 1, commands
+    ci = [line.strip() for line in (REPO / ".ci" / "run").read_text(encoding="utf-8").splitlines()]
+    assert commands[0].strip() in ci, f"{commands[0]!r} is not a line of .ci/run"
