@@ -1,0 +1,130 @@
+"""The stroboscopic map in solver coordinates and its Jacobian from perturbed trajectories in lanes.
+
+Solver coordinates ``z``: the model's state with (eps, phi) replaced by the
+journal's Cartesian offset from the bearing centre, ``xi = eps sin phi = x1 - x0``
+and ``eta = -eps cos phi = y1 - y0``. They have no singularity at eps = 0 and
+no 2 pi ambiguity: two states whose phi differ by 2 pi m have the same z, so a
+period-k orbit is a root of ``P^k(z) - z`` whatever phi advanced by. The bearing
+wall is the circle ``xi^2 + eta^2 = 1``.
+
+The map ``P^k`` is fixed-step RK4 over k revolutions from tau = 0 (the sweep's
+numerics). Its Jacobian is the central difference of 2 x 10 perturbed
+trajectories, integrated beside the centre trajectory as one batch of 21
+lanes of :mod:`rotorkernel.lanes` (docs/model.md, "Periodic orbits", says why
+this and not variational equations).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lanes import lane_kernel
+from .model import N_COEF, coefficients, model_array, power_mode
+from .params import IEPS, IPHI, N_STATE, ModelParams
+from .revolution import forcing_table
+
+#: Perturbation of the central differences, in solver coordinates (clearance
+#: units and their tau-derivatives, all of order 1 on the study's orbits): the
+#: truncation error is ~DELTA^2 |P'''| and the rounding error ~1e-16 |P| / DELTA,
+#: both about 1e-10 at this value (measured in tests/rotorkernel/test_orbits.py).
+DELTA = 1e-5
+#: Doubles per AVX-512 register: the batch is padded to a multiple of it.
+LANE_WIDTH = 8
+#: Lanes of one Jacobian: the centre and a +/- perturbation of each coordinate.
+N_LANES = 2 * N_STATE + 1
+
+
+def to_solver(u: np.ndarray) -> np.ndarray:
+    """Model state(s) ``u`` (..., 10) -> solver coordinates (xi, eta in place of eps, phi)."""
+    z = np.array(u, dtype=np.float64, copy=True)
+    eps, phi = z[..., IEPS].copy(), z[..., IPHI].copy()
+    z[..., IEPS] = eps * np.sin(phi)
+    z[..., IPHI] = -eps * np.cos(phi)
+    return z
+
+
+def to_state(z: np.ndarray) -> np.ndarray:
+    """Solver coordinates ``z`` (..., 10) -> model state, phi in (-pi, pi]."""
+    u = np.array(z, dtype=np.float64, copy=True)
+    xi, eta = u[..., IEPS].copy(), u[..., IPHI].copy()
+    u[..., IEPS] = np.hypot(xi, eta)
+    u[..., IPHI] = np.arctan2(xi, -eta)
+    return u
+
+
+def journal_eps(z: np.ndarray) -> float:
+    """Eccentricity ratio of the solver point ``z``."""
+    return float(math.hypot(z[IEPS], z[IPHI]))
+
+
+@dataclass(frozen=True)
+class RotorMap:
+    """The stroboscopic map of one point (s is the continuation parameter) at a fixed step count.
+
+    A plain frozen object (arrays and floats), so it pickles into a dask task;
+    :meth:`evaluate` is deterministic and keeps no state between calls.
+
+    Attributes
+    ----------
+    zeta0, p : suspension damping coefficient and power-law exponent.
+    params : the other dimensionless groups.
+    steps_per_rev : RK4 steps per revolution.
+    """
+
+    zeta0: float
+    p: float
+    params: ModelParams
+    steps_per_rev: int
+
+    def with_steps(self, steps_per_rev: int) -> "RotorMap":
+        """The same map at another step count."""
+        return RotorMap(self.zeta0, self.p, self.params, int(steps_per_rev))
+
+    def evaluate(self, z: np.ndarray, s: float, period: int = 1, jacobian: bool = True):
+        """``P^period(z)`` at speed ratio ``s`` and (with ``jacobian``) its Jacobian in z.
+
+        Returns ``(Pz, J)`` (J None without ``jacobian``), or None when a
+        trajectory left the oil-film domain (eps outside (0, 1)) or stopped
+        being finite: the map is not defined there.
+        """
+        z = np.asarray(z, dtype=np.float64)
+        if not (np.all(np.isfinite(z)) and 0.0 < journal_eps(z) < 1.0):
+            return None
+        starts = np.repeat(z[None, :], N_LANES if jacobian else 1, axis=0)
+        if jacobian:
+            for j in range(N_STATE):
+                starts[1 + j, j] += DELTA
+                starts[1 + N_STATE + j, j] -= DELTA
+        ends = self._advance(starts, s, period)
+        if ends is None:
+            return None
+        if not jacobian:
+            return ends[0], None
+        jac = (ends[1:1 + N_STATE] - ends[1 + N_STATE:]).T / (2.0 * DELTA)
+        return ends[0], jac
+
+    def _advance(self, starts: np.ndarray, s: float, period: int):
+        """``period`` revolutions of every row of ``starts`` (solver coordinates) in lanes."""
+        u = to_state(starts)
+        if not np.all((u[:, IEPS] > 0.0) & (u[:, IEPS] < 1.0)):
+            return None
+        k = u.shape[0]
+        width = -(-k // LANE_WIDTH) * LANE_WIDTH
+        lanes = np.empty((N_STATE, width))
+        lanes[:, :k] = u.T
+        lanes[:, k:] = u[:1].T
+        alive = np.ones(width, dtype=np.bool_)
+        n = int(self.steps_per_rev)
+        fc = np.empty(2 * n + 1)
+        fs = np.empty(2 * n + 1)
+        forcing_table(float(self.params.b), n, fc, fs)
+        coef = np.empty(N_COEF)
+        coefficients(model_array(self.params), float(s), float(self.zeta0), float(self.p), coef)
+        kernel = lane_kernel(power_mode(self.p))
+        kernel(lanes, alive, int(period), n, fc, fs, coef, float(self.p))
+        if not np.all(alive[:k]):
+            return None
+        return to_solver(lanes[:, :k].T)

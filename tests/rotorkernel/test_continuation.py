@@ -1,0 +1,127 @@
+"""Continuation and bifurcation detection on maps with known answers (no rotor involved)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from rotorkernel.bifurcations import (FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, iterated,
+                                      switch_period_doubling)
+from rotorkernel.continuation import ContinuationSettings, continue_branch
+from rotorkernel.newton import solve_fixed_point
+
+#: The bracket every bifurcation is located to (issue 22: |ds| <= 1e-3).
+S_TOL = 1e-3
+
+
+def logistic(x, r):
+    """x -> r x (1 - x): fixed point 1 - 1/r, multiplier 2 - r (period doubling at r = 3)."""
+    return r * x * (1.0 - x), np.array([[r * (1.0 - 2.0 * x[0])]])
+
+
+def fold_map(x, s):
+    """x -> x + s - x^2: fixed points +-sqrt(s), multiplier 1 -+ 2 sqrt(s): a fold at s = 0."""
+    return x + s - x * x, np.array([[1.0 - 2.0 * x[0]]])
+
+
+def delayed_logistic(x, r):
+    """(x, y) -> (r x (1 - y), x): Neimark-Sacker of the fixed point at r = 2, multipliers e^(+-i pi/3)."""
+    fx = np.array([r * x[0] * (1.0 - x[1]), x[0]])
+    return fx, np.array([[r * (1.0 - x[1]), -r * x[0]], [1.0, 0.0]])
+
+
+def test_logistic_period_doubling_and_switch_to_period_two():
+    """PD at r = 3 on the period-1 branch; the switched period-2 branch doubles again at 1 + sqrt(6)."""
+    f = iterated(logistic)
+    settings = ContinuationSettings(s_min=2.5, s_max=3.6, ds=0.05, s_tolerance=S_TOL)
+    branch = continue_branch(f, np.array([0.55]), 2.5, +1, settings=settings)
+    assert branch.stop == "s-bound"
+    assert [b.type for b in branch.bifurcations] == [PERIOD_DOUBLING]
+    pd = branch.bifurcations[0]
+    assert abs(pd.s - 3.0) <= S_TOL and pd.bracket[1] - pd.bracket[0] <= S_TOL
+    assert abs(pd.multiplier + 1.0) < 5 * S_TOL
+    for pt in branch.points:
+        assert abs(pt.state[0] - (1.0 - 1.0 / pt.s)) < 1e-9
+        assert abs(pt.multipliers[0] - (2.0 - pt.s)) < 1e-9
+    assert branch.stable_intervals() == [(2.5, pytest.approx(3.0, abs=S_TOL))]
+    two = switch_period_doubling(f, pd, settings=settings)
+    assert two is not None and two.period == 2 and all(pt.s > 3.0 for pt in two.points)
+    for pt in two.points:  # analytic period-2 orbit: roots of r^2 x^2 - r(r+1) x + r + 1 = 0
+        r = pt.s
+        assert abs(r * r * pt.state[0] ** 2 - r * (r + 1) * pt.state[0] + r + 1) < 1e-8
+        assert abs(pt.multipliers[0] - (4.0 + 2.0 * r - r * r)) < 1e-7
+    assert [b.type for b in two.bifurcations] == [PERIOD_DOUBLING]
+    assert abs(two.bifurcations[0].s - (1.0 + math.sqrt(6.0))) <= S_TOL
+
+
+def test_fold_passed_by_pseudo_arclength():
+    """The branch x = sqrt(s) is followed down through the fold at s = 0 onto x = -sqrt(s)."""
+    f = iterated(fold_map)
+    settings = ContinuationSettings(s_min=-0.5, s_max=0.5, ds=0.02, s_tolerance=S_TOL)
+    branch = continue_branch(f, np.array([0.7]), 0.49, -1, settings=settings)
+    assert [b.type for b in branch.bifurcations] == [FOLD]
+    fold = branch.bifurcations[0]
+    assert abs(fold.s) <= S_TOL and abs(fold.multiplier - 1.0) < 0.1
+    xs = np.array([pt.state[0] for pt in branch.points])
+    assert xs[0] > 0.69 and xs[-1] < -0.69 and branch.points[-1].s == pytest.approx(0.5)
+    assert all(abs(pt.state[0] ** 2 - pt.s) < 1e-9 for pt in branch.points)
+    assert all(pt.stable == (0.0 < pt.state[0] < 1.0) for pt in branch.points)
+
+
+def test_delayed_logistic_neimark_sacker():
+    """NS at r = 2 with rotation number 1/6 (multipliers e^(+-i pi/3))."""
+    f = iterated(delayed_logistic)
+    settings = ContinuationSettings(s_min=1.5, s_max=2.3, ds=0.05, s_tolerance=S_TOL)
+    branch = continue_branch(f, np.array([0.3, 0.3]), 1.5, +1, settings=settings)
+    assert [b.type for b in branch.bifurcations] == [NEIMARK_SACKER]
+    ns = branch.bifurcations[0]
+    assert abs(ns.s - 2.0) <= S_TOL
+    assert ns.rotation_number == pytest.approx(1.0 / 6.0, abs=1e-3)
+    assert abs(abs(ns.multiplier) - 1.0) < 5e-3
+
+
+def _oscillator(omega, zeta):
+    """Monodromy exp(2 pi A) of x'' + 2 zeta omega x' + omega^2 x = cos t (the map is affine about the orbit)."""
+    a = np.array([[0.0, 1.0], [-omega * omega, -2.0 * zeta * omega]])
+    return expm(2.0 * math.pi * a)
+
+
+def test_forced_linear_oscillator_branch_matches_analytic_monodromy():
+    """Continuation of the forced oscillator's periodic orbit in omega: state and multipliers analytic."""
+    zeta = 0.05
+
+    def step(x, omega):
+        phi = _oscillator(omega, zeta)
+        xp = _periodic(omega, zeta)
+        return xp + phi @ (x - xp), phi
+
+    f = iterated(step)
+    settings = ContinuationSettings(s_min=0.5, s_max=1.5, ds=0.05)
+    branch = continue_branch(f, np.zeros(2), 0.5, +1, settings=settings)
+    assert branch.stop == "s-bound" and branch.bifurcations == ()
+    for pt in branch.points:
+        w = pt.s
+        np.testing.assert_allclose(pt.state, _periodic(w, zeta), atol=1e-9)
+        lam = -zeta * w + 1j * w * math.sqrt(1.0 - zeta * zeta)
+        expected = np.exp(2.0 * math.pi * np.array([lam, lam.conjugate()]))
+        assert np.allclose(sorted(pt.multipliers, key=lambda m: m.imag), sorted(expected, key=lambda m: m.imag),
+                           atol=1e-9)
+        assert pt.stable
+
+
+def _periodic(omega, zeta):
+    """(x, x') at t = 0 of the steady response x = A cos t + B sin t."""
+    den = (omega * omega - 1.0) ** 2 + (2.0 * zeta * omega) ** 2
+    return np.array([(omega * omega - 1.0) / den, 2.0 * zeta * omega / den])
+
+
+def test_newton_trust_region_respects_the_excluded_region():
+    """A root inside the excluded region is never reached; the solve reports failure instead."""
+    f = iterated(fold_map)
+    res = solve_fixed_point(f, np.array([0.9]), 0.25, admissible=lambda x: x[0] > 0.6)
+    assert not res.converged and res.x[0] > 0.6
+    res = solve_fixed_point(f, np.array([0.9]), 0.25)
+    assert res.converged and res.x[0] == pytest.approx(0.5, abs=1e-10)
