@@ -19,6 +19,7 @@ in the test function.
 from __future__ import annotations
 
 import cmath
+import dataclasses
 import math
 
 import numpy as np
@@ -35,6 +36,11 @@ MAX_BISECTIONS = 40
 #: Amplitude (2-norm in x) of the first point of a period-2k branch along the
 #: critical eigenvector; the branch's s-offset from the doubling is O(amplitude^2).
 SWITCH_AMPLITUDE = 0.02
+#: A period-2k point within this max-norm distance of its f^k image lies on the
+#: parabola through a parent doubling (located to 1e-3 in s, the orbit's two
+#: halves are O(sqrt(1e-3)) apart there; distinct orbits at a genuine fold of
+#: the study are O(0.1) and more apart).
+PARENT_DISTANCE = 0.2
 
 
 def test_value(kind: str, mu: np.ndarray) -> float:
@@ -119,7 +125,7 @@ def critical_vector(jac: np.ndarray) -> np.ndarray:
 
 
 def switch_period_doubling(evaluate, bif: Bifurcation, *, settings: ContinuationSettings,
-                           amplitude: float = SWITCH_AMPLITUDE, admissible=_always):
+                           amplitude: float = SWITCH_AMPLITUDE, admissible=_always, doublings=None):
     """The period-2k branch born at the period doubling ``bif`` of a period-k branch, continued.
 
     The first point solves f^2k(x) = x on the hyperplane v . (x - x_pd) = amplitude
@@ -127,6 +133,9 @@ def switch_period_doubling(evaluate, bif: Bifurcation, *, settings: Continuation
     which leaves the period-k branch along v; it must not be a fixed point of
     f^k. Returns the continued :class:`rotorkernel.continuation.Branch`, or
     None if no such point was found (the amplitude is quartered twice on failure).
+    ``doublings``: all period doublings of the parent branch (default: ``bif``);
+    the doubled branch meets its parent at each of them (see
+    :func:`_without_parent_doublings`).
     """
     period = 2 * bif.period
     out = evaluate(bif.state, bif.s, bif.period, True)
@@ -142,10 +151,32 @@ def switch_period_doubling(evaluate, bif: Bifurcation, *, settings: Continuation
             half = evaluate(c.x, c.s, bif.period, False)
             if half is not None and np.max(np.abs(half[0] - c.x)) > 0.1 * amplitude:
                 first = make_point(c.x, c.s, c.jacobian, c.g_s, direction)
-                return follow(evaluate, first, period=period, settings=settings, admissible=admissible,
-                              skip_first_step=True)
+                branch = follow(evaluate, first, period=period, settings=settings, admissible=admissible,
+                                skip_first_step=True)
+                return _without_parent_doublings(evaluate, branch, bif.period, doublings or [bif], settings)
         amplitude *= 0.25
     return None
+
+
+def _without_parent_doublings(evaluate, branch, parent_period: int, doublings, settings):
+    """``branch`` without the "folds" it has where it meets its parent at a doubling.
+
+    There the period-2k orbit shrinks onto the period-k one: its critical
+    multiplier touches +1 without crossing (the branch is a parabola in s with
+    its vertex on the parent), so a sign change of the fold test there is
+    rounding. A fold is dropped when a parent doubling lies within its bracket
+    widened by s_tolerance and the orbit there is within PARENT_DISTANCE of
+    being a fixed point of f^k.
+    """
+    kept = []
+    for b in branch.bifurcations:
+        if b.type == FOLD and any(abs(b.s - d.s) <= settings.s_tolerance + (b.bracket[1] - b.bracket[0])
+                                  for d in doublings):
+            half = evaluate(b.state, b.s, parent_period, False)
+            if half is not None and np.max(np.abs(half[0] - b.state)) <= PARENT_DISTANCE:
+                continue
+        kept.append(b)
+    return dataclasses.replace(branch, bifurcations=tuple(kept))
 
 
 def iterated(f):

@@ -23,6 +23,9 @@ from .newton import _always, correct, s_derivative, solve_fixed_point, tangent
 #: Step growth after a corrector that needed at most EASY_ITERATIONS Jacobians.
 GROWTH = 1.5
 EASY_ITERATIONS = 3
+#: A step passes through a point when it comes within this fraction of the
+#: step's length of it (a smooth closed branch meets its start up to O(ds^2)).
+CLOSURE_FRACTION = 0.2
 
 
 @dataclass(frozen=True)
@@ -169,12 +172,36 @@ def _bound_point(evaluate, a: BranchPoint, bound: float, period, settings, admis
     return None if c is None else make_point(c.x, c.s, c.jacobian, c.g_s, t)
 
 
+def _orbit_of(evaluate, first: BranchPoint, period: int) -> list[np.ndarray]:
+    """(f^j(x), s) for j = 0 .. period - 1: a branch that reaches one of them has closed on itself."""
+    refs = [np.append(first.state, first.s)]
+    for j in range(1, period):
+        out = evaluate(first.state, first.s, j, False)
+        if out is not None:
+            refs.append(np.append(out[0], first.s))
+    return refs
+
+
+def _passes(refs: list[np.ndarray], a: BranchPoint, b: BranchPoint) -> bool:
+    """The step a -> b passes through one of ``refs`` (within CLOSURE_FRACTION of its length)."""
+    y_a, y_b = np.append(a.state, a.s), np.append(b.state, b.s)
+    d = y_b - y_a
+    length = float(np.linalg.norm(d))
+    for r in refs:
+        w = min(max(float((r - y_a) @ d) / (length * length), 0.0), 1.0) if length > 0 else 0.0
+        if np.linalg.norm(y_a + w * d - r) <= CLOSURE_FRACTION * length:
+            return True
+    return False
+
+
 def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationSettings,
            admissible=_always, skip_first_step: bool = False) -> Branch:
     """Continue the branch from ``first`` along its tangent until s leaves [s_min, s_max] or the steps fail.
 
     ``skip_first_step``: no bifurcation test on the first step (a branch switched
-    onto at a bifurcation starts next to it).
+    onto at a bifurcation starts next to it). A branch that comes back to its
+    first point, or to an image f^j of it (the same orbit of period > 1), stops
+    as "closed": it has been followed once round.
     """
     from .bifurcations import detect
 
@@ -182,6 +209,7 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
     bifs: list = []
     ds = settings.ds
     stop = "max-points"
+    refs = _orbit_of(evaluate, first, period)
     while len(points) < settings.max_points:
         a = points[-1]
         y_a = np.append(a.state, a.s)
@@ -207,6 +235,9 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
         points.append(b)
         if crossed:
             stop = "s-bound"
+            break
+        if len(points) > 3 and _passes(refs, a, b):
+            stop = "closed"
             break
         if c.iterations <= EASY_ITERATIONS:
             ds = min(ds * GROWTH, settings.ds_max)

@@ -117,9 +117,12 @@ def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: flo
             elif ratio > GROW_RATIO and np.linalg.norm(d) >= 0.99 * radius:
                 radius *= 2.0
             if ratio > ACCEPT_RATIO:
-                break
+                full = evaluate(trial, s, period, True)
+                if full is not None:
+                    break
+                radius = 0.25 * np.linalg.norm(d)
         x = trial
-        fx, jac = evaluate(x, s, period, True)
+        fx, jac = full
         iterations += 1
 
 

@@ -1,0 +1,191 @@
+"""Periodic orbits of the stroboscopic map: Newton shooting, Floquet multipliers, step-count convergence.
+
+:func:`periodic_orbit` solves ``P^k(z) = z`` in the solver coordinates of
+:mod:`rotorkernel.shooting` (Cartesian journal offset, so eps = 0 is regular and
+phi is compared modulo 2 pi) with the trust-region Newton of
+:mod:`rotorkernel.newton`, the bearing wall excluded (eps < WALL_EPS at every
+iterate). The multipliers are the eigenvalues of the central-difference
+Jacobian of P^k. Step counts follow the sweep's refinement rule
+(:mod:`rotorkernel.refine`): levels n = steps_per_rev x 2^m up to
+max_steps_per_rev, the first level that passes is kept. A level passes when the
+orbit solved again at 2n lies within ``step_tolerance`` of it (x0, y0, x2, y2,
+eps) and its multipliers within ``multiplier_tolerance``; only then is the
+orbit reported converged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .newton import solve_fixed_point
+from .params import IEPS, N_STATE, ModelParams
+from .refine import ERROR_VARS, MAX_STEPS_PER_REV, TOLERANCE, step_levels
+from .shooting import RotorMap, journal_eps, to_solver, to_state
+
+#: Largest eccentricity ratio a solver iterate may have at the section. The
+#: oil-film model is singular at eps = 1, and near it eps' ~ (1 - eps^2)^(5/2)
+#: vanishes, so P is nearly the identity in eps there: least-squares searches
+#: found spurious near-"orbits" at eps -> 1 (issue 22). 0.999 keeps every
+#: orbit the sweep meets (the largest section eps seen in the study is 0.99)
+#: and excludes the wall region outright.
+WALL_EPS = 0.999
+#: Max-norm of P^k(z) - z (solver coordinates) a solved orbit must meet: well
+#: below the 1e-8 agreement with the sweep's section the tests demand.
+ORBIT_TOLERANCE = 1e-10
+#: Agreement of the multipliers at n and 2n steps per revolution (relative to
+#: max(1, |mu|), :func:`multiplier_distance`).
+#: A bifurcation is located to 1e-3 in s; |mu| moves by 0.3 (Neimark-Sacker,
+#: zeta0 0.05, p 0.5) to 7 (its period doubling) per unit s at the study's
+#: crossings, so 3e-4 in mu is at most 1e-3 in s. Measured change from n
+#: to 2n: 3e-7 at 600 steps for p = 1 (falling ~16x per doubling), but a
+#: 1e-5 floor for p = 0.5 that does not fall with the steps (docs/model.md).
+MULTIPLIER_TOLERANCE = 3e-4
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """A periodic orbit of the stroboscopic map (one point of it on the section tau = 2 pi n).
+
+    Attributes
+    ----------
+    state : (10,) the orbit's point in the model's state layout (phi in (-pi, pi]).
+    period : k, in revolutions (the orbit is a fixed point of P^k).
+    multipliers : (10,) complex Floquet multipliers (eigenvalues of DP^k), largest modulus first.
+    converged : Newton converged and the step count passed (n against 2n).
+    residual : max-norm of P^k(z) - z at the returned point (solver coordinates).
+    iterations : Jacobian evaluations of the Newton solve at the kept level.
+    steps_per_rev : RK4 steps per revolution of the kept level.
+    status : "converged", "steps-unconverged" (no level passed the n/2n check),
+        "no-root" (Newton failed at every level), or "wall" (the root found lies
+        beyond WALL_EPS).
+    step_error : largest difference of x0, y0, x2, y2, eps between the orbits at n and 2n.
+    multiplier_error : largest difference of the matched multipliers at n and 2n.
+    """
+
+    state: np.ndarray
+    period: int
+    multipliers: np.ndarray
+    converged: bool
+    residual: float
+    iterations: int
+    steps_per_rev: int
+    status: str
+    step_error: float
+    multiplier_error: float
+
+    @property
+    def max_abs_multiplier(self) -> float:
+        """Largest |mu|."""
+        return float(np.max(np.abs(self.multipliers)))
+
+    @property
+    def stable(self) -> bool:
+        """All multipliers inside the unit circle."""
+        return self.max_abs_multiplier < 1.0
+
+
+def outside_wall(z: np.ndarray) -> bool:
+    """The solver point ``z`` lies inside the admissible region eps < WALL_EPS."""
+    return journal_eps(z) < WALL_EPS
+
+
+def sorted_multipliers(jac: np.ndarray) -> np.ndarray:
+    """Eigenvalues of ``jac``, largest modulus first."""
+    mu = np.linalg.eigvals(jac)
+    return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+
+def multiplier_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest distance between the multipliers of ``a`` and ``b``, matched greedily (nearest pairs first).
+
+    Relative to max(1, |a_i|): only multipliers near the unit circle decide
+    stability, an unstable |mu| = 3 needs no more absolute digits than mu = 1.
+    """
+    dist = np.abs(a[:, None] - b[None, :]) / np.maximum(1.0, np.abs(a))[:, None]
+    worst = 0.0
+    for _ in range(a.size):
+        i, j = np.unravel_index(np.argmin(dist), dist.shape)
+        worst = max(worst, float(dist[i, j]))
+        dist[i, :] = np.inf
+        dist[:, j] = np.inf
+    return worst
+
+
+def state_distance(z_a: np.ndarray, z_b: np.ndarray) -> float:
+    """Largest difference of x0, y0, x2, y2 and eps between two solver points (the sweep's error components)."""
+    a, b = to_state(z_a), to_state(z_b)
+    return float(max(abs(a[i] - b[i]) for i in ERROR_VARS))
+
+
+def _check_inputs(u_guess, s, zeta0, p, period, steps_per_rev, tolerance) -> np.ndarray:
+    u = np.asarray(u_guess, dtype=np.float64)
+    if u.shape != (N_STATE,) or not np.all(np.isfinite(u)):
+        raise ValueError(f"u_guess has shape {u.shape}: must be ({N_STATE},) finite values, one per state variable")
+    if not 0.0 < u[IEPS] < 1.0:
+        raise ValueError(f"u_guess eps = {u[IEPS]!r}: must lie in (0, 1), the oil-film model's domain")
+    if not (math.isfinite(s) and s > 0):
+        raise ValueError(f"s = {s!r}: must be finite and > 0 (the equations divide by s)")
+    if not (math.isfinite(zeta0) and zeta0 >= 0):
+        raise ValueError(f"zeta0 = {zeta0!r}: must be a finite number >= 0")
+    if not (math.isfinite(p) and p > 0):
+        raise ValueError(f"p = {p!r}: the damping exponent must be a finite number > 0")
+    if isinstance(period, bool) or int(period) != period or period < 1:
+        raise ValueError(f"period = {period!r}: must be an integer >= 1 (revolutions)")
+    if int(steps_per_rev) != steps_per_rev or steps_per_rev < 4:
+        raise ValueError(f"steps_per_rev = {steps_per_rev!r}: must be an integer >= 4")
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"tolerance = {tolerance!r}: must be a finite number > 0")
+    return u
+
+
+def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
+                   period: int = 1, steps_per_rev: int = 600, tolerance: float = ORBIT_TOLERANCE,
+                   max_steps_per_rev: int = MAX_STEPS_PER_REV, step_tolerance: float = TOLERANCE,
+                   multiplier_tolerance: float = MULTIPLIER_TOLERANCE) -> Orbit:
+    """The period-``period`` orbit of the stroboscopic map near ``u_guess`` at speed ratio ``s``.
+
+    Parameters
+    ----------
+    u_guess : (10,) a state near the orbit (e.g. a sweep's section point), model layout.
+    s, zeta0, p, params : the model point.
+    period : k, the orbit is a fixed point of P^k.
+    steps_per_rev, max_steps_per_rev : first and largest refinement level.
+    tolerance : max-norm of P^k(z) - z the Newton solve must meet.
+    step_tolerance, multiplier_tolerance : what n and 2n must agree to (module docstring).
+    """
+    u = _check_inputs(u_guess, s, zeta0, p, period, steps_per_rev, tolerance)
+    n = int(steps_per_rev)
+    levels = step_levels(n, max_steps_per_rev)
+    z = to_solver(u)
+    rotor = RotorMap(float(zeta0), float(p), params, n)
+    last = None
+    for _ in range(levels):
+        coarse = solve_fixed_point(rotor.evaluate, z, s, period=period, tolerance=tolerance, admissible=outside_wall)
+        if not coarse.converged:
+            last = last or _failed(coarse, period, rotor.steps_per_rev)
+            rotor = rotor.with_steps(2 * rotor.steps_per_rev)
+            continue
+        fine = solve_fixed_point(rotor.with_steps(2 * rotor.steps_per_rev).evaluate, coarse.x, s, period=period,
+                                 tolerance=tolerance, admissible=outside_wall)
+        mu = sorted_multipliers(coarse.jacobian)
+        err_x = state_distance(coarse.x, fine.x) if fine.converged else math.inf
+        err_mu = multiplier_distance(mu, sorted_multipliers(fine.jacobian)) if fine.converged else math.inf
+        passed = err_x <= step_tolerance and err_mu <= multiplier_tolerance
+        last = Orbit(to_state(coarse.x), int(period), mu, passed, coarse.residual, coarse.iterations,
+                     rotor.steps_per_rev, "converged" if passed else "steps-unconverged", err_x, err_mu)
+        if passed:
+            return last
+        z = fine.x if fine.converged else coarse.x
+        rotor = rotor.with_steps(2 * rotor.steps_per_rev)
+    return last
+
+
+def _failed(sol, period: int, steps_per_rev: int) -> Orbit:
+    """The Orbit of a Newton solve that found no root (status "wall" when it ended pressed on the wall)."""
+    near_wall = journal_eps(sol.x) > WALL_EPS - 1e-3
+    mu = sorted_multipliers(sol.jacobian) if sol.jacobian is not None else np.full(N_STATE, np.nan + 0j)
+    return Orbit(to_state(sol.x), int(period), mu, False, sol.residual, sol.iterations, steps_per_rev,
+                 "wall" if near_wall else "no-root", math.nan, math.nan)
