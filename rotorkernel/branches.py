@@ -38,6 +38,10 @@ START_TRANSIENT_REVS = 1000
 #: Grid step and number of the speed ratios tried for a cell's first orbit (the study's s-grid).
 START_STEP = 0.05
 START_TRIES = 10
+#: A doubling counts as reached by a period-2 branch found before when a point of
+#: that branch is this close to it in s and in the positions and velocities
+#: (max norm): the switch amplitude is 0.02, the doubled orbit O(sqrt(ds)) from it.
+COVERED_DISTANCE = 0.1
 
 
 @dataclass(frozen=True)
@@ -176,12 +180,21 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
     out = [one] if one is not None else []
     if one is not None and 2 in periods:
         for i, bif in enumerate(one.branch.bifurcations):
-            if bif.type == PERIOD_DOUBLING and bif.period == 1:
-                two = doubled_branch(one, i, params, settings=settings,
-                                     max_steps_per_rev=max(max_steps_per_rev, one.steps_per_rev))
-                if two is not None:
-                    out.append(two)
+            if bif.type != PERIOD_DOUBLING or any(_passes_near(two, bif) for two in out[1:]):
+                continue
+            two = doubled_branch(one, i, params, settings=settings,
+                                 max_steps_per_rev=max(max_steps_per_rev, one.steps_per_rev))
+            if two is not None:
+                out.append(two)
     return out
+
+
+def _passes_near(branch: OrbitBranch, bif) -> bool:
+    """A period-2 branch already found reaches the doubling ``bif`` (a closed loop joining two doublings)."""
+    for pt in branch.branch.points:
+        if abs(pt.s - bif.s) <= COVERED_DISTANCE and np.max(np.abs(pt.state[:8] - bif.state[:8])) <= COVERED_DISTANCE:
+            return True
+    return False
 
 
 def bifurcation_rows(branches: list[OrbitBranch]) -> list[dict]:

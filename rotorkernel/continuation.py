@@ -241,7 +241,27 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
             break
         if c.iterations <= EASY_ITERATIONS:
             ds = min(ds * GROWTH, settings.ds_max)
-    return Branch(period, tuple(points), tuple(bifs), stop)
+    return Branch(period, tuple(points), merge_clusters(bifs, settings.s_tolerance), stop)
+
+
+def merge_clusters(bifs: list, s_tolerance: float) -> tuple:
+    """Net crossings: detections of one type on neighbouring steps within ``s_tolerance`` in s form a cluster.
+
+    Rounding noise in a multiplier that sits near the unit circle (p = 0.5's
+    floor, docs/model.md) makes the test function change sign back and forth
+    there: an odd cluster is one crossing (its middle member is kept), an even
+    one no crossing (a touch).
+    """
+    out, i = [], 0
+    while i < len(bifs):
+        j = i + 1
+        while (j < len(bifs) and bifs[j].type == bifs[i].type and bifs[j].index - bifs[j - 1].index <= 2
+               and abs(bifs[j].s - bifs[j - 1].s) <= s_tolerance):
+            j += 1
+        if (j - i) % 2 == 1:
+            out.append(bifs[i + (j - i) // 2])
+        i = j
+    return tuple(out)
 
 
 def continue_branch(evaluate, x_guess, s0: float, direction: int, *, period: int = 1,
