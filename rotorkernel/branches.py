@@ -112,7 +112,11 @@ def continue_orbit(state, s0: float, direction: int, zeta0: float, p: float, par
                    *, period: int = 1, settings: ContinuationSettings, steps_per_rev: int = 600,
                    max_steps_per_rev: int = BRANCH_MAX_STEPS_PER_REV, step_tolerance: float = TOLERANCE,
                    multiplier_tolerance: float = MULTIPLIER_TOLERANCE) -> OrbitBranch | None:
-    """Continue the period-``period`` orbit through ``state`` at ``s0`` towards ``direction`` (+1: up in s)."""
+    """Continue the period-``period`` orbit through ``state`` at ``s0`` towards ``direction`` (+1: up in s).
+
+    Starts at ``steps_per_rev`` (the orbit's own level); refines up to
+    ``max_steps_per_rev`` or that level, whichever is larger. None if no branch point was solved.
+    """
     z = to_solver(np.asarray(state, dtype=np.float64))
 
     def run(rotor):
@@ -120,7 +124,7 @@ def continue_orbit(state, s0: float, direction: int, zeta0: float, p: float, par
                                admissible=outside_wall)
 
     return refined_branch(run, RotorMap(float(zeta0), float(p), params, int(steps_per_rev)),
-                          max_steps_per_rev=max_steps_per_rev, step_tolerance=step_tolerance,
+                          max_steps_per_rev=max(max_steps_per_rev, int(steps_per_rev)), step_tolerance=step_tolerance,
                           multiplier_tolerance=multiplier_tolerance)
 
 

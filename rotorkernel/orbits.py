@@ -43,6 +43,10 @@ ORBIT_TOLERANCE = 1e-10
 #: to 2n: 3e-7 at 600 steps for p = 1 (falling ~16x per doubling), but a
 #: 1e-5 floor for p = 0.5 that does not fall with the steps (docs/model.md).
 MULTIPLIER_TOLERANCE = 3e-4
+#: A root of P^k(z) = z is of lower period d when P^d(z) = z to this max-norm
+#: distance (far above the solve's 1e-10, far below the distinct points of a
+#: genuine period-k orbit).
+LOWER_PERIOD_DISTANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -58,11 +62,13 @@ class Orbit:
     residual : max-norm of P^k(z) - z at the returned point (solver coordinates).
     iterations : Jacobian evaluations of the Newton solve at the kept level.
     steps_per_rev : RK4 steps per revolution of the kept level.
-    status : "converged", "steps-unconverged" (no level passed the n/2n check),
+    status : "converged", "steps-unconverged" (no level passed the n/2n check), "lower-period",
         "no-root" (Newton failed at every level), or "wall" (the root found lies
         beyond WALL_EPS).
     step_error : largest difference of x0, y0, x2, y2, eps between the orbits at n and 2n.
     multiplier_error : largest difference of the matched multipliers at n and 2n.
+    minimal_period : the least d dividing ``period`` with P^d(z) = z (a period-1 orbit is also
+        a root of P^2(z) = z: such a root has status "lower-period" and is not converged).
     """
 
     state: np.ndarray
@@ -75,6 +81,7 @@ class Orbit:
     status: str
     step_error: float
     multiplier_error: float
+    minimal_period: int
 
     @property
     def max_abs_multiplier(self) -> float:
@@ -174,8 +181,11 @@ def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParam
         err_x = state_distance(coarse.x, fine.x) if fine.converged else math.inf
         err_mu = multiplier_distance(mu, sorted_multipliers(fine.jacobian)) if fine.converged else math.inf
         passed = err_x <= step_tolerance and err_mu <= multiplier_tolerance
-        last = Orbit(to_state(coarse.x), int(period), mu, passed, coarse.residual, coarse.iterations,
-                     rotor.steps_per_rev, "converged" if passed else "steps-unconverged", err_x, err_mu)
+        lower = lower_period(rotor, coarse.x, s, period)
+        status = "converged" if passed else "steps-unconverged"
+        last = Orbit(to_state(coarse.x), int(period), mu, passed and lower == period, coarse.residual,
+                     coarse.iterations, rotor.steps_per_rev, status if lower == period else "lower-period",
+                     err_x, err_mu, lower)
         if passed:
             return last
         z = fine.x if fine.converged else coarse.x
@@ -183,9 +193,19 @@ def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParam
     return last
 
 
+def lower_period(rotor: RotorMap, z: np.ndarray, s: float, period: int) -> int:
+    """The least d dividing ``period`` with P^d(z) = z to LOWER_PERIOD_DISTANCE (``period`` itself if none)."""
+    for d in range(1, period):
+        if period % d == 0:
+            out = rotor.evaluate(z, s, d, False)
+            if out is not None and np.max(np.abs(out[0] - z)) <= LOWER_PERIOD_DISTANCE:
+                return d
+    return period
+
+
 def _failed(sol, period: int, steps_per_rev: int) -> Orbit:
     """The Orbit of a Newton solve that found no root (status "wall" when it ended pressed on the wall)."""
     near_wall = journal_eps(sol.x) > WALL_EPS - 1e-3
     mu = sorted_multipliers(sol.jacobian) if sol.jacobian is not None else np.full(N_STATE, np.nan + 0j)
     return Orbit(to_state(sol.x), int(period), mu, False, sol.residual, sol.iterations, steps_per_rev,
-                 "wall" if near_wall else "no-root", math.nan, math.nan)
+                 "wall" if near_wall else "no-root", math.nan, math.nan, int(period))

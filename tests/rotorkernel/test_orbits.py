@@ -131,3 +131,11 @@ def test_bad_input_names_the_field(field, kwargs, message):
     with pytest.raises(ValueError, match=message):
         periodic_orbit(static_state(), args["s"], ZETA0, 1.0, PARAMS, period=args["period"],
                        steps_per_rev=args["steps_per_rev"])
+
+
+def test_period_one_orbit_is_not_reported_as_period_two(orbit_p3):
+    """A fixed point of P is also a root of P^2(z) = z: it is flagged "lower-period", not converged."""
+    orbit, _ = orbit_p3
+    two = periodic_orbit(orbit.state, 0.3, ZETA0, 3.0, PARAMS, period=2)
+    assert two.status == "lower-period" and two.minimal_period == 1 and not two.converged
+    np.testing.assert_allclose(np.abs(two.multipliers), np.abs(orbit.multipliers) ** 2, rtol=1e-6)
