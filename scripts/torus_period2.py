@@ -8,7 +8,8 @@ records ``--record`` revolutions there, splits the section into its two bands
 (:func:`rotorkernel.orbits.periodic_orbit`, wall excluded) from each band's
 centre and from 4 section points of each band. Prints each solve's status,
 residual, steps per revolution, eps and multipliers, and where the orbit lies
-relative to its band (distance to the band centre against the band's radius).
+relative to its band (distance to the band centre against the band's half-widths),
+and compares the even and odd revolutions angle by angle (:func:`strands`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,31 @@ from rotorkernel.orbits import periodic_orbit
 from rotorkernel.params import IEPS, IX0, IX2, IY0, IY2
 
 POS = [IX0, IY0, IX2, IY2]
+
+
+def strands(sec: np.ndarray, bins: int = 24) -> None:
+    """Even against odd revolutions around the section's centre in (x2, y2), angle by angle.
+
+    Two bands around the two points of a period-2 orbit have separate centres;
+    one curve wound twice round one centre (a doubled torus) has the even and
+    odd points on an inner and an outer strand: their radii differ with one
+    sign at every angle, by more than each strand's own spread.
+    """
+    c = sec[:, [IX2, IY2]].mean(axis=0)
+    d = sec[:, [IX2, IY2]] - c
+    r, th = np.hypot(d[:, 0], d[:, 1]), np.arctan2(d[:, 1], d[:, 0])
+    k = np.minimum(((th + np.pi) / (2 * np.pi) * bins).astype(int), bins - 1)
+    parity = np.arange(len(sec)) % 2
+    rows = []
+    for b in range(bins):
+        ev, od = r[(k == b) & (parity == 0)], r[(k == b) & (parity == 1)]
+        if len(ev) and len(od):
+            rows.append((ev.mean() - od.mean(), max(np.ptp(ev), np.ptp(od))))
+    gap = np.array(rows)
+    print(f"centres even {sec[0::2][:, [IX2, IY2]].mean(axis=0)} odd {sec[1::2][:, [IX2, IY2]].mean(axis=0)}")
+    print(f"strands over {len(rows)} angle bins: r_even - r_odd from {gap[:, 0].min():+.4f} to "
+          f"{gap[:, 0].max():+.4f}; largest spread within a strand and bin {gap[:, 1].max():.4f}; "
+          f"one sign at every angle: {bool(np.all(gap[:, 0] > 0) or np.all(gap[:, 0] < 0))}")
 
 
 def main() -> None:
@@ -40,6 +66,7 @@ def main() -> None:
     sec = res.section[-1]
     print(f"sweep to s = {args.s}: {time.perf_counter() - t0:.1f} s, steps/rev {res.steps_per_rev[-1]}, "
           f"converged {bool(res.converged[-1])}")
+    strands(sec)
     for band in (0, 1):
         pts = sec[band::2]
         centre = pts.mean(axis=0)

@@ -139,3 +139,17 @@ def test_period_one_orbit_is_not_reported_as_period_two(orbit_p3):
     two = periodic_orbit(orbit.state, 0.3, ZETA0, 3.0, PARAMS, period=2)
     assert two.status == "lower-period" and two.minimal_period == 1 and not two.converged
     np.testing.assert_allclose(np.abs(two.multipliers), np.abs(orbit.multipliers) ** 2, rtol=1e-6)
+
+
+def test_rotor_map_pickles_and_is_deterministic(orbit_p3):
+    """The map a dask task would carry: a pickled copy gives the same P and Jacobian, bit for bit."""
+    import pickle
+
+    from rotorkernel.shooting import RotorMap, to_solver
+
+    orbit, _ = orbit_p3
+    rotor = RotorMap(ZETA0, 3.0, PARAMS, 600)
+    z = to_solver(orbit.state)
+    copy = pickle.loads(pickle.dumps(rotor.evaluate))
+    a, b = rotor.evaluate(z, 0.3, 1, True), copy(z, 0.3, 1, True)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
