@@ -45,6 +45,9 @@ def strands(sec: np.ndarray, bins: int = 24) -> None:
         if len(ev) and len(od):
             rows.append((ev.mean() - od.mean(), max(np.ptp(ev), np.ptp(od))))
     gap = np.array(rows)
+    turn = np.angle(np.exp(1j * np.diff(th))) / (2 * np.pi)
+    print(f"rotation number about the centre (mean turn per revolution / 2 pi): {np.mean(np.abs(turn)):.4f}"
+          f" (turns all of one sign: {bool(np.all(turn > 0) or np.all(turn < 0))})")
     print(f"centres even {sec[0::2][:, [IX2, IY2]].mean(axis=0)} odd {sec[1::2][:, [IX2, IY2]].mean(axis=0)}")
     print(f"strands over {len(rows)} angle bins: r_even - r_odd from {gap[:, 0].min():+.4f} to "
           f"{gap[:, 0].max():+.4f}; largest spread within a strand and bin {gap[:, 1].max():.4f}; "
@@ -83,6 +86,11 @@ def main() -> None:
             d = np.max(np.abs(o.state[POS] - centre[POS]))
             print(f"  from {name:>9}: {o.status:<17} min period {o.minimal_period} residual {o.residual:.1e} n {o.steps_per_rev:<5} "
                   f"eps {o.state[IEPS]:.4f} |mu| {mu}  dist to centre {d:.4f}  ({time.perf_counter() - t1:.1f} s)")
+            if o.minimal_period == 1 and o.status == "lower-period":
+                one = periodic_orbit(o.state, args.s, args.zeta0, args.p, ModelParams())
+                args_deg = np.degrees(np.angle(one.multipliers[:2]))
+                print(f"    the period-1 orbit: {one.status}, |mu| {abs(one.multipliers[0]):.4f}, "
+                      f"arg mu {args_deg[0]:+.1f} / {args_deg[1]:+.1f} deg")
             if o.converged:
                 print(f"    multipliers: {np.array2string(o.multipliers[:4], precision=4)}")
 

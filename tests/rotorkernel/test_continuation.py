@@ -125,3 +125,18 @@ def test_newton_trust_region_respects_the_excluded_region():
     assert not res.converged and res.x[0] > 0.6
     res = solve_fixed_point(f, np.array([0.9]), 0.25)
     assert res.converged and res.x[0] == pytest.approx(0.5, abs=1e-10)
+
+
+def test_noisy_crossings_merge_to_net_crossings():
+    """Detections of one type on neighbouring steps within the s tolerance count by their parity."""
+    from rotorkernel.continuation import Bifurcation, merge_clusters
+
+    def bif(kind, s, index):
+        return Bifurcation(s, kind, 1, 1.0 + 0j, math.nan, (s, s), True, np.zeros(1), index)
+
+    noisy_fold = [bif(FOLD, 0.5000, 3), bif(FOLD, 0.5004, 4), bif(FOLD, 0.5007, 5)]
+    touch = [bif(FOLD, 0.7000, 9), bif(FOLD, 0.7002, 10)]
+    pd = [bif(PERIOD_DOUBLING, 0.7003, 10)]
+    far = [bif(FOLD, 0.9, 20), bif(FOLD, 0.95, 21)]
+    merged = merge_clusters(noisy_fold + touch + pd + far, S_TOL)
+    assert [(b.type, b.s) for b in merged] == [(FOLD, 0.5004), (PERIOD_DOUBLING, 0.7003), (FOLD, 0.9), (FOLD, 0.95)]
