@@ -159,24 +159,42 @@ def switch_period_doubling(evaluate, bif: Bifurcation, *, settings: Continuation
 
 
 def _without_parent_doublings(evaluate, branch, parent_period: int, doublings, settings):
-    """``branch`` without the "folds" it has where it meets its parent at a doubling.
+    """``branch`` without the crossings it has where it meets its parent, each of its bifurcations once.
 
-    There the period-2k orbit shrinks onto the period-k one: its critical
-    multiplier touches +1 without crossing (the branch is a parabola in s with
-    its vertex on the parent), so a sign change of the fold test there is
-    rounding. A fold is dropped when a parent doubling lies within its bracket
-    widened by s_tolerance and the orbit there is within PARENT_DISTANCE of
-    being a fixed point of f^k.
+    Where the period-2k orbit shrinks onto the period-k one at a doubling, its
+    critical multiplier touches +1 without crossing (the branch is a parabola in
+    s with its vertex on the parent); a sign change of the fold test there, or
+    of the Neimark-Sacker test when the two multipliers near +1 leave the real
+    axis, is rounding. Such a point is dropped when a parent doubling lies
+    within its bracket widened by s_tolerance and the orbit there is within
+    PARENT_DISTANCE of being a fixed point of f^k. A bifurcation met again at
+    the other point of the same orbit is kept once (:func:`_same_orbit`).
     """
     kept = []
     for b in branch.bifurcations:
-        if b.type == FOLD and any(abs(b.s - d.s) <= settings.s_tolerance + (b.bracket[1] - b.bracket[0])
-                                  for d in doublings):
+        if b.type != PERIOD_DOUBLING and any(abs(b.s - d.s) <= settings.s_tolerance + (b.bracket[1] - b.bracket[0])
+                                             for d in doublings):
             half = evaluate(b.state, b.s, parent_period, False)
             if half is not None and np.max(np.abs(half[0] - b.state)) <= PARENT_DISTANCE:
                 continue
-        kept.append(b)
+        if not any(_same_orbit(evaluate, b, k, branch.period, settings) for k in kept):
+            kept.append(b)
     return dataclasses.replace(branch, bifurcations=tuple(kept))
+
+
+def _same_orbit(evaluate, b: Bifurcation, other: Bifurcation, period: int, settings) -> bool:
+    """``b`` is ``other`` seen at another point of the same period-``period`` orbit (f^j of its state).
+
+    A closed period-2k branch passes through both points of each of its orbits,
+    so it meets each of its bifurcations twice, at the same s.
+    """
+    if b.type != other.type or abs(b.s - other.s) > settings.s_tolerance:
+        return False
+    for j in range(1, period):
+        out = evaluate(other.state, other.s, j, False)
+        if out is not None and np.max(np.abs(out[0] - b.state)) <= PARENT_DISTANCE:
+            return True
+    return False
 
 
 def iterated(f):
