@@ -110,10 +110,38 @@ def ensure_installed() -> None:
         raise SlurmUnavailable(f"still missing after apt-get install: {', '.join(missing_commands())}")
 
 
+#: Where the kernel takes ports for bind(port 0) and outgoing connections (Linux's default range).
+EPHEMERAL_RANGE_FILE = Path("/proc/sys/net/ipv4/ip_local_port_range")
+#: Lowest port to try: above the registered services that a test machine may run.
+LOWEST_PORT = 10000
+
+
+#: The ports :func:`_free_port` handed out in this process (free until their daemon binds them).
+_HANDED_OUT: set[int] = set()
+
+
 def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    """A port free now and outside the kernel's ephemeral range.
+
+    A port from bind(port 0) lies in that range, where every outgoing connection
+    (dask's, many of them, in this and other processes) also takes its local port,
+    so one could take it in the seconds before slurmctld binds it. The search starts
+    at a place given by this process's PID, so two test sessions try different ports.
+    """
+    low, _ = map(int, EPHEMERAL_RANGE_FILE.read_text().split()) if EPHEMERAL_RANGE_FILE.is_file() else (32768, 0)
+    span = low - LOWEST_PORT
+    for k in range(span):
+        port = LOWEST_PORT + (os.getpid() * 7 + k) % span
+        if port in _HANDED_OUT:
+            continue
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        _HANDED_OUT.add(port)
+        return port
+    raise SlurmUnavailable(f"no free port in {LOWEST_PORT}..{low - 1}")
 
 
 def _slurm_conf(root: Path, node: str, munge_socket: Path) -> str:
