@@ -51,7 +51,9 @@ def test_batch_cluster_is_closed_when_its_client_cannot_be_made(monkeypatch):
     monkeypatch.setattr(dask_jobqueue, "SLURMCluster", Recording)
     _refuse_clients(monkeypatch)
     data = copy.deepcopy(TINY)
-    data["execution"] = {"cluster": {"kind": "slurm", "jobs": 1, "options": {"cores": 1, "memory": "1GB"}}}
+    # any free dashboard port: 8787 may be taken by a cluster of another test running at the same time
+    data["execution"] = {"cluster": {"kind": "slurm", "jobs": 1, "options": {
+        "cores": 1, "memory": "1GB", "scheduler_options": {"dashboard_address": ":0"}}}}
     with pytest.raises(OSError, match="client refused"), connect(study_from_data(data)):
         pass
     assert len(made) == 1 and made[0].status == Status.closed
