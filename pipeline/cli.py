@@ -95,47 +95,23 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
     def body():
         import os
 
-        from .plan.census import census_plan, census_steps
-        from .commands.estimate import kernels_cached, study_estimate
-        from .plan.sweep import plan
+        from .commands.estimate import kernels_cached, stages_estimate
         from .commands.run import calibrate_ns_per_step
-        from .stages.sweep import estimated_seconds
-        from .plan.scaling import plan_chain_costs, scaling_prediction
+        from .stages.registry import study_stages
 
         _positive("--workers", workers)
         the_study = _load(study, force)
-        the_plan = plan(the_study)
         cluster = the_study.execution.cluster
         batch_jobs = cluster.jobs if cluster.kind != "local" else None
         n_workers = workers or batch_jobs or the_study.execution.workers or os.cpu_count() or 1
         cached = kernels_cached()  # before the calibration, which compiles and fills the cache
         ns = calibrate_ns_per_step(the_study)
-        costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(the_study, task.steps, ns, 1))
-        scale = scaling_prediction(costs, n_workers)
-        census_rows: tuple = ()
-        c_seconds = 0.0
-        if the_study.census is not None:
-            c_steps = census_steps(the_study, the_study.census)
-            c_seconds = estimated_seconds(the_study, c_steps, ns, n_workers)
-            census_rows = (("census tasks", str(census_plan(the_study, the_study.census).n_tasks)),
-                           ("census RK4 steps", f"{c_steps:.4g} (down sweep and {the_study.census.ensemble_size} "
-                                                "starts per point; orbit extensions not counted)"),
-                           ("census wall time", f"{c_seconds:.0f} s on "
-                                                f"{n_workers} workers (perfect scaling; extensions not counted)"))
-        whole = study_estimate(the_study, sweep=scale.wall_seconds, census=c_seconds, ns_per_step=ns, cached=cached)
+        parts = {stage.name: stage.plan_rows(the_study, ns, n_workers) for stage in study_stages(the_study)}
+        whole = stages_estimate(the_study, {k: p.seconds for k, p in parts.items()}, ns_per_step=ns, cached=cached)
         t = Table(title=f"study {the_study.name}", show_header=False)
-        for k, v in (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(the_study.zeta0)} x {len(the_study.p)}"),
-                     ("s-points per cell", f"{len(the_study.s)} ({the_study.s[0]:g} ... {the_study.s[-1]:g})"),
-                     ("segments per cell", f"{len(the_plan.segments)} of <= {the_study.segment_points} points"),
-                     ("tasks", str(len(the_plan.tasks))),
-                     ("RK4 steps", f"{the_plan.total_steps:.4g} ({the_study.numerics.steps_per_point} per point "
-                                   f"at {the_study.numerics.steps_per_rev} steps per revolution)"),
-                     *census_rows,
+        for k, v in (*(row for p in parts.values() for row in p.work),
                      ("kernel speed here", f"{ns:.0f} ns per step"),
-                     ("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of segments)"),
-                     ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
-                     ("sweep wall time",
-                      f"{scale.wall_seconds:.1f} s on {n_workers} workers (list-scheduled chains)"),
+                     *(row for p in parts.values() for row in p.timing),
                      ("predicted wall time", f"{whole.text()} on {n_workers} workers"),
                      ("numba cache", "" if cached else "was empty: this plan compiled the kernels, so a run "
                                                        "now loads them from the cache"),
@@ -236,12 +212,13 @@ def verify_cmd(
         from .store.repair import unchecked_store
         from .store.layout import STORE_NAME, store_path
         from .store.verify import verify_store
+        from .stages.registry import segment_flags
 
         path = store_path(output)
         if not (path / "zarr.json").exists():
             raise UserError(f"{output} holds no rotorpipe store ({STORE_NAME} with a zarr.json); "
                             "give the output directory of a run")
-        result = verify_store(path)
+        result = verify_store(path, segment_flags())
         for bad in result.bad:
             out.print(escape(bad.describe()), soft_wrap=True)
         if result.unchecked:

@@ -136,4 +136,5 @@ def stages_estimate(study, seconds: dict[str, float], *, ns_per_step: float, cac
     """The estimate of a whole run whose stages take ``seconds`` (by stage name)."""
     whole = study_estimate(study, sweep=seconds.get("sweep", 0.0), census=seconds.get("census", 0.0),
                            ns_per_step=ns_per_step, cached=cached)
-    return replace(whole, others=tuple((k, v) for k, v in seconds.items() if k not in ("sweep", "census")))
+    return replace(whole, detail=seconds.get("detail", whole.detail),
+                   others=tuple((k, v) for k, v in seconds.items() if k not in ("sweep", "census", "detail")))

@@ -1,4 +1,4 @@
-"""``rotorpipe run``: prepare the store, run the study's stages (:mod:`pipeline.stages.registry`), then detail and report."""
+"""``rotorpipe run``: prepare the store, run the study's stages (:mod:`pipeline.stages.registry`), then the report."""
 
 from __future__ import annotations
 
@@ -19,8 +19,7 @@ from ..execute.progress import stage_display
 from ..execute.stages import run_stage
 from ..plan.sweep import plan
 from ..report.write import write_report
-from ..stages.detail import compute_details
-from ..stages.registry import study_stages
+from ..stages.registry import segment_flags, study_stages
 from ..store.layout import create_store, open_store, record_study, require_study_store, store_path
 from ..store.lock import output_lock
 from ..store.repair import repaired_store
@@ -89,7 +88,7 @@ def calibrate_ns_per_step(study: Study) -> float:
 
 
 def run_study(study: Study, opts: RunOptions, console=None) -> RunSummary:
-    """Compute whatever the store lacks, then write the detail trajectories and the report.
+    """Compute whatever the store lacks (every stage of the study), then write the report.
 
     A new store is created only once the cluster answers, so a refused run (a
     scheduler that does not answer, say) leaves nothing behind.
@@ -114,7 +113,7 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
     first = None
     if not fresh:
         require_study_store(path, study)  # refuses a store made for another study
-        repair = repaired_store(path, study, the_plan)
+        repair = repaired_store(path, study, the_plan, segment_flags(stages))
         if repair is not None and console is not None:
             console.print(repair.describe(), soft_wrap=True, highlight=False, markup=False)
         first = stages[0].pending(study, path)
@@ -131,7 +130,6 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
                 creating.raise_if_received()
             first, stats = run_stages(study, stages, conn, path, ns, console)
     group = open_store(path, mode="r+")
-    compute_details(group, study)
     manifest = write_report(group, study, out)
     record_study(group, study)  # the settings of the report just written, for `rotorpipe report`
     diverged = int(np.sum(np.asarray(group["status"][...]) == DIVERGED))

@@ -45,7 +45,8 @@ def _culprit(submitted: list, failed) -> Task:
 
 
 def follow(submitted: list, on_result: Callable[[object], None]) -> list:
-    """Wait for every future of ``submitted`` (future, task) pairs, calling ``on_result`` as each finishes.
+    """Wait for every future of ``submitted`` (future, task) pairs, calling ``on_result`` as each finishes;
+    the results in the order of ``submitted``.
 
     A task that fails beyond its retries raises :class:`SegmentFailed` naming the
     task, with the worker's error as its cause; a lost scheduler's cancellation
@@ -54,7 +55,7 @@ def follow(submitted: list, on_result: Callable[[object], None]) -> list:
     from distributed import as_completed
 
     futures = [f for f, _ in submitted]
-    results = []
+    results = {}
     try:
         for fut in as_completed(futures):
             try:
@@ -63,13 +64,13 @@ def follow(submitted: list, on_result: Callable[[object], None]) -> list:
                 raise
             except Exception as exc:
                 raise SegmentFailed(_culprit(submitted, fut).what, exc) from exc
-            results.append(res)
+            results[fut.key] = res
             on_result(res)
     except BaseException:
         for fut in futures:
             fut.cancel()
         raise
-    return results
+    return [results[fut.key] for fut in futures]
 
 
 def run_stage(client, store: Path, study, stage: Stage, pending: Pending, on_result: Callable[[object], None],

@@ -12,8 +12,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..execute.audit import run_audit
-from ..stages.audit import AuditPoint, AuditResult, audit_paths, audit_tasks
+from ..execute.stages import run_stage
+from ..stages.audit import AuditPoint, AuditResult, AuditStage, audit_paths
 from rotorkernel.classify import label_text
 
 from ..execute.cluster import connect
@@ -70,8 +70,10 @@ def audit_is_current(result: AuditResult, study: Study, labels) -> bool:
 
 
 def audit_group_store(group, study: Study, conn) -> AuditResult:
-    """Audit the boundary points of ``group`` on the connected cluster."""
-    return AuditResult(tuple(run_audit(conn, audit_tasks(group, study))))
+    """Audit the boundary points of ``group`` on the connected cluster, through the executor's stage loop."""
+    path = Path(group.store.root)
+    stage = AuditStage()
+    return run_stage(conn.client, path, study, stage, stage.pending(study, path), lambda _: None, conn.requested)
 
 
 def write_audit(out: Path, study: Study, result: AuditResult) -> list[Path]:

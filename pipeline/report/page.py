@@ -167,6 +167,11 @@ def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry],
     """
     body = (_table1_section(study, note, tab) + model_section(study) + census
             + audit_section(audit, audit_current) + _figures_section(entries, picked_figures_note(study)))
+    return page_html(study, prov, body, entries)
+
+
+def page_html(study: Study, prov: Provenance, body: str, entries: list[FigureEntry]) -> str:
+    """index.html around ``body`` (the sections' HTML in page order): title, provenance, contents."""
     return (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
         f"<title>rotorpipe: {_e(study.name)}</title><style>{_STYLE}</style></head><body>\n"

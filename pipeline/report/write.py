@@ -2,75 +2,46 @@
 
 :func:`report_study` is what ``rotorpipe report`` runs: it takes the output
 lock and checks the store's identity under it, the way ``run_study`` does, and
-calls :func:`write_report`, which ``run`` calls once the sweep and the detail
-trajectories are stored. Each artefact has its own module: the classification
-stage (:mod:`pipeline.stages.classify`), Table 1 (:mod:`pipeline.report.table`),
-labels.csv (:mod:`pipeline.report.labels_csv`), the figure catalogue
-(:mod:`pipeline.report.figures.catalogue`), the page (:mod:`pipeline.report.page`) and
-the manifest (:mod:`pipeline.report.manifest`). Nothing here integrates, except the
-convergence audit (:mod:`pipeline.stages.audit`) when the study sets ``report.audit``.
+calls :func:`write_report`, which ``run`` calls once the study's stages are stored.
+The sections (:mod:`pipeline.report.sections`: Table 1 and labels.csv, the model,
+the layers and comparison, the audit, the figures) each write their artefacts and
+their part of the page (:mod:`pipeline.report.page`); then the manifest
+(:mod:`pipeline.report.manifest`). Nothing here names a section or integrates; the
+audit section runs the convergence audit's stage when the study sets ``report.audit``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import zarr
 
-from rotorkernel.classify import Label
-
-from .census import census_data, write_layers_and_comparison
-from ..stages.audit import audit_paths
-from .audit import audit_is_current, audit_store, read_audit
 from ..stages.classify import classify_store
 from ..stages.detail import check_details
-from .figures.catalogue import FIGURES_DIR, write_figures
-from .page import Provenance, index_html
-from .labels_csv import labels_csv
-from ..store.lock import output_lock
-from .manifest import write_manifest, write_text
-from ..store.repair import require_verified
+from ..stages.registry import segment_flags, study_stages
 from ..store.layout import ATTR, open_store, record_study, require_identity, store_path, stored_study
-from ..study.study import Study, study_from_canonical
-from .numerics_note import numerics_note
+from ..store.lock import output_lock
 from ..store.meta import creation_time
+from ..store.repair import require_verified
+from ..study.study import Study, study_from_canonical
 from ..versions import versions
-from .table import table1, write_table1
+from .manifest import write_manifest, write_text
+from .page import Provenance, page_html
+from .sections import ReportInput, study_sections
 
 
 def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
-    """Classify, then write every artefact into ``out``; returns the manifest's path."""
+    """Classify, then write every section of the study's report (:mod:`pipeline.report.sections`),
+    index.html and the manifest into ``out``; returns the manifest's path."""
     out = Path(out)
     check_details(group, study)  # refuse before anything is rewritten
-    published = study.report.published
-    labels = classify_store(group, study)
-    status = np.asarray(group["status"][...])
-    lyap = np.asarray(group["lyapunov"][...])
-    tab = table1(np.array(study.s), np.array(study.zeta0), np.array(study.p),
-                 labels.code == Label.PERIODIC, study.s_window)
-    steps, err, refined = (np.asarray(group[k][...]) for k in ("steps_per_rev", "error_estimate", "refined"))
-    note = numerics_note(study, status, steps, err)
-    paths = write_table1(out, tab, note)
-    paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels, steps, err, refined)))
-    section = ""
-    if study.census is not None or published is not None:
-        data = census_data(group, labels, study.classify.settings)
-        written, section = write_layers_and_comparison(out, study, data, published)
-        paths += written
-    entries = write_figures(group, study, labels, out)
-    for e in entries:
-        paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]
-    audit, current = None, True
-    if study.report.audit:
-        audit, audit_files = audit_store(group, study, out, workers=study.execution.workers)
-        paths += audit_files
-    else:  # an audit that `rotorpipe audit` wrote earlier: shown, and said whether it is still current
-        audit = read_audit(out)
-        if audit is not None:
-            current = audit_is_current(audit, study, labels)
-            paths += list(audit_paths(out))
-    page = index_html(study, note, tab, entries, provenance(group), audit, section, current)
+    inp = ReportInput(group, study, out, classify_store(group, study))
+    paths, body = [], ""
+    for section in study_sections(study, {stage.name for stage in study_stages(study)}):
+        written = section.write(inp)
+        paths += written.paths
+        body += written.html
+    page = page_html(study, provenance(group), body, inp.shared.get("figures", []))
     paths.append(write_text(out / "index.html", page))
     return write_manifest(out, study, paths)
 
@@ -94,7 +65,7 @@ def report_study(output: Path | str, study: Study | None = None) -> Path:
     open_store(path, mode="r")  # "not a store" before a lock file is made in a directory without one
     with output_lock(output):
         group = open_store(path, mode="r+")
-        require_verified(path, f"rotorpipe run STUDY.yaml --out {output}")  # nothing from a damaged store
+        require_verified(path, f"rotorpipe run STUDY.yaml --out {output}", segment_flags())  # nothing from a damaged store
         study = study or study_from_canonical(stored_study(group), output)
         require_identity(group, study, where=path,
                          remedy="pass a study file that describes the store's computation")

@@ -12,8 +12,11 @@ periods with the stored ones. A point agrees when all three labels (with their
 periods) are equal. The default set (:func:`boundary_points`) is every point
 next to a label change within its cell: the boundaries Table 1 is made of.
 
-Work goes through dask like ``run``: one task (:func:`audit_group`, a plain
-function) per cell, submitted on a :mod:`pipeline.execute.cluster` connection.
+Work goes through dask like ``run``: :class:`AuditStage` is a stage of the protocol
+(:mod:`pipeline.stages.base`) with one task (:func:`audit_group`, a plain function) per cell,
+run by the same executor loop (:func:`pipeline.execute.stages.run_stage`). No study schedules it
+in ``run``'s stages (it is not in ``STAGES``): ``rotorpipe audit``, and a report whose study sets
+``report.audit``, run it, after the store has been labelled.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from rotorkernel import DIVERGED, NOT_RUN, ModelParams
 from rotorkernel.classify import ClassifySettings, classify_section, label_text
 from rotorkernel.status import CONTINUED, RESTARTED
 
+from ..store.layout import open_store
+from .base import Pending, PlanRows, Task
 from .chain import Continuation
 from ..study.schema import Numerics
 from ..study.study import Study
@@ -158,3 +163,40 @@ def audit_tasks(group: zarr.Group, study: Study) -> list[AuditTask]:
 def audit_paths(out: Path | str) -> tuple[Path, Path]:
     """``audit.json`` and ``audit.md`` of an output directory."""
     return Path(out) / "audit.json", Path(out) / "audit.md"
+
+
+class AuditStage:
+    """The convergence audit as a stage: one :func:`audit_group` task per cell with label changes.
+
+    It reads the store's labels and start states and writes nothing into the store (so it has no
+    done flags and is computed whole each time); its statistics are the :class:`AuditResult`,
+    which :mod:`pipeline.report.audit` writes as audit.json and audit.md.
+    """
+
+    name = "audit"
+    needs = ("sweep",)
+    summary = "audit"
+    display = "lines"
+    segments = ()
+
+    def applies(self, study) -> bool:
+        """Whether the study's report runs it (``report.audit``); ``rotorpipe audit`` runs it always."""
+        return bool(study.report.audit)
+
+    def pending(self, study, store: Path) -> Pending:
+        tasks = audit_tasks(open_store(store, mode="r"), study)
+        return Pending(tasks, len(tasks), len(tasks))
+
+    def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
+        return [Task(f"audit-{i}", audit_group, (t,), f"audit of zeta0 = {t.zeta0:g}, p = {t.p:g}")
+                for i, t in enumerate(pending.work)]
+
+    def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
+        return 0.0  # not part of a run's estimate: no study schedules it in `run`
+
+    def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> AuditResult:
+        """The audit's points, in task order (cell by cell)."""
+        return AuditResult(tuple(pt for points in results for pt in points))
+
+    def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
+        return PlanRows((), (), 0.0)

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Protocol, runtime_checkable
 
+from ..store.segments import SegmentFlags
+
 
 @dataclass(frozen=True)
 class After:
@@ -62,6 +64,21 @@ class Pending:
         return self.n_pending > 0
 
 
+@dataclass(frozen=True)
+class PlanRows:
+    """A stage's part of ``rotorpipe plan`` (which reads no store: the whole stage is counted).
+
+    work : (label, value) rows of what it computes (tasks, RK4 steps), after the earlier stages' work.
+    timing : (label, value) rows of how long it takes, after the kernel speed and the earlier stages'.
+    seconds : its part of the predicted wall time on the plan's workers.
+    A row whose value is empty is not shown.
+    """
+
+    work: tuple[tuple[str, str], ...]
+    timing: tuple[tuple[str, str], ...]
+    seconds: float
+
+
 @runtime_checkable
 class Stage(Protocol):
     """A computation of ``rotorpipe run``.
@@ -71,12 +88,16 @@ class Stage(Protocol):
     summary : the :class:`pipeline.commands.run.RunSummary` field its statistics fill.
     display : ``"bar"`` (a progress bar of its tasks, for the run's main computation) or
         ``"lines"`` (one line per finished task).
+    segments : its done flags and what they cover (:class:`pipeline.store.segments.SegmentFlags`).
     """
 
     name: str
     needs: tuple[str, ...]
     summary: str
     display: Literal["bar", "lines"]
+    #: Its done flags and the arrays each covers: ``rotorpipe verify`` checks those chunks against
+    #: the flags, and repair withdraws the flag of a segment with a bad chunk (``()``: none).
+    segments: tuple[SegmentFlags, ...]
 
     def applies(self, study) -> bool:
         """Whether ``study`` asks for this stage."""
@@ -92,3 +113,6 @@ class Stage(Protocol):
 
     def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> Any:
         """What the run reports of it, from its tasks' results."""
+
+    def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
+        """Its rows of ``rotorpipe plan`` and its predicted seconds, for the whole stage on ``workers``."""

@@ -15,8 +15,8 @@ import numpy as np
 import zarr
 
 from ..plan.census import CensusPlan, DownTask, EnsembleTask, census_plan, census_steps
-from ..store.census import GROUP, census_group
-from .base import After, Pending, Task
+from ..store.census import CENSUS_SEGMENTS, GROUP, census_group
+from .base import After, Pending, PlanRows, Task
 from .census_tasks import EnsembleResult, census_context, run_down_segment, run_ensemble_segment
 from .chain import Continuation, continuation_after
 from .sweep import estimated_seconds
@@ -83,6 +83,7 @@ class CensusStage:
     needs = ("sweep",)
     summary = "census"
     display = "lines"
+    segments = CENSUS_SEGMENTS
 
     def applies(self, study) -> bool:
         return study.census is not None
@@ -115,6 +116,17 @@ class CensusStage:
         ens = [r for r in results if isinstance(r, EnsembleResult)]
         return CensusStats(len(results) - len(ens), len(ens), wall_seconds,
                            sum(r.kernel_seconds for r in results), max((r.max_attractors for r in ens), default=0))
+
+
+    def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
+        """Its tasks and RK4 steps, and its wall time perfectly scaled (orbit extensions not counted)."""
+        steps = census_steps(study, study.census)
+        seconds = estimated_seconds(study, steps, ns_per_step, workers)
+        work = (("census tasks", str(census_plan(study, study.census).n_tasks)),
+                ("census RK4 steps", f"{steps:.4g} (down sweep and {study.census.ensemble_size} "
+                                     "starts per point; orbit extensions not counted)"),
+                ("census wall time", f"{seconds:.0f} s on {workers} workers (perfect scaling; extensions not counted)"))
+        return PlanRows(work, (), seconds)
 
 
 def _what(task) -> str:

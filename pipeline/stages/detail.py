@@ -4,7 +4,8 @@ Each detail point is integrated by :func:`rotorkernel.trajectory` from the state
 the sweep reached at that (zeta0, p, s) (its ``final_state``, on the section
 tau = 0 mod 2 pi), so the figures show the attractor of the bifurcation diagram.
 The trajectories live in the store's ``detail`` group so ``rotorpipe report``
-can redraw every figure without integrating.
+can redraw every figure without integrating. :class:`DetailStage` is the stage of
+``rotorpipe run`` that computes them (one task, after the sweep).
 
 A point the sweep refined is integrated at the steps per revolution it used
 (a power-of-two multiple of the study's), and every stored row is still one
@@ -15,7 +16,9 @@ coarser step.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import zarr
@@ -24,7 +27,9 @@ from rotorkernel import trajectory
 
 from ..errors import StoreError
 from ..store.detail import DETAIL_GROUP, detail_row, detail_trajectory, write_details
+from ..store.layout import open_store
 from ..study.study import Study
+from .base import Pending, PlanRows, Task
 
 
 @dataclass(frozen=True)
@@ -115,3 +120,65 @@ def check_details(group: zarr.Group, study: Study) -> None:
 def stored_detail(group: zarr.Group, study: Study, point: DetailPoint) -> np.ndarray:
     """The stored trajectory of ``point``; :class:`StoreError` if the run did not compute it."""
     return detail_trajectory(group, _stored_index(group, study, point))
+
+
+@dataclass(frozen=True)
+class DetailResult:
+    """What the detail task reports back: its name, kernel seconds and the trajectories written."""
+
+    name: str
+    kernel_seconds: float
+    trajectories: int
+
+
+def run_details(store: str, study: Study) -> DetailResult:
+    """The detail task: integrate and (re)write every detail trajectory of ``study`` into ``store``."""
+    t0 = time.perf_counter()
+    n = compute_details(open_store(Path(store), mode="r+"), study)
+    return DetailResult("detail", time.perf_counter() - t0, n)
+
+
+def details_stored(group: zarr.Group, study: Study) -> bool:
+    """Whether the store holds a trajectory of every detail point of ``study`` (at its settings)."""
+    if DETAIL_GROUP not in group:
+        return False
+    n, revs = study.numerics.steps_per_rev, study.figures.detail_revs
+    return all(detail_row(group, pt.key, n, revs) is not None for pt in detail_points(study))
+
+
+def detail_seconds(study: Study, ns_per_step: float) -> float:
+    """The detail trajectories' seconds at the study's step (a refined point takes more)."""
+    return len(detail_points(study)) * study.figures.detail_revs * study.numerics.steps_per_rev * ns_per_step * 1e-9
+
+
+class DetailStage:
+    """The detail trajectories of the figures: one task, after the sweep, that writes the ``detail`` group.
+
+    The group is derived data (repair removes it when damaged; it has no done flags): it is
+    pending whenever it lacks a point of the study's figures settings.
+    """
+
+    name = "detail"
+    needs = ("sweep",)
+    summary = "detail"
+    display = "lines"
+    segments = ()
+
+    def applies(self, study) -> bool:
+        return True
+
+    def pending(self, study, store: Path) -> Pending:
+        done = details_stored(open_store(store, mode="r"), study)
+        return Pending((), 0 if done else 1, 1)
+
+    def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
+        return [Task("detail", run_details, (str(store), study), "the detail trajectories")] if pending else []
+
+    def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
+        return detail_seconds(study, ns_per_step) if pending else 0.0
+
+    def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> DetailResult | None:
+        return results[0] if results else None
+
+    def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
+        return PlanRows((), (), detail_seconds(study, ns_per_step))

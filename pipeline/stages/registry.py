@@ -6,12 +6,14 @@ To add a computation, write its module in ``pipeline/stages/`` (a class with the
 
 from __future__ import annotations
 
+from ..store.segments import SegmentFlags
 from .base import Stage
 from .census import CensusStage
+from .detail import DetailStage
 from .sweep import SweepStage
 
 #: Every stage, each after the stages it needs.
-STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage())
+STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage(), DetailStage())
 
 
 def study_stages(study, stages: tuple[Stage, ...] = STAGES) -> tuple[Stage, ...]:
@@ -24,3 +26,12 @@ def study_stages(study, stages: tuple[Stage, ...] = STAGES) -> tuple[Stage, ...]
                 raise ValueError(f"stage {stage.name!r} needs {missing}, which do not run before it")
             chosen.append(stage)
     return tuple(chosen)
+
+
+def segment_flags(stages: tuple[Stage, ...] = STAGES) -> tuple[SegmentFlags, ...]:
+    """Every done-flag declaration of ``stages``, in stage order: what verify and repair check against.
+
+    Pass ``study_stages(study)`` for one study's; the default, every registered stage, suits a store
+    whose study is not read (a stage whose arrays the store lacks finds nothing of its own).
+    """
+    return tuple(flags for stage in stages for flags in stage.segments)

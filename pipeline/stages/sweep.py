@@ -19,10 +19,11 @@ import numpy as np
 from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
 from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 
+from ..plan.scaling import plan_chain_costs, scaling_prediction
 from ..plan.sweep import SegmentTask, plan
-from ..store.layout import open_store, write_segment
+from ..store.layout import SWEEP_SEGMENTS, open_store, write_segment
 from ..study.schema import Numerics
-from .base import After, Pending, Task
+from .base import After, Pending, PlanRows, Task
 from .chain import Continuation, SegmentResult, continuation_after, pending_chains
 
 
@@ -113,6 +114,7 @@ class SweepStage:
     needs: tuple[str, ...] = ()
     summary = "stats"
     display = "bar"
+    segments = (SWEEP_SEGMENTS,)
 
     def applies(self, study) -> bool:
         return True
@@ -140,3 +142,20 @@ class SweepStage:
             return None
         return RunStats(wall_seconds, sum(r.kernel_seconds for r in results), sum(r.steps for r in results),
                         workers, requested)
+
+    def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
+        """Cells, segments, tasks and steps; the critical path, useful workers and list-scheduled wall time."""
+        the_plan = plan(study)
+        costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(study, task.steps, ns_per_step, 1))
+        scale = scaling_prediction(costs, workers)
+        n = study.numerics
+        work = (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(study.zeta0)} x {len(study.p)}"),
+                ("s-points per cell", f"{len(study.s)} ({study.s[0]:g} ... {study.s[-1]:g})"),
+                ("segments per cell", f"{len(the_plan.segments)} of <= {study.segment_points} points"),
+                ("tasks", str(len(the_plan.tasks))),
+                ("RK4 steps", f"{the_plan.total_steps:.4g} ({n.steps_per_point} per point "
+                              f"at {n.steps_per_rev} steps per revolution)"))
+        timing = (("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of segments)"),
+                  ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
+                  ("sweep wall time", f"{scale.wall_seconds:.1f} s on {workers} workers (list-scheduled chains)"))
+        return PlanRows(work, timing, scale.wall_seconds)

@@ -36,6 +36,7 @@ from rotorkernel.attractors import SOURCES, PointAttractors
 from ..study.census import Census
 from ..plan.census import DownTask, EnsembleTask
 from .checksums import create_checked_array, for_writing
+from .segments import SegmentFlags
 
 #: Name of the census subgroup of the store.
 GROUP = "census"
@@ -53,6 +54,17 @@ DONE_FLAGS = ("down_done", "ensemble_done")
 def done_flag_of(name: str) -> str:
     """The done flag that says whether the segment chunks of census array ``name`` are written."""
     return "down_done" if name.startswith("down_") else "ensemble_done"
+
+
+def _covered_by(flag: str):
+    def covers(node: str) -> bool:
+        name = node.removeprefix(GROUP + "/")
+        return node.startswith(GROUP + "/") and name not in DONE_FLAGS and done_flag_of(name) == flag
+    return covers
+
+
+#: The census's done flags and the arrays each covers (what verification checks and repair withdraws).
+CENSUS_SEGMENTS = tuple(SegmentFlags(f"{GROUP}/{flag}", _covered_by(flag), "census segment") for flag in DONE_FLAGS)
 
 
 def n_slots(census: Census) -> int:

@@ -42,6 +42,7 @@ from .census import create_census
 from .checksums import create_checked_array, for_writing
 from ..errors import CorruptStore, StoreError
 from ..plan.sweep import Plan, SegmentTask
+from .segments import SegmentFlags
 from .meta import (DIMENSIONLESS, STATE_ARRAY_UNITS, consolidate, drop_consolidated,
                          global_attributes, state_units)
 from ..study.study import Study
@@ -60,6 +61,9 @@ ATTR = "rotorpipe"
 #: The arrays a segment task writes: its own chunks of each (its cell, its segment's s-range).
 SWEEP_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov", "steps_per_rev", "error_estimate",
                 "refined", "done", "kernel_seconds")
+#: The sweep's done flags and the arrays they cover (what verification checks and repair withdraws).
+SWEEP_SEGMENTS = SegmentFlags("done", lambda node: node in SWEEP_ARRAYS and node != "done", "segment",
+                              required=SWEEP_ARRAYS)
 
 #: Per-point numerics of the refinement (rotorkernel.refine), (dtype, fill, attributes):
 #: the SweepResult field of the same name is written into each.

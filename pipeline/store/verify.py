@@ -31,10 +31,7 @@ import numpy as np
 import zarr
 
 from .checksums import has_checksum
-from .census import DONE_FLAGS as CENSUS_DONE_FLAGS
-from .census import GROUP as CENSUS_GROUP
-from .census import done_flag_of
-from .layout import SWEEP_ARRAYS
+from .segments import SEGMENT_DIMS, SegmentFlags, owner_of
 
 #: Name of a zarr v3 node's metadata document.
 METADATA = "zarr.json"
@@ -43,12 +40,6 @@ CHUNK_DIR = "c"
 #: Start of the message of the ValueError zarr's Crc32cCodec raises on a mismatch
 #: (zarr/codecs/crc32c_.py, zarr 3.0 to 3.1.6).
 CHECKSUM_MISMATCH = "Stored and computed checksum do not match"
-#: The done flags: written (0) for every segment when the store is created, so each chunk must exist.
-DONE = "done"
-#: Nodes of the census group (pipeline.store.census) start with this.
-CENSUS_PREFIX = CENSUS_GROUP + "/"
-#: Leading dimensions of sweep arrays whose third chunk index is the segment.
-SEGMENT_DIMS = (("zeta0", "p", "s"), ("zeta0", "p", "segment"))
 
 
 @dataclass(frozen=True)
@@ -58,7 +49,7 @@ class BadChunk:
     node : the array or group, as a path inside the store ("" for the root group).
     key : the damaged file, relative to the store ("section/c/0/1/2/0/0", "section/zarr.json").
     problem : what is wrong, a short phrase.
-    index : (iz, ip, segment) for a chunk of a sweep or census array, else None.
+    index : (iz, ip, segment) for a chunk of an array under a stage's done flags, else None.
     cell : the (zeta0, p) values of ``index`` where the store's coordinates are readable.
     """
 
@@ -84,6 +75,7 @@ class Verification:
 
     nodes : metadata documents read; chunks : chunk files read and checked.
     bad : every damaged document or chunk; unchecked : arrays written without checksums.
+    owners : the stages' done-flag declarations it checked against, in stage order.
     """
 
     store: Path
@@ -91,21 +83,21 @@ class Verification:
     chunks: int
     bad: tuple[BadChunk, ...]
     unchecked: tuple[str, ...]
+    owners: tuple[SegmentFlags, ...] = ()
 
     @property
     def ok(self) -> bool:
         """Nothing damaged and every array checksummed."""
         return not self.bad and not self.unchecked
 
+    def bad_segments_of(self, owner: SegmentFlags) -> tuple[tuple[int, int, int], ...]:
+        """(iz, ip, segment) of every segment under ``owner``'s flag with a bad chunk (of the flag too), sorted."""
+        return tuple(sorted({b.index for b in self.bad if b.index is not None and owner.owns(b.node)}))
+
     @property
     def bad_segments(self) -> tuple[tuple[int, int, int], ...]:
-        """(iz, ip, segment) of every upward segment with a bad chunk, sorted, each once."""
-        return tuple(sorted({b.index for b in self.bad if b.index is not None and not is_census(b.node)}))
-
-    def bad_census_segments(self, flag: str) -> tuple[tuple[int, int, int], ...]:
-        """(iz, ip, segment) of every census segment under done flag ``flag`` with a bad chunk."""
-        return tuple(sorted({b.index for b in self.bad if b.index is not None and is_census(b.node)
-                             and b.node != f"{CENSUS_PREFIX}{flag}" and census_flag(b.node) == flag}))
+        """(iz, ip, segment) of every segment of the first declaration (the sweep's) with a bad chunk."""
+        return self.bad_segments_of(self.owners[0]) if self.owners else ()
 
     @property
     def root_damaged(self) -> bool:
@@ -132,29 +124,20 @@ def _read_metadata(path: Path) -> dict[str, Any] | str:
     return meta
 
 
-def is_census(node: str) -> bool:
-    """Whether ``node`` (a path in the store) belongs to the census group."""
-    return node.startswith(CENSUS_PREFIX)
-
-
-def census_flag(node: str) -> str:
-    """The census done flag (``down_done``/``ensemble_done``) that covers census array ``node``."""
-    return done_flag_of(node.removeprefix(CENSUS_PREFIX))
-
-
-def _segment_of(name: str, meta: dict[str, Any], idx: tuple[int, ...]) -> tuple[int, int, int] | None:
+def _segment_of(owner: SegmentFlags | None, meta: dict[str, Any], idx: tuple[int, ...]) -> tuple[int, int, int] | None:
     dims = tuple(meta.get("dimension_names") or ())
-    if (name in SWEEP_ARRAYS or is_census(name)) and dims[:3] in SEGMENT_DIMS:
+    if owner is not None and dims[:3] in SEGMENT_DIMS:
         return int(idx[0]), int(idx[1]), int(idx[2])
     return None
 
 
-def _expected(node: str, segment: tuple[int, int, int] | None, done: dict[str, np.ndarray | None]) -> bool:
+def _expected(node: str, owner: SegmentFlags | None, segment: tuple[int, int, int] | None,
+              done: dict[str, np.ndarray | None]) -> bool:
     """Whether a chunk of ``node`` holding ``segment`` must be on disk: every chunk of a done flag
     (all are written when the store is created), of a segment whose flag is set, of any other array."""
-    if node == DONE or (is_census(node) and node.removeprefix(CENSUS_PREFIX) in CENSUS_DONE_FLAGS):
+    if owner is None or node == owner.flag:
         return True
-    mask = done.get(census_flag(node) if is_census(node) else DONE)
+    mask = done.get(owner.flag)
     return mask is None or segment is None or bool(mask[segment])
 
 
@@ -175,15 +158,17 @@ class _ArrayCheck:
     bad: list[BadChunk]
 
 
-def _check_array(store: Path, node: str, meta: dict[str, Any], done: dict[str, np.ndarray | None]) -> _ArrayCheck:
+def _check_array(store: Path, node: str, meta: dict[str, Any], done: dict[str, np.ndarray | None],
+                 owners: tuple[SegmentFlags, ...]) -> _ArrayCheck:
     array = zarr.open_array(str(store / node), mode="r", zarr_format=3)
+    owner = owner_of(node, owners)
     grid = array.cdata_shape
     bad, read = [], 0
     for idx in itertools.product(*(range(n) for n in grid)):
         key = f"{node}/{array.metadata.encode_chunk_key(idx)}"
-        segment = _segment_of(node, meta, idx)
+        segment = _segment_of(owner, meta, idx)
         if not (store / key).is_file():
-            if _expected(node, segment, done):
+            if _expected(node, owner, segment, done):
                 bad.append(BadChunk(node, key, "missing (written, now gone)", segment))
             continue
         read += 1
@@ -193,7 +178,7 @@ def _check_array(store: Path, node: str, meta: dict[str, Any], done: dict[str, n
     return _ArrayCheck(read, bad)
 
 
-def _done_mask(store: Path, docs: dict[str, dict[str, Any] | str], node: str = DONE) -> np.ndarray | None:
+def _done_mask(store: Path, docs: dict[str, dict[str, Any] | str], node: str) -> np.ndarray | None:
     """The done flags at ``node``, with False where a done chunk is damaged or missing; None if unreadable."""
     meta = docs.get(node)
     if not isinstance(meta, dict):
@@ -220,25 +205,29 @@ def _with_cells(bad: list[BadChunk], zeta0: np.ndarray | None, p: np.ndarray | N
             if b.index is not None else b for b in bad]
 
 
-def verify_store(store: Path | str) -> Verification:
-    """Parse every metadata document and read every chunk of the store at ``store``."""
+def verify_store(store: Path | str, owners: tuple[SegmentFlags, ...]) -> Verification:
+    """Parse every metadata document and read every chunk of the store at ``store``.
+
+    ``owners``: the done-flag declarations of the stages that may have written it
+    (:func:`pipeline.stages.registry.segment_flags`), in stage order.
+    """
     store = Path(store)
+    owners = tuple(owners)
     docs: dict[str, dict[str, Any] | str] = {}
     for path in _metadata_files(store):
         docs[path.parent.relative_to(store).as_posix().removeprefix(".")] = _read_metadata(path)
     bad = [BadChunk(node, f"{node}/{METADATA}".lstrip("/"), doc) for node, doc in docs.items() if isinstance(doc, str)]
-    done = {DONE: _done_mask(store, docs)}
-    done.update({flag: _done_mask(store, docs, CENSUS_PREFIX + flag) for flag in CENSUS_DONE_FLAGS})
+    done = {o.flag: _done_mask(store, docs, o.flag) for o in owners}
     unchecked, chunks = [], 0
     for node, meta in docs.items():
         if not isinstance(meta, dict) or meta["node_type"] != "array":
             continue
         if not has_checksum(meta.get("codecs", [])):
             unchecked.append(node)
-        check = _check_array(store, node, meta, done)
+        check = _check_array(store, node, meta, done, owners)
         chunks += check.chunks
         bad.extend(check.bad)
     bad.extend(BadChunk(name, f"{name}/{METADATA}", "missing (written, now gone)")
-               for name in SWEEP_ARRAYS if name not in docs)
+               for o in owners for name in o.required if name not in docs)
     cells = _with_cells(bad, _coordinate(store, "zeta0", bad, docs), _coordinate(store, "p", bad, docs))
-    return Verification(store, len(docs), chunks, tuple(cells), tuple(unchecked))
+    return Verification(store, len(docs), chunks, tuple(cells), tuple(unchecked), owners)

@@ -18,6 +18,7 @@ from pipeline.execute.cluster import connect
 from pipeline.plan.sweep import plan
 from pipeline.store.layout import SWEEP_ARRAYS
 from pipeline.study.study import load_study
+from pipeline.stages.registry import segment_flags
 from pipeline.store.verify import verify_store
 
 #: Seed of the random choice of the byte to flip.
@@ -51,7 +52,7 @@ def _chunk(store, name: str, *idx: int):
 
 
 def test_a_clean_store_verifies_clean_and_every_chunk_is_read(store):
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert result.ok, [b.describe() for b in result.bad] + list(result.unchecked)
     files = [p for p in store.rglob("*") if p.is_file() and p.name != "zarr.json"]
     assert result.chunks == len(files)  # every chunk file on disk was read
@@ -76,7 +77,7 @@ def test_a_flipped_byte_is_named_with_its_cell_and_segment(swept, store):
     pos = int(rng.integers(0, len(data)))
     data[pos] ^= 0x01
     path.write_bytes(bytes(data))
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert len(result.bad) == 1, [b.describe() for b in result.bad]
     bad = result.bad[0]
     assert bad.key == path.relative_to(store).as_posix() and bad.problem == "checksum mismatch"
@@ -90,7 +91,7 @@ def test_a_flipped_byte_is_named_with_its_cell_and_segment(swept, store):
 def test_a_truncated_chunk_is_a_checksum_mismatch(store):
     path = _chunk(store, "lyapunov", 0, 0, 1)
     path.write_bytes(path.read_bytes()[:-7])
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert [(b.node, b.index, b.problem) for b in result.bad] == [("lyapunov", (0, 0, 1), "checksum mismatch")]
 
 
@@ -100,7 +101,7 @@ def test_a_deleted_chunk_of_a_done_segment_is_missing(store, name):
     path.unlink()
     # zarr reads the fill value for it without a word: only the done mask tells it was written
     zarr.open_array(str(store / name), mode="r")[0, 0]
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert [(b.node, b.index) for b in result.bad] == [(name, (0, 0, 1))]
     assert result.bad[0].problem.startswith("missing")
 
@@ -114,14 +115,14 @@ def test_chunks_of_segments_not_done_may_be_absent(swept, store):
     for k in range(n_seg - PARTIAL_SEGMENTS + 1, n_seg):
         _chunk(store, "section", 0, 1, k).unlink()
         _chunk(store, "status", 0, 1, k).unlink()
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert result.ok, [b.describe() for b in result.bad]
 
 
 def test_a_truncated_array_zarr_json_is_named(store):
     meta = store / "status" / "zarr.json"
     meta.write_bytes(meta.read_bytes()[:100])
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert [(b.key, b.index) for b in result.bad] == [("status/zarr.json", None)]
     assert "not valid JSON" in result.bad[0].problem
     assert not result.root_damaged
@@ -130,7 +131,7 @@ def test_a_truncated_array_zarr_json_is_named(store):
 def test_a_truncated_root_zarr_json_is_root_damage(store):
     meta = store / "zarr.json"
     meta.write_bytes(meta.read_bytes()[:50])
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert result.root_damaged and [b.key for b in result.bad] == ["zarr.json"]
 
 
@@ -140,7 +141,7 @@ def test_a_damaged_coordinate_leaves_cells_unnamed_but_segments_known(store):
         data = bytearray(path.read_bytes())
         data[len(data) // 2] ^= 0xFF
         path.write_bytes(bytes(data))
-    result = verify_store(store)
+    result = verify_store(store, segment_flags())
     assert {b.node for b in result.bad} == {"p", "section"}
     section = next(b for b in result.bad if b.node == "section")
     assert section.index == (0, 1, 0) and section.cell is None
@@ -152,5 +153,5 @@ def test_verification_reads_without_changing_a_byte(store):
     path = _chunk(store, "final_state", 0, 0, 0)
     path.write_bytes(path.read_bytes()[::-1])
     before[path] = path.read_bytes()
-    assert not verify_store(store).ok
+    assert not verify_store(store, segment_flags()).ok
     assert {p: p.read_bytes() for p in store.rglob("*") if p.is_file()} == before

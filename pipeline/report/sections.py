@@ -1,0 +1,164 @@
+"""The report's sections, in page order: each writes its artefacts and returns its part of index.html.
+
+A stage's section lives here, in the report layer, because a stage may not import the report
+(the layers of docs/architecture.md): a section names the stage it reports (``stage``, a
+:class:`pipeline.stages.base.Stage` name) or None for a part of every report (the model, the
+audit, the figures). :func:`pipeline.report.write.write_report` writes, in the order of
+:data:`SECTIONS`, every section whose stage the study runs and whose ``applies`` holds, and
+names none of them. Adding a stage's section: write a class with the members of
+:class:`Section` (in its own module, e.g. ``pipeline/report/orbits.py``) and insert an
+instance into :data:`SECTIONS` where its part of the page goes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import zarr
+
+from rotorkernel.classify import Label
+
+from ..stages.audit import AuditStage, audit_paths
+from ..study.study import Study
+from .audit import audit_is_current, audit_store, read_audit
+from .census import census_data, write_layers_and_comparison
+from .figures.catalogue import FIGURES_DIR, write_figures
+from .labels_csv import labels_csv
+from .manifest import write_text
+from .numerics_note import numerics_note
+from .page import _figures_section, _table1_section, audit_section, model_section, picked_figures_note
+from .table import table1, write_table1
+
+
+@dataclass
+class ReportInput:
+    """What every section may read: the store, the study, the output directory, the labels.
+
+    ``shared`` carries what one section computed for a later one (Table 1, the figure entries).
+    """
+
+    group: zarr.Group
+    study: Study
+    out: Path
+    labels: Any
+    shared: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SectionOutput:
+    """A section's artefacts (listed in the manifest) and its HTML part of index.html ("" for none)."""
+
+    paths: list[Path]
+    html: str
+
+
+class Section(Protocol):
+    """One section of the report.
+
+    stage : the name of the stage it reports (written only when the study runs that stage), or
+        None for a part of every report.
+    """
+
+    stage: str | None
+
+    def applies(self, study: Study) -> bool:
+        """Whether the study's report has this section."""
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        """Write its artefacts into ``inp.out``; its HTML."""
+
+
+class Table1Section:
+    """Table 1 (md, csv, tex, json), labels.csv and the page's Table 1 with its numerics note."""
+
+    stage = "sweep"
+
+    def applies(self, study: Study) -> bool:
+        return True
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        g, study = inp.group, inp.study
+        status = np.asarray(g["status"][...])
+        tab = table1(np.array(study.s), np.array(study.zeta0), np.array(study.p),
+                     inp.labels.code == Label.PERIODIC, study.s_window)
+        steps, err, refined = (np.asarray(g[k][...]) for k in ("steps_per_rev", "error_estimate", "refined"))
+        note = numerics_note(study, status, steps, err)
+        inp.shared["table1"] = tab
+        paths = write_table1(inp.out, tab, note)
+        text = labels_csv(study, status, np.asarray(g["lyapunov"][...]), inp.labels, steps, err, refined)
+        paths.append(write_text(inp.out / "labels.csv", text))
+        return SectionOutput(paths, _table1_section(study, note, tab))
+
+
+class ModelSection:
+    """The model parameters, grid and numerics (no artefact of its own)."""
+
+    stage = None
+
+    def applies(self, study: Study) -> bool:
+        return True
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        return SectionOutput([], model_section(inp.study))
+
+
+class LayersSection:
+    """Table 1 in layers (run-up, coast-down, ensembles), the comparison with a published table,
+    the multistability tables: with a census or ``report.published``."""
+
+    stage = "sweep"
+
+    def applies(self, study: Study) -> bool:
+        return study.census is not None or study.report.published is not None
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        data = census_data(inp.group, inp.labels, inp.study.classify.settings)
+        paths, html = write_layers_and_comparison(inp.out, inp.study, data, inp.study.report.published)
+        return SectionOutput(paths, html)
+
+
+class AuditSection:
+    """The convergence audit: run through its stage when the study sets ``report.audit``, else the
+    one ``rotorpipe audit`` left in the output directory (marked stale if labels changed since)."""
+
+    stage = None
+
+    def applies(self, study: Study) -> bool:
+        return True
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        study, out = inp.study, inp.out
+        if AuditStage().applies(study):
+            audit, paths = audit_store(inp.group, study, out, workers=study.execution.workers)
+            return SectionOutput(paths, audit_section(audit))
+        audit = read_audit(out)
+        if audit is None:
+            return SectionOutput([], "")
+        return SectionOutput(list(audit_paths(out)), audit_section(audit, audit_is_current(audit, study, inp.labels)))
+
+
+class FiguresSection:
+    """Every figure of the catalogue (each stage's figures, numbered in order) with its caption."""
+
+    stage = None
+
+    def applies(self, study: Study) -> bool:
+        return True
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        entries = write_figures(inp.group, inp.study, inp.labels, inp.out)
+        inp.shared["figures"] = entries
+        paths = [inp.out / FIGURES_DIR / f"{e.stem}.{ext}" for e in entries for ext in ("png", "svg")]
+        return SectionOutput(paths, _figures_section(entries, picked_figures_note(inp.study)))
+
+
+#: The report's sections, in the order of index.html.
+SECTIONS: tuple[Section, ...] = (Table1Section(), ModelSection(), LayersSection(), AuditSection(), FiguresSection())
+
+
+def study_sections(study: Study, stage_names: set[str], sections: tuple[Section, ...] = SECTIONS):
+    """The sections of ``study``'s report: those of the stages it runs (``stage_names``) and of every report."""
+    return tuple(s for s in sections if (s.stage is None or s.stage in stage_names) and s.applies(study))
