@@ -8,8 +8,12 @@ from pathlib import Path
 import pytest
 
 from pipeline.stages.base import After, Stage, Task
+from pipeline.plan.census import census_plan
+from pipeline.report.sections import LayersSection, Table1Section, study_sections
+from pipeline.stages.audit import AuditStage
 from pipeline.stages.census import CensusStage
-from pipeline.stages.registry import STAGES, study_stages
+from pipeline.stages.detail import DetailStage
+from pipeline.stages.registry import STAGES, segment_flags, study_stages
 from pipeline.stages.sweep import SweepStage, chain_tasks
 from pipeline.study.study import load_study
 
@@ -26,8 +30,9 @@ def test_every_registered_stage_implements_the_protocol_after_what_it_needs():
 
 
 def test_a_study_gets_the_stages_it_asks_for():
-    assert [type(s) for s in study_stages(load_study(JOBS / "smoke.yaml"))] == [SweepStage]
-    assert [type(s) for s in study_stages(load_study(JOBS / "paper-census.yaml"))] == [SweepStage, CensusStage]
+    assert [type(s) for s in study_stages(load_study(JOBS / "smoke.yaml"))] == [SweepStage, DetailStage]
+    assert [type(s) for s in study_stages(load_study(JOBS / "paper-census.yaml"))] == \
+        [SweepStage, CensusStage, DetailStage]
 
 
 def test_a_stage_listed_before_what_it_needs_is_refused():
@@ -51,3 +56,36 @@ def test_sweep_tasks_chain_each_cell_by_its_predecessor():
         assert by_key[keys[0]].args[2] == "start" and by_key[keys[0]].after == ()
         for prev, key in zip(keys, keys[1:]):
             assert by_key[key].args[2] == After(prev) and by_key[key].after == (prev,)
+
+
+def test_done_flags_are_declared_once_and_cover_only_their_own_arrays():
+    """Each flag array belongs to one stage; a flag never covers itself or another stage's flag."""
+    flags = segment_flags()
+    names = [f.flag for f in flags]
+    assert names == ["done", "census/down_done", "census/ensemble_done"]
+    for f in flags:
+        assert f.owns(f.flag) and not any(f.covers(other) for other in names)
+    sweep, down, ensemble = flags
+    assert sweep.covers("section") and sweep.covers("kernel_seconds") and not sweep.covers("label")
+    assert down.covers("census/down_section") and not down.covers("census/ensemble_done")
+    assert ensemble.covers("census/member_attractor") and not ensemble.covers("census/down_section")
+    assert not any(f.covers("detail/trajectory") for f in flags)  # derived: removed on damage, not withdrawn
+    assert AuditStage().segments == () and DetailStage().segments == ()
+
+
+def test_every_stage_of_a_study_gives_plan_rows_and_the_audit_implements_the_protocol():
+    study = load_study(JOBS / "paper-census.yaml")
+    assert isinstance(AuditStage(), Stage) and AuditStage() not in STAGES
+    parts = {stage.name: stage.plan_rows(study, 100.0, 4) for stage in study_stages(study)}
+    assert [k for k, _ in parts["sweep"].work][:2] == ["cells (zeta0 x p)", "s-points per cell"]
+    assert parts["census"].work[0] == ("census tasks", str(census_plan(study, study.census).n_tasks))
+    assert all(p.seconds > 0 for p in parts.values())
+
+
+def test_a_study_reports_the_sections_of_its_stages_in_page_order():
+    smoke, census = load_study(JOBS / "smoke.yaml"), load_study(JOBS / "paper-census.yaml")
+    names = {s.name for s in study_stages(census)}
+    kinds = [type(s).__name__ for s in study_sections(census, names)]
+    assert kinds == ["Table1Section", "ModelSection", "LayersSection", "AuditSection", "FiguresSection"]
+    assert LayersSection not in [type(s) for s in study_sections(smoke, {s.name for s in study_stages(smoke)})]
+    assert Table1Section not in [type(s) for s in study_sections(smoke, set())]  # its stage does not run
