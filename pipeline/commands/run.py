@@ -139,7 +139,7 @@ def _run_locked(study: Study, opts: RunOptions, out: Path, console, t_start: flo
 
 def remaining_estimate(study: Study, stages, pendings, ns_per_step: float, workers: int) -> str:
     """What is left of a run once the cluster answers and the kernels are compiled: the workers'
-    first task, each stage's pending tasks, the detail trajectories and the report."""
+    first task, each stage's pending tasks (the detail trajectories among them) and the report."""
     seconds = {stage.name: stage.seconds(study, p, ns_per_step, workers) for stage, p in zip(stages, pendings)}
     return stages_estimate(study, seconds, ns_per_step=ns_per_step, cached=True).text(first=2)
 

@@ -126,7 +126,8 @@ def _provenance(study: Study, prov: Provenance) -> str:
             "<a href=\"labels.csv\">labels.csv</a>, <a href=\"manifest.json\">manifest.json</a>.</p>\n")
 
 
-def _table1_section(study: Study, note: str, tab: Table1) -> str:
+def table1_section(study: Study, note: str, tab: Table1) -> str:
+    """Table 1 of the page, with the numerics note below it."""
     rows = "".join(
         "<tr><th>{}</th>{}</tr>".format(
             _e(f"{z:g}"), "".join(f"<td>{_e(tab.cell(i, j))}</td>" for j in range(len(study.p))))
@@ -137,7 +138,8 @@ def _table1_section(study: Study, note: str, tab: Table1) -> str:
             + (f"<pre>{_e(note)}</pre>\n" if note else ""))
 
 
-def _figures_section(entries: list[FigureEntry], picked: str = "") -> str:
+def figures_section(entries: list[FigureEntry], picked: str = "") -> str:
+    """Every figure with its caption and SVG link, after the note on settings picked from the grid."""
     figs = "".join(
         f'<figure id="{e.stem}"><img src="{FIGURES_DIR}/{e.stem}.png" alt="Fig. {e.number}">'
         f'<figcaption>Fig. {e.number}. {_e(e.caption)} '
@@ -165,8 +167,8 @@ def index_html(study: Study, note: str, tab: Table1, entries: list[FigureEntry],
 
     ``census``: the HTML section of Table 1's layers and the comparison (empty without them).
     """
-    body = (_table1_section(study, note, tab) + model_section(study) + census
-            + audit_section(audit, audit_current) + _figures_section(entries, picked_figures_note(study)))
+    body = (table1_section(study, note, tab) + model_section(study) + census
+            + audit_section(audit, audit_current) + figures_section(entries, picked_figures_note(study)))
     return page_html(study, prov, body, entries)
 
 

@@ -29,7 +29,7 @@ from .figures.catalogue import FIGURES_DIR, write_figures
 from .labels_csv import labels_csv
 from .manifest import write_text
 from .numerics_note import numerics_note
-from .page import _figures_section, _table1_section, audit_section, model_section, picked_figures_note
+from .page import figures_section, table1_section, audit_section, model_section, picked_figures_note
 from .table import table1, write_table1
 
 
@@ -90,7 +90,7 @@ class Table1Section:
         paths = write_table1(inp.out, tab, note)
         text = labels_csv(study, status, np.asarray(g["lyapunov"][...]), inp.labels, steps, err, refined)
         paths.append(write_text(inp.out / "labels.csv", text))
-        return SectionOutput(paths, _table1_section(study, note, tab))
+        return SectionOutput(paths, table1_section(study, note, tab))
 
 
 class ModelSection:
@@ -152,7 +152,7 @@ class FiguresSection:
         entries = write_figures(inp.group, inp.study, inp.labels, inp.out)
         inp.shared["figures"] = entries
         paths = [inp.out / FIGURES_DIR / f"{e.stem}.{ext}" for e in entries for ext in ("png", "svg")]
-        return SectionOutput(paths, _figures_section(entries, picked_figures_note(inp.study)))
+        return SectionOutput(paths, figures_section(entries, picked_figures_note(inp.study)))
 
 
 #: The report's sections, in the order of index.html.
