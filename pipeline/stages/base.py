@@ -3,9 +3,12 @@
 A stage says what it needs from earlier stages, what the store still lacks of it (resumable:
 read from its done flags), the tasks that compute that (plain functions that run on a worker
 and write their results through :mod:`pipeline.store`, idempotently and checksummed), what it
-adds to the run's estimate, how its progress is shown and what a run reports of it. The
-execute layer runs any stage's tasks without knowing which stage they belong to, the way
-xarray's core opens a file through a ``BackendEntrypoint`` it does not name.
+adds to the run's estimate, how its progress is shown and what a run reports of it, which
+done flags it owns (``segments``: what ``rotorpipe verify`` checks and repair withdraws) and its
+rows of ``rotorpipe plan`` (``plan_rows``). The execute layer runs any stage's tasks without
+knowing which stage they belong to, the way xarray's core opens a file through a
+``BackendEntrypoint`` it does not name. A stage's part of the report is a section in the report
+layer, which a stage may not import: :mod:`pipeline.report.sections`.
 
 Registering a stage: :mod:`pipeline.stages.registry`.
 """
@@ -83,7 +86,7 @@ class PlanRows:
 class Stage(Protocol):
     """A computation of ``rotorpipe run``.
 
-    name : its name, also its part of the estimate (``sweep``, ``census``).
+    name : its name, also its part of the estimate (``sweep``, ``census``, ``detail``).
     needs : names of the stages whose stored results it reads; they run before it.
     summary : the :class:`pipeline.commands.run.RunSummary` field its statistics fill.
     display : ``"bar"`` (a progress bar of its tasks, for the run's main computation) or
