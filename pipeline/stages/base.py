@@ -3,9 +3,12 @@
 A stage says what it needs from earlier stages, what the store still lacks of it (resumable:
 read from its done flags), the tasks that compute that (plain functions that run on a worker
 and write their results through :mod:`pipeline.store`, idempotently and checksummed), what it
-adds to the run's estimate, how its progress is shown and what a run reports of it. The
-execute layer runs any stage's tasks without knowing which stage they belong to, the way
-xarray's core opens a file through a ``BackendEntrypoint`` it does not name.
+adds to the run's estimate, how its progress is shown and what a run reports of it, which
+done flags it owns (``segments``: what ``rotorpipe verify`` checks and repair withdraws) and its
+rows of ``rotorpipe plan`` (``plan_rows``). The execute layer runs any stage's tasks without
+knowing which stage they belong to, the way xarray's core opens a file through a
+``BackendEntrypoint`` it does not name. A stage's part of the report is a section in the report
+layer, which a stage may not import: :mod:`pipeline.report.sections`.
 
 Registering a stage: :mod:`pipeline.stages.registry`.
 """
@@ -16,6 +19,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Protocol, runtime_checkable
+
+from ..store.segments import SegmentFlags
 
 
 @dataclass(frozen=True)
@@ -62,21 +67,40 @@ class Pending:
         return self.n_pending > 0
 
 
+@dataclass(frozen=True)
+class PlanRows:
+    """A stage's part of ``rotorpipe plan`` (which reads no store: the whole stage is counted).
+
+    work : (label, value) rows of what it computes (tasks, RK4 steps), after the earlier stages' work.
+    timing : (label, value) rows of how long it takes, after the kernel speed and the earlier stages'.
+    seconds : its part of the predicted wall time on the plan's workers.
+    A row whose value is empty is not shown.
+    """
+
+    work: tuple[tuple[str, str], ...]
+    timing: tuple[tuple[str, str], ...]
+    seconds: float
+
+
 @runtime_checkable
 class Stage(Protocol):
     """A computation of ``rotorpipe run``.
 
-    name : its name, also its part of the estimate (``sweep``, ``census``).
+    name : its name, also its part of the estimate (``sweep``, ``census``, ``detail``).
     needs : names of the stages whose stored results it reads; they run before it.
     summary : the :class:`pipeline.commands.run.RunSummary` field its statistics fill.
     display : ``"bar"`` (a progress bar of its tasks, for the run's main computation) or
         ``"lines"`` (one line per finished task).
+    segments : its done flags and what they cover (:class:`pipeline.store.segments.SegmentFlags`).
     """
 
     name: str
     needs: tuple[str, ...]
     summary: str
     display: Literal["bar", "lines"]
+    #: Its done flags and the arrays each covers: ``rotorpipe verify`` checks those chunks against
+    #: the flags, and repair withdraws the flag of a segment with a bad chunk (``()``: none).
+    segments: tuple[SegmentFlags, ...]
 
     def applies(self, study) -> bool:
         """Whether ``study`` asks for this stage."""
@@ -92,3 +116,6 @@ class Stage(Protocol):
 
     def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> Any:
         """What the run reports of it, from its tasks' results."""
+
+    def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
+        """Its rows of ``rotorpipe plan`` and its predicted seconds, for the whole stage on ``workers``."""
