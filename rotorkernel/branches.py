@@ -19,8 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bifurcations import PERIOD_DOUBLING, switch_period_doubling
+from .bifurcations import PERIOD_DOUBLING
 from .continuation import Branch, ContinuationSettings, continue_branch
+from .switching import switch_period_doubling
 from .integrate import sweep
 from .newton import solve_fixed_point
 from .orbits import (MULTIPLIER_TOLERANCE, ORBIT_TOLERANCE, multiplier_distance, outside_wall,

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from rotorkernel.bifurcations import (FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, iterated,
-                                      switch_period_doubling)
+from rotorkernel.bifurcations import FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, iterated
 from rotorkernel.continuation import ContinuationSettings, continue_branch
+from rotorkernel.switching import switch_period_doubling
 from rotorkernel.newton import solve_fixed_point
 
 #: The bracket every bifurcation is located to (issue 22: |ds| <= 1e-3).
@@ -129,7 +129,8 @@ def test_newton_trust_region_respects_the_excluded_region():
 
 def test_noisy_crossings_merge_to_net_crossings():
     """Detections of one type on neighbouring steps within the s tolerance count by their parity."""
-    from rotorkernel.continuation import Bifurcation, merge_clusters
+    from rotorkernel.branch_data import Bifurcation
+    from rotorkernel.continuation import merge_clusters
 
     def bif(kind, s, index):
         return Bifurcation(s, kind, 1, 1.0 + 0j, math.nan, (s, s), True, np.zeros(1), index)
