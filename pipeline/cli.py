@@ -187,6 +187,10 @@ def run_cmd(
             c = summary.census
             out.print(f"census: {c.down_tasks} downward and {c.ensemble_tasks} ensemble tasks in {c.wall_seconds:.1f} s "
                       f"(kernel {c.kernel_seconds:.1f} s); at most {c.max_attractors} attractors at a point")
+        if summary.orbits is not None:
+            o = summary.orbits
+            out.print(f"orbits: {o.cells} cells, {o.branches} branches, {o.bifurcations} bifurcations in "
+                      f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)")
         if summary.diverged:
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")
@@ -300,6 +304,27 @@ def _cell_table(zeta0: float, p: float, points) -> Table:
     return t
 
 
+def _cell_orbits(the_study, zeta0: float, p: float, s: float | None, store: Path | None, as_json: bool) -> None:
+    import json
+
+    from .commands.cell_orbits import cell_orbits
+
+    if s is None:
+        raise UserError("--orbits needs --s (the speed ratio to list the orbits at)")
+    found = cell_orbits(the_study, zeta0, p, s, store)
+    if as_json:
+        out.print_json(json.dumps(found.as_json()))
+        return
+    t = Table(title=f"orbits at zeta0 = {zeta0:g}, p = {p:g}, s = {s:g} ({found.source})")
+    for col in ("period", "stable", "max |mu|", "multipliers (largest first)", "steps/rev"):
+        t.add_column(col)
+    for o in found.orbits:
+        mus = ", ".join(f"{complex(*m):.4g}" for m in o["multipliers"][:4])
+        t.add_row(str(o["period"]), "yes" if o["stable"] else "no", f"{o['max_abs_multiplier']:.4f}", mus + ", ...",
+                  str(o["steps_per_rev"]))
+    out.print(t if found.orbits else f"no orbit of the continued branches at s = {s:g} ({found.source})")
+
+
 @app.command("cell")
 def cell_cmd(
     study: StudyArg,
@@ -312,6 +337,8 @@ def cell_cmd(
                                                     "point from the state the sweep used and compare")] = None,
     plot: Annotated[Path | None, typer.Option(help="write the detail and force figures of each point here")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+    orbits: Annotated[bool, typer.Option("--orbits", help="list the periodic orbits at --s (from the store's "
+                                                          "orbits group if it holds the cell, else computed)")] = False,
     transient_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
     record_revs: Annotated[int | None, typer.Option(help="override the study (experiment)")] = None,
     steps_per_rev: Annotated[int | None, typer.Option(help="override the study's base step count (experiment)")] = None,
@@ -327,6 +354,8 @@ def cell_cmd(
         _positive("--record-revs", record_revs, 1)
         _positive("--steps-per-rev", steps_per_rev, 4)
         the_study = _load(study)
+        if orbits:
+            return _cell_orbits(the_study, zeta0, p, s, store, as_json)
         changes = {k: v for k, v in (("transient_revs", transient_revs), ("record_revs", record_revs),
                                      ("steps_per_rev", steps_per_rev)) if v is not None}
         if changes:

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..stages.census import CensusStats
+from ..stages.orbits import OrbitsStats
 from ..stages.sweep import RunStats
 
 
@@ -21,3 +22,4 @@ class RunSummary:
     total_seconds: float
     diverged: int
     census: CensusStats | None = None
+    orbits: OrbitsStats | None = None

@@ -21,6 +21,7 @@ import zarr
 from rotorkernel.classify import Label
 
 from .census import census_data, write_layers_and_comparison
+from .orbits import write_orbits_report
 from ..stages.audit import audit_paths
 from .audit import audit_is_current, audit_store, read_audit
 from ..stages.classify import classify_store
@@ -58,6 +59,10 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
         data = census_data(group, labels, study.classify.settings)
         written, section = write_layers_and_comparison(out, study, data, published)
         paths += written
+    if study.orbits is not None:
+        written, orbits_html = write_orbits_report(group, study, out)
+        paths += written
+        section += orbits_html
     entries = write_figures(group, study, labels, out)
     for e in entries:
         paths += [out / FIGURES_DIR / f"{e.stem}.png", out / FIGURES_DIR / f"{e.stem}.svg"]

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 from .base import Stage
 from .census import CensusStage
+from .orbits import OrbitsStage
 from .sweep import SweepStage
 
 #: Every stage, each after the stages it needs.
-STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage())
+STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage(), OrbitsStage())
 
 
 def study_stages(study, stages: tuple[Stage, ...] = STAGES) -> tuple[Stage, ...]:

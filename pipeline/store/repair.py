@@ -26,7 +26,8 @@ from ..errors import CorruptStore
 from ..plan.sweep import Plan
 from .layout import create_store
 from ..study.study import Study
-from .verify import CENSUS_DONE_FLAGS, CENSUS_PREFIX, BadChunk, Verification, census_flag, is_census, verify_store
+from .verify import (CENSUS_DONE_FLAGS, CENSUS_PREFIX, ORBITS_DONE, BadChunk, Verification, census_flag, is_census,
+                     is_orbits, verify_store)
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class Repair:
     removed: tuple[str, ...]
     bad: tuple[BadChunk, ...]
     census_withdrawn: tuple[tuple[str, int, int, int], ...] = ()
+    orbits_withdrawn: tuple[tuple[int, int], ...] = ()
 
     def describe(self) -> str:
         """One line: what was bad and what the run does about it."""
@@ -56,6 +58,8 @@ class Repair:
             if self.restored else []
         n = len(self.census_withdrawn)
         fixes += [f"recomputing {n} census segment{'s' if n != 1 else ''}"] if n else []
+        n = len(self.orbits_withdrawn)
+        fixes += [f"recomputing {n} orbit cell{'s' if n != 1 else ''}"] if n else []
         return f"store damaged ({first}{more}): {todo}" + "".join(f", {f}" for f in fixes)
 
 
@@ -77,12 +81,14 @@ def _withdrawal(bad: BadChunk) -> tuple | None:
     """The done flag a bad chunk's repair withdraws, as (flag, iz, ip, segment); None if it has none."""
     if bad.index is None or _is_flag(bad.node):
         return None
+    if is_orbits(bad.node):
+        return (ORBITS_DONE, *bad.index[:2])
     return (census_flag(bad.node) if is_census(bad.node) else "done", *bad.index)
 
 
 def _is_flag(node: str) -> bool:
     """Whether ``node`` holds done flags (layout: restored, not recomputed)."""
-    return node == "done" or (is_census(node) and node.removeprefix(CENSUS_PREFIX) in CENSUS_DONE_FLAGS)
+    return node in ("done", ORBITS_DONE) or (is_census(node) and node.removeprefix(CENSUS_PREFIX) in CENSUS_DONE_FLAGS)
 
 
 def repair_store(store: Path, study: Study, plan: Plan, verification: Verification) -> Repair:
@@ -113,7 +119,12 @@ def repair_store(store: Path, study: Study, plan: Plan, verification: Verificati
         if segments:
             _withdraw(store, segments, CENSUS_PREFIX + flag)
             census.extend((flag, *seg) for seg in segments)
-    return Repair(verification.bad_segments, tuple(restored), tuple(removed), verification.bad, tuple(census))
+    cells = verification.bad_orbit_cells
+    if cells:
+        done = for_writing(zarr.open_array(str(store / ORBITS_DONE), mode="r+", zarr_format=3))
+        for iz, ip in cells:
+            done[iz, ip] = 0
+    return Repair(verification.bad_segments, tuple(restored), tuple(removed), verification.bad, tuple(census), cells)
 
 
 #: Verify-and-repair rounds before giving up: restoring an array's metadata can reveal its chunks' damage.
@@ -145,7 +156,8 @@ def repaired_store(store: Path, study: Study, plan: Plan) -> Repair | None:
         return None
     return Repair(tuple(sorted(w for r in repairs for w in r.withdrawn)), tuple(k for r in repairs for k in r.restored),
                   tuple(n for r in repairs for n in r.removed), tuple(b for r in repairs for b in r.bad),
-                  tuple(sorted(w for r in repairs for w in r.census_withdrawn)))
+                  tuple(sorted(w for r in repairs for w in r.census_withdrawn)),
+                  tuple(sorted({w for r in repairs for w in r.orbits_withdrawn})))
 
 
 def unchecked_store(store: Path, verification: Verification) -> CorruptStore:

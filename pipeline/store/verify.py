@@ -34,6 +34,7 @@ from .checksums import has_checksum
 from .census import DONE_FLAGS as CENSUS_DONE_FLAGS
 from .census import GROUP as CENSUS_GROUP
 from .census import done_flag_of
+from .orbits import GROUP as ORBITS_GROUP
 from .layout import SWEEP_ARRAYS
 
 #: Name of a zarr v3 node's metadata document.
@@ -47,6 +48,9 @@ CHECKSUM_MISMATCH = "Stored and computed checksum do not match"
 DONE = "done"
 #: Nodes of the census group (pipeline.store.census) start with this.
 CENSUS_PREFIX = CENSUS_GROUP + "/"
+#: Nodes of the orbits group (pipeline.store.orbits) start with this; its done flags, one per cell.
+ORBITS_PREFIX = ORBITS_GROUP + "/"
+ORBITS_DONE = ORBITS_PREFIX + "done"
 #: Leading dimensions of sweep arrays whose third chunk index is the segment.
 SEGMENT_DIMS = (("zeta0", "p", "s"), ("zeta0", "p", "segment"))
 
@@ -100,7 +104,14 @@ class Verification:
     @property
     def bad_segments(self) -> tuple[tuple[int, int, int], ...]:
         """(iz, ip, segment) of every upward segment with a bad chunk, sorted, each once."""
-        return tuple(sorted({b.index for b in self.bad if b.index is not None and not is_census(b.node)}))
+        return tuple(sorted({b.index for b in self.bad if b.index is not None and not is_census(b.node)
+                             and not is_orbits(b.node)}))
+
+    @property
+    def bad_orbit_cells(self) -> tuple[tuple[int, int], ...]:
+        """(iz, ip) of every orbits cell with a bad chunk (its done flag's own chunks aside)."""
+        return tuple(sorted({b.index[:2] for b in self.bad if b.index is not None and is_orbits(b.node)
+                             and b.node != ORBITS_DONE}))
 
     def bad_census_segments(self, flag: str) -> tuple[tuple[int, int, int], ...]:
         """(iz, ip, segment) of every census segment under done flag ``flag`` with a bad chunk."""
@@ -137,6 +148,11 @@ def is_census(node: str) -> bool:
     return node.startswith(CENSUS_PREFIX)
 
 
+def is_orbits(node: str) -> bool:
+    """Whether ``node`` (a path in the store) belongs to the orbits group."""
+    return node.startswith(ORBITS_PREFIX)
+
+
 def census_flag(node: str) -> str:
     """The census done flag (``down_done``/``ensemble_done``) that covers census array ``node``."""
     return done_flag_of(node.removeprefix(CENSUS_PREFIX))
@@ -146,12 +162,17 @@ def _segment_of(name: str, meta: dict[str, Any], idx: tuple[int, ...]) -> tuple[
     dims = tuple(meta.get("dimension_names") or ())
     if (name in SWEEP_ARRAYS or is_census(name)) and dims[:3] in SEGMENT_DIMS:
         return int(idx[0]), int(idx[1]), int(idx[2])
+    if is_orbits(name) and dims[:2] == ("zeta0", "p"):
+        return int(idx[0]), int(idx[1]), 0  # an orbits cell is its stage's one segment
     return None
 
 
 def _expected(node: str, segment: tuple[int, int, int] | None, done: dict[str, np.ndarray | None]) -> bool:
     """Whether a chunk of ``node`` holding ``segment`` must be on disk: every chunk of a done flag
     (all are written when the store is created), of a segment whose flag is set, of any other array."""
+    if is_orbits(node):
+        mask = done.get(ORBITS_DONE)
+        return node == ORBITS_DONE or mask is None or segment is None or bool(mask[segment[:2]])
     if node == DONE or (is_census(node) and node.removeprefix(CENSUS_PREFIX) in CENSUS_DONE_FLAGS):
         return True
     mask = done.get(census_flag(node) if is_census(node) else DONE)
@@ -229,6 +250,7 @@ def verify_store(store: Path | str) -> Verification:
     bad = [BadChunk(node, f"{node}/{METADATA}".lstrip("/"), doc) for node, doc in docs.items() if isinstance(doc, str)]
     done = {DONE: _done_mask(store, docs)}
     done.update({flag: _done_mask(store, docs, CENSUS_PREFIX + flag) for flag in CENSUS_DONE_FLAGS})
+    done[ORBITS_DONE] = _done_mask(store, docs, ORBITS_DONE)
     unchecked, chunks = [], 0
     for node, meta in docs.items():
         if not isinstance(meta, dict) or meta["node_type"] != "array":

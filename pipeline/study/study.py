@@ -23,6 +23,7 @@ from pydantic import BeforeValidator, Field, ValidationError, field_validator, m
 from rotorkernel import N_STATE, static_state
 
 from .census import Census
+from .orbits import Orbits
 from ..errors import StudyError
 from .messages import pydantic_messages
 from .schema import Classify, Execution, Figures, Floats, Frozen, Grid, Model, Numerics, Report
@@ -32,8 +33,8 @@ from .file import read_study_file
 
 #: Names become directory names: keep them portable.
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-#: The top-level keys that determine the numbers in the store (the identity), census only if present.
-IDENTITY_KEYS = ("model", "grid", "numerics", "initial_state", "segment_points", "census")
+#: The top-level keys that determine the numbers in the store (the identity), census and orbits only if present.
+IDENTITY_KEYS = ("model", "grid", "numerics", "initial_state", "segment_points", "census", "orbits")
 
 
 def _path(value: Any) -> Any:
@@ -63,6 +64,7 @@ class Study(Frozen):
     report: Report = Report()
     figures: Figures = Figures()
     census: Census | None = None
+    orbits: Orbits | None = None
 
     @field_validator("name")
     @classmethod

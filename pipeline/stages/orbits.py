@@ -1,0 +1,135 @@
+"""The orbits stage of ``rotorpipe run``: per cell its branches of periodic orbits and their bifurcations.
+
+One task per cell (zeta0, p), which calls :func:`rotorkernel.branches.cell_branches` and writes
+the cell's chunks of the store's ``orbits`` group, then its done flag. One task per cell rather
+than per cell and branch: a cell's period-2 branches are switched onto at its period-1 branch's
+doublings, and a doubling already reached by an earlier period-2 branch (a closed loop joining
+two doublings) is skipped, so the branches of a cell depend on one another in order; and the
+period-1 branch, which every other one waits for, is most of a cell's time. The task starts from
+the static state (not from the sweep's store), so its result depends only on the cell and the
+study's model and orbits settings, never on the worker count or the segmentation.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rotorkernel import ModelParams
+from rotorkernel.branches import cell_branches
+
+from ..store.orbits import orbits_group, write_cell
+from ..study.orbits import Orbits
+from .base import Pending, Task
+
+#: Wall seconds per cell and per unit of s of the continued range, for the estimate: the paper's
+#: 20 cells over s 0.05 to 6 took 46 to 557 s per cell on a loaded 2-core machine (docs/model.md
+#: section 11), 179 s on average, i.e. about 30 s per unit s.
+SECONDS_PER_CELL_PER_S = 30.0
+
+
+@dataclass(frozen=True)
+class OrbitsContext:
+    """What every orbit task of a study needs besides its cell."""
+
+    model: ModelParams
+    orbits: Orbits
+    s_range: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class OrbitCell:
+    """A cell of the orbit stage: its indices and values."""
+
+    iz: int
+    ip: int
+    zeta0: float
+    p: float
+
+    @property
+    def name(self) -> str:
+        return f"z{self.iz}-p{self.ip}"
+
+
+@dataclass(frozen=True)
+class OrbitsResult:
+    """What a finished orbit task reports back (its arrays are in the store)."""
+
+    name: str
+    kernel_seconds: float
+    n_branches: int
+    n_bifurcations: int
+
+
+@dataclass(frozen=True)
+class OrbitsStats:
+    """What the orbits stage did: cells computed, branches and bifurcations found, seconds."""
+
+    cells: int
+    branches: int
+    bifurcations: int
+    wall_seconds: float
+    kernel_seconds: float
+
+
+def orbits_context(study) -> OrbitsContext:
+    """The orbit tasks' context of ``study`` (which has an orbits section)."""
+    return OrbitsContext(study.model.params, study.orbits, study.orbits.cell_range(study.s))
+
+
+def study_cells(study) -> list[OrbitCell]:
+    """Every cell of the study, zeta0 major (the plan: a pure function of the study)."""
+    return [OrbitCell(iz, ip, float(z), float(p)) for iz, z in enumerate(study.zeta0) for ip, p in enumerate(study.p)]
+
+
+def compute_cell(ctx: OrbitsContext, zeta0: float, p: float) -> list:
+    """The cell's branches (:func:`rotorkernel.branches.cell_branches` with the study's settings)."""
+    o = ctx.orbits
+    return cell_branches(zeta0, p, ctx.model, s_start=ctx.s_range[0], s_end=ctx.s_range[1], periods=o.periods,
+                         steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev)
+
+
+def run_orbit_cell(store: str, ctx: OrbitsContext, cell: OrbitCell) -> OrbitsResult:
+    """Compute and store one cell's orbits (idempotent: the same chunks each time)."""
+    t0 = time.perf_counter()
+    branches = compute_cell(ctx, cell.zeta0, cell.p)
+    seconds = time.perf_counter() - t0
+    write_cell(store, cell.iz, cell.ip, branches, seconds)
+    return OrbitsResult(cell.name, seconds, len(branches), sum(len(b.branch.bifurcations) for b in branches))
+
+
+class OrbitsStage:
+    """Periodic orbits continued in s and their bifurcations: one task per cell (module docstring)."""
+
+    name = "orbits"
+    needs: tuple[str, ...] = ()
+    summary = "orbits"
+    display = "lines"
+
+    def applies(self, study) -> bool:
+        return study.orbits is not None
+
+    def pending(self, study, store: Path) -> Pending:
+        done = np.asarray(orbits_group(store)["done"][...]).astype(bool)
+        cells = study_cells(study)
+        todo = [c for c in cells if not done[c.iz, c.ip]]
+        return Pending(todo, len(todo), len(cells))
+
+    def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
+        ctx = orbits_context(study)
+        return [Task(f"orbits-{c.name}", run_orbit_cell, (str(store), ctx, c),
+                     f"orbits {c.name} (zeta0 = {c.zeta0:g}, p = {c.p:g}, s = {ctx.s_range[0]:g} to "
+                     f"{ctx.s_range[1]:g})") for c in pending.work]
+
+    def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
+        """Pending cells at :data:`SECONDS_PER_CELL_PER_S`, one per worker at a time."""
+        a, b = study.orbits.cell_range(study.s)
+        per_cell = SECONDS_PER_CELL_PER_S * (b - a)
+        return per_cell * -(-pending.n_pending // max(workers, 1))
+
+    def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> OrbitsStats:
+        return OrbitsStats(len(results), sum(r.n_branches for r in results), sum(r.n_bifurcations for r in results),
+                           wall_seconds, sum(r.kernel_seconds for r in results))

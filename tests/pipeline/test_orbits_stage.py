@@ -1,0 +1,112 @@
+"""The orbits stage on a real store: resume, serial against a real dask cluster, idempotent
+rewrite, and bifurcations.json against :func:`rotorkernel.branches.cell_branches` called directly."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.plan.sweep import plan
+from pipeline.report.orbits import orbit_rows, write_orbits_report
+from pipeline.stages.orbits import OrbitsStage, orbits_context, run_orbit_cell, study_cells
+from pipeline.stages.registry import study_stages
+from pipeline.store.layout import open_store, prepare_store, store_path
+from pipeline.store.orbits import GROUP, orbits_group
+from pipeline.study.study import load_study
+from rotorkernel.branches import bifurcation_rows, cell_branches
+
+JOBS = Path(__file__).resolve().parents[2] / "jobs"
+DEMO = JOBS / "orbits-demo.yaml"
+#: Arrays whose bytes depend on the run, not on the computation (wall time of a task).
+TIMING = ("seconds",)
+
+
+def fresh_store(tmp: Path):
+    study = load_study(DEMO)
+    path = store_path(tmp)
+    prepare_store(path, study, plan(study))
+    return study, path
+
+
+def arrays(path: Path) -> dict[str, np.ndarray]:
+    g = orbits_group(path)
+    return {name: np.asarray(g[name][...]) for name in g.array_keys() if name not in TIMING}
+
+
+def chunk_bytes(path: Path) -> dict[str, bytes]:
+    root = Path(path) / GROUP
+    return {str(f.relative_to(root)): f.read_bytes() for f in sorted(root.rglob("*"))
+            if f.is_file() and f.relative_to(root).parts[0] not in TIMING}
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    """Every cell's task in-process, the second cell first (a partial store resumed by the first)."""
+    study, path = fresh_store(tmp_path_factory.mktemp("orbits-serial"))
+    stage = OrbitsStage()
+    cells = study_cells(study)
+    run_orbit_cell(str(path), orbits_context(study), cells[1])
+    partial = stage.pending(study, path)
+    assert (partial.n_pending, partial.n_total, partial.work) == (1, 2, [cells[0]])
+    for task in stage.tasks(study, path, partial):
+        task.fn(*task.args)
+    assert not stage.pending(study, path)
+    return study, path, arrays(path), chunk_bytes(path)
+
+
+def test_the_demo_study_gets_the_orbits_stage():
+    assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "orbits"]
+    assert "orbits" not in [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))]
+
+
+def test_rewriting_a_cell_writes_the_same_bytes(serial, tmp_path):
+    study, path, _, before = serial
+    run_orbit_cell(str(path), orbits_context(study), study_cells(study)[0])
+    assert chunk_bytes(path) == before
+
+
+def test_dask_run_equals_the_serial_run_and_resumes(serial, tmp_path):
+    """2 worker processes: the same bits as the in-process run; a second run has nothing to do."""
+    from distributed import Client, LocalCluster
+
+    from pipeline.commands.stages import run_alone
+
+    study, path = fresh_store(tmp_path)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        stats = run_alone(client, path, study, OrbitsStage())
+        again = run_alone(client, path, study, OrbitsStage())
+    assert stats.cells == 2 and again.cells == 0
+    got = arrays(path)
+    assert set(got) == set(serial[2])
+    for name, values in serial[2].items():
+        np.testing.assert_array_equal(got[name], values, err_msg=name)
+
+
+def test_bifurcations_json_matches_cell_branches(serial, tmp_path):
+    study, path, _, _ = serial
+    paths, section = write_orbits_report(open_store(path), study, tmp_path)
+    assert [p.name for p in paths] == ["bifurcations.json", "bifurcations.md"]
+    assert 'href="bifurcations.json"' in section and 'href="bifurcations.md"' in section
+    got = json.loads(paths[0].read_text())
+    assert set(got) == {"bifurcations", "branches"}
+    want_bifs, want_branches = [], []
+    lo, hi = study.orbits.cell_range(study.s)
+    for z in study.zeta0:
+        for p in study.p:
+            branches = cell_branches(z, p, study.model.params, s_start=lo, s_end=hi, periods=study.orbits.periods,
+                                     steps_per_rev=study.orbits.steps_per_rev,
+                                     max_steps_per_rev=study.orbits.max_steps_per_rev)
+            want_bifs += [{k: r[k] for k in ("zeta0", "p", "period", "type", "s", "multiplier")}
+                          for r in bifurcation_rows(branches)]
+            want_branches += [{"zeta0": z, "p": p, "period": ob.period,
+                               "stable": [list(iv) for iv in ob.branch.stable_intervals()]} for ob in branches]
+    assert got == {"bifurcations": want_bifs, "branches": want_branches}
+    assert all(set(b) == {"zeta0", "p", "period", "type", "s", "multiplier"} for b in got["bifurcations"])
+    assert all(set(b) == {"zeta0", "p", "period", "stable"} for b in got["branches"])
+    assert any(b["period"] == 1 for b in got["branches"])
+    md = paths[1].read_text()
+    assert md.count("\n| 0.05 |") == len(want_bifs) + len(want_branches)
