@@ -1,9 +1,11 @@
-# The orbit stage's demonstration and the tests' study: 2 cells, a short s-range (well under a minute).
+# The orbit stage's demonstration and the tests' study: 2 cells over s 0.45 to 0.6, across the
+# period doubling near s = 0.51, with the period-2 branches (seconds). Branches stay at 600
+# steps per revolution (no refinement), so a point that fails the n/2n check is kept as it is.
 name: orbits-demo
 grid:
   zeta0: [0.05]
   p: [1, 3]
-  s: {start: 0.3, stop: 0.9, step: 0.1}
+  s: {start: 0.45, stop: 0.6, step: 0.05}
 numerics: {steps_per_rev: 600, transient_revs: 30, record_revs: 24}
-segment_points: 4
-orbits: {periods: [1, 2], max_steps_per_rev: 1200}
+segment_points: 2
+orbits: {periods: [1, 2], max_steps_per_rev: 600}

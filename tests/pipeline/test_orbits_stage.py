@@ -110,3 +110,59 @@ def test_bifurcations_json_matches_cell_branches(serial, tmp_path):
     assert any(b["period"] == 1 for b in got["branches"])
     md = paths[1].read_text()
     assert md.count("\n| 0.05 |") == len(want_bifs) + len(want_branches)
+
+
+def _cell_orbits_json(*extra: str) -> dict:
+    from tests.pipeline.conftest import run_cli
+
+    res = run_cli("cell", DEMO, "--zeta0", "0.05", "--p", "3", "--s", "0.5", "--orbits", "--json", *extra)
+    assert res.returncode == 0 and "Traceback" not in res.stderr, res.stdout + res.stderr
+    return json.loads(res.stdout)
+
+
+def test_cell_orbits_json_from_the_store_and_computed(serial):
+    """The orbits at a point: fixed points of P^period (checked by integrating them), the same whether
+    the branches come from the store or are computed in-process, and said which."""
+    from rotorkernel.integrate import trajectory
+
+    study, path, _, _ = serial
+    stored, computed = _cell_orbits_json("--store", str(path.parent)), _cell_orbits_json()
+    assert (stored["source"], computed["source"]) == ("store", "computed")
+    assert stored["orbits"] == computed["orbits"] and stored["orbits"]
+    assert {o["period"] for o in stored["orbits"]} >= {1}
+    for o in stored["orbits"]:
+        assert {"period", "stable", "max_abs_multiplier", "multipliers", "state"} <= set(o)
+        mods = [abs(complex(*m)) for m in o["multipliers"]]
+        assert len(mods) == 10 and o["max_abs_multiplier"] == max(mods) and o["stable"] == (max(mods) < 1)
+        u = np.array(o["state"])
+        end = trajectory(u, 0.5, 0.05, 3.0, study.model.params, steps_per_rev=o["steps_per_rev"],
+                         revs=o["period"]).states[-1]
+        assert np.max(np.abs(end[:9] - u[:9])) < 1e-6
+        assert abs(np.angle(np.exp(1j * (end[9] - u[9])))) < 1e-6
+
+
+def test_cell_orbits_is_refused_without_an_orbits_section_or_s(tmp_path):
+    from tests.pipeline.conftest import run_cli
+
+    for args, expect in (((JOBS / "smoke.yaml", "--s", "2.3"), "orbits section"), ((DEMO,), "--orbits needs --s")):
+        res = run_cli("cell", *args, "--zeta0", "0.05", "--p", "3", "--orbits")
+        assert res.returncode == 2 and "Traceback" not in res.stderr and expect in res.stderr, res.stderr
+
+
+def test_verify_names_a_damaged_orbits_chunk_and_repair_withdraws_its_cell(serial, tmp_path):
+    import shutil
+
+    from pipeline.store.repair import repaired_store
+    from pipeline.store.verify import verify_store
+
+    study, path, before, _ = serial
+    copy = tmp_path / "store.zarr"
+    shutil.copytree(path, copy)
+    assert verify_store(copy).ok
+    chunk = next(f for f in (copy / GROUP / "point_state" / "c" / "0" / "1").rglob("*") if f.is_file())
+    chunk.write_bytes(chunk.read_bytes()[:-1] + bytes([chunk.read_bytes()[-1] ^ 1]))
+    bad = verify_store(copy)
+    assert not bad.ok and bad.bad_orbit_cells == ((0, 1),) and bad.bad_segments == ()
+    repair = repaired_store(copy, study, plan(study))
+    assert repair.orbits_withdrawn == ((0, 1),) and "recomputing 1 orbit cell" in repair.describe()
+    assert OrbitsStage().pending(study, copy).work == [study_cells(study)[1]]
