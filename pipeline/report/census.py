@@ -140,13 +140,14 @@ def _write(path: Path, text: str) -> Path:
     return path
 
 
-def write_layers_and_comparison(out: Path, study, data: CensusData,
-                                published: PublishedTable | None) -> tuple[list[Path], str]:
+def write_layers_and_comparison(out: Path, study, data: CensusData, published: PublishedTable | None,
+                                extra: tuple = ()) -> tuple[list[Path], str]:
     """Write the layered tables and, with a published table, the comparison.
 
+    ``extra``: further layers as (name, Table1, mask), after the census's (the stable-orbit layer).
     Returns the paths written and the report page's HTML section for them.
     """
-    tables = layer_tables(study, data)
+    tables = layer_tables(study, data) + list(extra)
     paths = [_write(out / "table1_layers.md", layers_markdown(tables)),
              _write(out / "table1_layers.csv", layers_csv(tables)),
              _write(out / "table1_layers.tex", layers_latex(tables)),

@@ -18,6 +18,7 @@ import zarr
 
 from ..store.orbits import BIFURCATION_TYPES, GROUP
 from .manifest import write_text
+from .table import Table1
 
 
 def _cell_rows(g: dict, iz: int, ip: int, zeta0: float, p: float) -> tuple[list[dict], list[dict]]:
@@ -105,3 +106,47 @@ def write_orbits_report(group: zarr.Group, study, out: Path) -> tuple[list[Path]
     paths = [write_text(Path(out) / "bifurcations.json", bifurcations_json(bifs, branches) + "\n"),
              write_text(Path(out) / "bifurcations.md", bifurcations_markdown(bifs, branches, missing))]
     return paths, page_section(bifs, branches, missing)
+
+
+#: Name of the Table 1 layer of stable orbits, and the decimals its s-intervals are given to.
+STABLE_ORBIT = "stable orbit (period 1 or 2)"
+STABLE_DECIMALS = 2
+
+
+def merged(intervals: list[tuple[float, float]], window: tuple[float, float]) -> list[tuple[float, float]]:
+    """The union of ``intervals`` inside ``window``, in ascending order."""
+    out: list[list[float]] = []
+    for a, b in sorted((max(a, window[0]), min(b, window[1])) for a, b in intervals):
+        if a > b:
+            continue
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
+def stable_orbit_layer(group: zarr.Group, study):
+    """(name, Table 1, mask on the grid) of the s where a stored stable period-1 or period-2 orbit exists.
+
+    The table's intervals are the branches' stable stretches (cut at the located bifurcations)
+    inside the window, to 0.01; the mask (for the comparison) is the grid points inside them.
+    Cells whose orbits are not computed have none.
+    """
+    o = group[GROUP]
+    period, lo, hi = (np.asarray(o[n][...]) for n in ("branch_period", "stable_from", "stable_to"))
+    done = np.asarray(o["done"][...]).astype(bool)
+    s = np.array(study.s)
+    mask = np.zeros((len(study.zeta0), len(study.p), len(s)), dtype=bool)
+    rows = []
+    for iz in range(len(study.zeta0)):
+        row = []
+        for ip in range(len(study.p)):
+            ok = (period[iz, ip] >= 1) & (period[iz, ip] <= 2) & done[iz, ip]
+            ivs = merged([(a, b) for a, b in zip(lo[iz, ip][ok].ravel(), hi[iz, ip][ok].ravel())
+                          if not math.isnan(a)], study.s_window)
+            for a, b in ivs:
+                mask[iz, ip] |= (s >= a) & (s <= b)
+            row.append(tuple((round(float(a), STABLE_DECIMALS), round(float(b), STABLE_DECIMALS)) for a, b in ivs))
+        rows.append(tuple(row))
+    return STABLE_ORBIT, Table1(study.s_window, tuple(study.zeta0), tuple(study.p), tuple(rows), STABLE_DECIMALS), mask

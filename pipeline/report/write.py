@@ -21,7 +21,7 @@ import zarr
 from rotorkernel.classify import Label
 
 from .census import census_data, write_layers_and_comparison
-from .orbits import write_orbits_report
+from .orbits import stable_orbit_layer, write_orbits_report
 from ..stages.audit import audit_paths
 from .audit import audit_is_current, audit_store, read_audit
 from ..stages.classify import classify_store
@@ -55,9 +55,10 @@ def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
     paths = write_table1(out, tab, note)
     paths.append(write_text(out / "labels.csv", labels_csv(study, status, lyap, labels, steps, err, refined)))
     section = ""
-    if study.census is not None or published is not None:
+    extra = (stable_orbit_layer(group, study),) if study.orbits is not None else ()
+    if study.census is not None or published is not None or extra:
         data = census_data(group, labels, study.classify.settings)
-        written, section = write_layers_and_comparison(out, study, data, published)
+        written, section = write_layers_and_comparison(out, study, data, published, extra)
         paths += written
     if study.orbits is not None:
         written, orbits_html = write_orbits_report(group, study, out)

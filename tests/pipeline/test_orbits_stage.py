@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pipeline.plan.sweep import plan
-from pipeline.report.orbits import orbit_rows, write_orbits_report
+from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
 from pipeline.stages.orbits import OrbitsStage, orbits_context, run_orbit_cell, study_cells
 from pipeline.stages.registry import study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
@@ -108,6 +108,17 @@ def test_bifurcations_json_matches_cell_branches(serial, tmp_path):
     assert all(set(b) == {"zeta0", "p", "period", "type", "s", "multiplier"} for b in got["bifurcations"])
     assert all(set(b) == {"zeta0", "p", "period", "stable"} for b in got["branches"])
     assert any(b["period"] == 1 for b in got["branches"])
+    name, table, mask = stable_orbit_layer(open_store(path), study)
+    stable_by_cell = {}
+    for b in want_branches:
+        stable_by_cell.setdefault((b["zeta0"], b["p"]), []).extend(b["stable"])
+    for iz, z in enumerate(study.zeta0):
+        for ip, p in enumerate(study.p):
+            ivs = stable_by_cell[(z, p)]
+            assert table.intervals[iz][ip] == tuple((round(a, 2), round(b, 2)) for a, b in ivs)  # disjoint here
+            assert list(mask[iz, ip]) == [any(a <= s <= b for a, b in ivs) for s in study.s]
+    # the period-1 orbit is stable from the first s to its period doubling near 0.51 in both cells
+    assert table.intervals == ((((0.45, 0.51),), ((0.45, 0.51),)),)
     md = paths[1].read_text()
     assert md.count("\n| 0.05 |") == len(want_bifs) + len(want_branches)
 
