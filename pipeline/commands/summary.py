@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..stages.census import CensusStats
 from ..stages.detail import DetailResult
+from ..stages.orbits import OrbitsStats
 from ..stages.sweep import RunStats
 
 
@@ -23,3 +24,4 @@ class RunSummary:
     diverged: int
     census: CensusStats | None = None
     detail: DetailResult | None = None
+    orbits: OrbitsStats | None = None

@@ -29,6 +29,7 @@ from .figures.catalogue import FIGURES_DIR, write_figures
 from .labels_csv import labels_csv
 from .manifest import write_text
 from .numerics_note import numerics_note
+from .orbits import stable_orbit_layer, write_orbits_report
 from .page import figures_section, table1_section, audit_section, model_section, picked_figures_note
 from .table import table1, write_table1
 
@@ -112,11 +113,25 @@ class LayersSection:
     stage = "sweep"
 
     def applies(self, study: Study) -> bool:
-        return study.census is not None or study.report.published is not None
+        return study.census is not None or study.report.published is not None or study.orbits is not None
 
     def write(self, inp: ReportInput) -> SectionOutput:
         data = census_data(inp.group, inp.labels, inp.study.classify.settings)
-        paths, html = write_layers_and_comparison(inp.out, inp.study, data, inp.study.report.published)
+        extra = (stable_orbit_layer(inp.group, inp.study),) if inp.study.orbits is not None else ()
+        paths, html = write_layers_and_comparison(inp.out, inp.study, data, inp.study.report.published, extra)
+        return SectionOutput(paths, html)
+
+
+class OrbitsSection:
+    """The orbits stage: bifurcations.json and bifurcations.md, and the page's bifurcation table."""
+
+    stage = "orbits"
+
+    def applies(self, study: Study) -> bool:
+        return study.orbits is not None
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        paths, html = write_orbits_report(inp.group, inp.study, inp.out)
         return SectionOutput(paths, html)
 
 
@@ -156,7 +171,8 @@ class FiguresSection:
 
 
 #: The report's sections, in the order of index.html.
-SECTIONS: tuple[Section, ...] = (Table1Section(), ModelSection(), LayersSection(), AuditSection(), FiguresSection())
+SECTIONS: tuple[Section, ...] = (Table1Section(), ModelSection(), LayersSection(), OrbitsSection(), AuditSection(),
+                                 FiguresSection())
 
 
 def study_sections(study: Study, stage_names: set[str], sections: tuple[Section, ...] = SECTIONS):

@@ -10,10 +10,11 @@ from ..store.segments import SegmentFlags
 from .base import Stage
 from .census import CensusStage
 from .detail import DetailStage
+from .orbits import OrbitsStage
 from .sweep import SweepStage
 
 #: Every stage, each after the stages it needs.
-STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage(), DetailStage())
+STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage(), DetailStage(), OrbitsStage())
 
 
 def study_stages(study, stages: tuple[Stage, ...] = STAGES) -> tuple[Stage, ...]:

@@ -81,8 +81,8 @@ def root_damage(store: Path, verification: Verification) -> CorruptStore:
 
 def _withdraw(store: Path, segments: tuple[tuple[int, int, int], ...], flag: str) -> None:
     done = for_writing(zarr.open_array(str(store / flag), mode="r+", zarr_format=3))
-    for iz, ip, seg in segments:
-        done[iz, ip, seg] = 0
+    for index in segments:  # (iz, ip, segment), or (iz, ip) for per-cell flags
+        done[index] = 0
 
 
 def _withdrawal(bad: BadChunk, owners: tuple[SegmentFlags, ...]) -> tuple | None:

@@ -26,12 +26,15 @@ class SegmentFlags:
         such an array's chunk (iz, ip, segment, ...) is along s exactly one segment of the plan.
     what : one segment in words, for a repair's message (``segment``, ``census segment``).
     required : arrays every store of the stage has: a missing metadata document is damage.
+    per_cell : the flags have dimensions (zeta0, p) instead: one flag per cell, and a covered
+        array's chunk (iz, ip, ...) belongs to the cell (iz, ip) (the orbits stage's cells).
     """
 
     flag: str
     covers: Callable[[str], bool]
     what: str
     required: tuple[str, ...] = ()
+    per_cell: bool = False
 
     def owns(self, node: str) -> bool:
         """Whether ``node`` is the flag or an array it covers."""

@@ -124,8 +124,11 @@ def _read_metadata(path: Path) -> dict[str, Any] | str:
     return meta
 
 
-def _segment_of(owner: SegmentFlags | None, meta: dict[str, Any], idx: tuple[int, ...]) -> tuple[int, int, int] | None:
+def _segment_of(owner: SegmentFlags | None, meta: dict[str, Any], idx: tuple[int, ...]) -> tuple[int, ...] | None:
+    """The index of the flag covering chunk ``idx``: (iz, ip, segment), or (iz, ip) for a per-cell flag."""
     dims = tuple(meta.get("dimension_names") or ())
+    if owner is not None and owner.per_cell and dims[:2] == ("zeta0", "p"):
+        return int(idx[0]), int(idx[1])
     if owner is not None and dims[:3] in SEGMENT_DIMS:
         return int(idx[0]), int(idx[1]), int(idx[2])
     return None

@@ -1,0 +1,180 @@
+"""The orbits stage on a real store: resume, serial against a real dask cluster, idempotent
+rewrite, and bifurcations.json against :func:`rotorkernel.branches.cell_branches` called directly."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.plan.sweep import plan
+from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
+from pipeline.stages.orbits import OrbitsStage, orbits_context, run_orbit_cell, study_cells
+from pipeline.stages.registry import segment_flags, study_stages
+from pipeline.store.layout import open_store, prepare_store, store_path
+from pipeline.store.orbits import DONE, GROUP, ORBITS_SEGMENTS, orbits_group
+from pipeline.study.study import load_study
+from rotorkernel.branches import bifurcation_rows, cell_branches
+
+JOBS = Path(__file__).resolve().parents[2] / "jobs"
+DEMO = JOBS / "orbits-demo.yaml"
+#: Arrays whose bytes depend on the run, not on the computation (wall time of a task).
+TIMING = ("seconds",)
+
+
+def fresh_store(tmp: Path):
+    study = load_study(DEMO)
+    path = store_path(tmp)
+    prepare_store(path, study, plan(study))
+    return study, path
+
+
+def arrays(path: Path) -> dict[str, np.ndarray]:
+    g = orbits_group(path)
+    return {name: np.asarray(g[name][...]) for name in g.array_keys() if name not in TIMING}
+
+
+def chunk_bytes(path: Path) -> dict[str, bytes]:
+    root = Path(path) / GROUP
+    return {str(f.relative_to(root)): f.read_bytes() for f in sorted(root.rglob("*"))
+            if f.is_file() and f.relative_to(root).parts[0] not in TIMING}
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    """Every cell's task in-process, the second cell first (a partial store resumed by the first)."""
+    study, path = fresh_store(tmp_path_factory.mktemp("orbits-serial"))
+    stage = OrbitsStage()
+    cells = study_cells(study)
+    run_orbit_cell(str(path), orbits_context(study), cells[1])
+    partial = stage.pending(study, path)
+    assert (partial.n_pending, partial.n_total, partial.work) == (1, 2, [cells[0]])
+    for task in stage.tasks(study, path, partial):
+        task.fn(*task.args)
+    assert not stage.pending(study, path)
+    return study, path, arrays(path), chunk_bytes(path)
+
+
+def test_the_demo_study_gets_the_orbits_stage():
+    assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "orbits"]
+    assert "orbits" not in [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))]
+
+
+def test_rewriting_a_cell_writes_the_same_bytes(serial, tmp_path):
+    study, path, _, before = serial
+    run_orbit_cell(str(path), orbits_context(study), study_cells(study)[0])
+    assert chunk_bytes(path) == before
+
+
+def test_dask_run_equals_the_serial_run_and_resumes(serial, tmp_path):
+    """2 worker processes: the same bits as the in-process run; a second run has nothing to do."""
+    from distributed import Client, LocalCluster
+
+    from pipeline.commands.stages import run_alone
+
+    study, path = fresh_store(tmp_path)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        stats = run_alone(client, path, study, OrbitsStage())
+        again = run_alone(client, path, study, OrbitsStage())
+    assert stats.cells == 2 and again.cells == 0
+    got = arrays(path)
+    assert set(got) == set(serial[2])
+    for name, values in serial[2].items():
+        np.testing.assert_array_equal(got[name], values, err_msg=name)
+
+
+def test_bifurcations_json_matches_cell_branches(serial, tmp_path):
+    study, path, _, _ = serial
+    paths, section = write_orbits_report(open_store(path), study, tmp_path)
+    assert [p.name for p in paths] == ["bifurcations.json", "bifurcations.md"]
+    assert 'href="bifurcations.json"' in section and 'href="bifurcations.md"' in section
+    got = json.loads(paths[0].read_text())
+    assert set(got) == {"bifurcations", "branches"}
+    want_bifs, want_branches = [], []
+    lo, hi = study.orbits.cell_range(study.s)
+    for z in study.zeta0:
+        for p in study.p:
+            branches = cell_branches(z, p, study.model.params, s_start=lo, s_end=hi, periods=study.orbits.periods,
+                                     steps_per_rev=study.orbits.steps_per_rev,
+                                     max_steps_per_rev=study.orbits.max_steps_per_rev)
+            want_bifs += [{k: r[k] for k in ("zeta0", "p", "period", "type", "s", "multiplier")}
+                          for r in bifurcation_rows(branches)]
+            want_branches += [{"zeta0": z, "p": p, "period": ob.period,
+                               "stable": [list(iv) for iv in ob.branch.stable_intervals()]} for ob in branches]
+    assert got == {"bifurcations": want_bifs, "branches": want_branches}
+    assert all(set(b) == {"zeta0", "p", "period", "type", "s", "multiplier"} for b in got["bifurcations"])
+    assert all(set(b) == {"zeta0", "p", "period", "stable"} for b in got["branches"])
+    assert any(b["period"] == 1 for b in got["branches"])
+    name, table, mask = stable_orbit_layer(open_store(path), study)
+    stable_by_cell = {}
+    for b in want_branches:
+        stable_by_cell.setdefault((b["zeta0"], b["p"]), []).extend(b["stable"])
+    for iz, z in enumerate(study.zeta0):
+        for ip, p in enumerate(study.p):
+            ivs = stable_by_cell[(z, p)]
+            assert table.intervals[iz][ip] == tuple((round(a, 2), round(b, 2)) for a, b in ivs)  # disjoint here
+            assert list(mask[iz, ip]) == [any(a <= s <= b for a, b in ivs) for s in study.s]
+    # the period-1 orbit is stable from the first s to its period doubling near 0.51 in both cells
+    assert table.intervals == ((((0.45, 0.51),), ((0.45, 0.51),)),)
+    md = paths[1].read_text()
+    assert md.count("\n| 0.05 |") == len(want_bifs) + len(want_branches)
+
+
+def _cell_orbits_json(*extra: str) -> dict:
+    from tests.pipeline.conftest import run_cli
+
+    res = run_cli("cell", DEMO, "--zeta0", "0.05", "--p", "3", "--s", "0.5", "--orbits", "--json", *extra)
+    assert res.returncode == 0 and "Traceback" not in res.stderr, res.stdout + res.stderr
+    return json.loads(res.stdout)
+
+
+def test_cell_orbits_json_from_the_store_and_computed(serial):
+    """The orbits at a point: fixed points of P^period (checked by integrating them), the same whether
+    the branches come from the store or are computed in-process, and said which."""
+    from rotorkernel.integrate import trajectory
+
+    study, path, _, _ = serial
+    stored, computed = _cell_orbits_json("--store", str(path.parent)), _cell_orbits_json()
+    assert (stored["source"], computed["source"]) == ("store", "computed")
+    assert stored["orbits"] == computed["orbits"] and stored["orbits"]
+    assert {o["period"] for o in stored["orbits"]} >= {1}
+    for o in stored["orbits"]:
+        assert {"period", "stable", "max_abs_multiplier", "multipliers", "state"} <= set(o)
+        mods = [abs(complex(*m)) for m in o["multipliers"]]
+        assert len(mods) == 10 and o["max_abs_multiplier"] == max(mods) and o["stable"] == (max(mods) < 1)
+        u = np.array(o["state"])
+        end = trajectory(u, 0.5, 0.05, 3.0, study.model.params, steps_per_rev=o["steps_per_rev"],
+                         revs=o["period"]).states[-1]
+        assert np.max(np.abs(end[:9] - u[:9])) < 1e-6
+        assert abs(np.angle(np.exp(1j * (end[9] - u[9])))) < 1e-6
+
+
+def test_cell_orbits_is_refused_without_an_orbits_section_or_s(tmp_path):
+    from tests.pipeline.conftest import run_cli
+
+    for args, expect in (((JOBS / "smoke.yaml", "--s", "2.3"), "orbits section"), ((DEMO,), "--orbits needs --s")):
+        res = run_cli("cell", *args, "--zeta0", "0.05", "--p", "3", "--orbits")
+        assert res.returncode == 2 and "Traceback" not in res.stderr and expect in res.stderr, res.stderr
+
+
+def test_verify_names_a_damaged_orbits_chunk_and_repair_withdraws_its_cell(serial, tmp_path):
+    import shutil
+
+    from pipeline.store.repair import repaired_store
+    from pipeline.store.verify import verify_store
+
+    study, path, before, _ = serial
+    copy = tmp_path / "store.zarr"
+    shutil.copytree(path, copy)
+    owners = segment_flags(study_stages(study))
+    assert verify_store(copy, owners).ok
+    chunk = next(f for f in (copy / GROUP / "point_state" / "c" / "0" / "1").rglob("*") if f.is_file())
+    chunk.write_bytes(chunk.read_bytes()[:-1] + bytes([chunk.read_bytes()[-1] ^ 1]))
+    bad = verify_store(copy, owners)
+    assert not bad.ok and bad.bad_segments_of(ORBITS_SEGMENTS[0]) == ((0, 1),) and bad.bad_segments == ()
+    repair = repaired_store(copy, study, plan(study), owners)
+    assert repair.withdrawn_of(DONE) == ((0, 1),) and "recomputing 1 orbit cell" in repair.describe()
+    assert OrbitsStage().pending(study, copy).work == [study_cells(study)[1]]
