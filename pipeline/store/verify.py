@@ -65,7 +65,7 @@ class BadChunk:
         if self.index is not None:
             cell = f"zeta0 = {self.cell[0]:g}, p = {self.cell[1]:g}" if self.cell else \
                 f"cell {self.index[0]},{self.index[1]}"
-            where = f" ({cell}, segment {self.index[2]})"
+            where = f" ({cell}, segment {self.index[2]})" if len(self.index) > 2 else f" ({cell})"
         return f"{self.key}{where}: {self.problem}"
 
 

@@ -58,7 +58,7 @@ def serial(tmp_path_factory):
 
 
 def test_the_demo_study_gets_the_orbits_stage():
-    assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "orbits"]
+    assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "detail", "orbits"]
     assert "orbits" not in [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))]
 
 
