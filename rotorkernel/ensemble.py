@@ -178,13 +178,15 @@ def _check_starts(u0s) -> np.ndarray:
     return u
 
 
-def _check_int(name: str, value, minimum: int) -> int:
+def checked_int(name: str, value, minimum: int) -> int:
+    """``value`` as an int; ValueError naming ``name`` unless it is an integer >= ``minimum``."""
     if isinstance(value, bool) or int(value) != value or value < minimum:
         raise ValueError(f"{name} = {value!r}: must be an integer >= {minimum}")
     return int(value)
 
 
-def _check_scalars(s, zeta0, p, tolerance) -> None:
+def check_scalars(s, zeta0, p, tolerance) -> None:
+    """ValueError naming the first of s, zeta0, p, tolerance outside its domain."""
     if not (math.isfinite(s) and s > 0):
         raise ValueError(f"s = {s!r}: must be finite and > 0 (the equations divide by s)")
     if not (math.isfinite(zeta0) and zeta0 >= 0):
@@ -195,7 +197,8 @@ def _check_scalars(s, zeta0, p, tolerance) -> None:
         raise ValueError(f"tolerance = {tolerance!r}: must be > 0 (clearance units)")
 
 
-def _forcing(b: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+def forcing_arrays(b: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The forcing tables (b cos, b sin at every RK4 half step) of one revolution of ``n`` steps."""
     fc = np.empty(2 * n + 1)
     fs = np.empty(2 * n + 1)
     forcing_table(b, n, fc, fs)
@@ -216,8 +219,8 @@ def _run_level(u0s, n, transient, record, lyapunov, coef, p, mode, b):
     status = np.full(k, DIVERGED, dtype=np.int8)
     lyap = np.full(k, np.nan)
     err = np.full(k, np.nan)
-    fc, fs = _forcing(b, n)
-    fc2, fs2 = _forcing(b, 2 * n)
+    fc, fs = forcing_arrays(b, n)
+    fc2, fs2 = forcing_arrays(b, 2 * n)
     attempt_kernel(lane_kernel(mode), u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
                    n, transient, record, LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS,
                    LYAPUNOV_DIRECTION, fc, fs, fc2, fs2, coef, float(p), ERROR_COMPONENTS,
@@ -247,11 +250,11 @@ def ensemble(u0s, s: float, zeta0: float, p: float, params: ModelParams = ModelP
     tolerance : the error estimate an attempt must meet (clearance units).
     """
     u0s = _check_starts(u0s)
-    _check_scalars(s, zeta0, p, tolerance)
-    n0 = _check_int("steps_per_rev", steps_per_rev, 4)
-    n_max = _check_int("max_steps_per_rev", max_steps_per_rev, n0)
-    transient = _check_int("transient_revs", transient_revs, 0)
-    record = _check_int("record_revs", record_revs, 1)
+    check_scalars(s, zeta0, p, tolerance)
+    n0 = checked_int("steps_per_rev", steps_per_rev, 4)
+    n_max = checked_int("max_steps_per_rev", max_steps_per_rev, n0)
+    transient = checked_int("transient_revs", transient_revs, 0)
+    record = checked_int("record_revs", record_revs, 1)
     mode = power_mode(p)
     coef = np.empty(N_COEF)
     coefficients(model_array(params), float(s), float(zeta0), float(p), coef)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .ensemble import check_scalars, checked_int
 from .newton import solve_fixed_point
 from .params import IEPS, N_STATE, ModelParams
 from .refine import ERROR_VARS, MAX_STEPS_PER_REV, TOLERANCE, step_levels
@@ -133,18 +134,11 @@ def _check_inputs(u_guess, s, zeta0, p, period, steps_per_rev, tolerance) -> np.
         raise ValueError(f"u_guess has shape {u.shape}: must be ({N_STATE},) finite values, one per state variable")
     if not 0.0 < u[IEPS] < 1.0:
         raise ValueError(f"u_guess eps = {u[IEPS]!r}: must lie in (0, 1), the oil-film model's domain")
-    if not (math.isfinite(s) and s > 0):
-        raise ValueError(f"s = {s!r}: must be finite and > 0 (the equations divide by s)")
-    if not (math.isfinite(zeta0) and zeta0 >= 0):
-        raise ValueError(f"zeta0 = {zeta0!r}: must be a finite number >= 0")
-    if not (math.isfinite(p) and p > 0):
-        raise ValueError(f"p = {p!r}: the damping exponent must be a finite number > 0")
-    if isinstance(period, bool) or int(period) != period or period < 1:
-        raise ValueError(f"period = {period!r}: must be an integer >= 1 (revolutions)")
-    if int(steps_per_rev) != steps_per_rev or steps_per_rev < 4:
-        raise ValueError(f"steps_per_rev = {steps_per_rev!r}: must be an integer >= 4")
-    if not (math.isfinite(tolerance) and tolerance > 0):
+    check_scalars(s, zeta0, p, tolerance)
+    if not math.isfinite(tolerance):
         raise ValueError(f"tolerance = {tolerance!r}: must be a finite number > 0")
+    checked_int("period", period, 1)
+    checked_int("steps_per_rev", steps_per_rev, 4)
     return u
 
 

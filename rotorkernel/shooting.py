@@ -24,7 +24,7 @@ import numpy as np
 from .lanes import lane_kernel
 from .model import N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IPHI, N_STATE, ModelParams
-from .revolution import forcing_table
+from .ensemble import forcing_arrays
 
 #: Perturbation of the central differences, in solver coordinates (clearance
 #: units and their tau-derivatives, all of order 1 on the study's orbits): the
@@ -118,9 +118,7 @@ class RotorMap:
         lanes[:, k:] = u[:1].T
         alive = np.ones(width, dtype=np.bool_)
         n = int(self.steps_per_rev)
-        fc = np.empty(2 * n + 1)
-        fs = np.empty(2 * n + 1)
-        forcing_table(float(self.params.b), n, fc, fs)
+        fc, fs = forcing_arrays(float(self.params.b), n)
         coef = np.empty(N_COEF)
         coefficients(model_array(self.params), float(s), float(self.zeta0), float(self.p), coef)
         kernel = lane_kernel(power_mode(self.p))
