@@ -21,6 +21,7 @@ import numpy as np
 from rotorkernel import ModelParams
 from rotorkernel.branches import cell_branches
 
+from ..plan.sweep import Cell, cells
 from ..store.orbits import ORBITS_SEGMENTS, orbits_group, write_cell
 from ..study.orbits import Orbits
 from .base import Pending, PlanRows, Task
@@ -38,20 +39,6 @@ class OrbitsContext:
     model: ModelParams
     orbits: Orbits
     s_range: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class OrbitCell:
-    """A cell of the orbit stage: its indices and values."""
-
-    iz: int
-    ip: int
-    zeta0: float
-    p: float
-
-    @property
-    def name(self) -> str:
-        return f"z{self.iz}-p{self.ip}"
 
 
 @dataclass(frozen=True)
@@ -80,9 +67,9 @@ def orbits_context(study) -> OrbitsContext:
     return OrbitsContext(study.model.params, study.orbits, study.orbits.cell_range(study.s))
 
 
-def study_cells(study) -> list[OrbitCell]:
-    """Every cell of the study, zeta0 major (the plan: a pure function of the study)."""
-    return [OrbitCell(iz, ip, float(z), float(p)) for iz, z in enumerate(study.zeta0) for ip, p in enumerate(study.p)]
+def cell_name(cell: Cell) -> str:
+    """The cell's name in task keys and messages (``z0-p1``)."""
+    return f"z{cell.iz}-p{cell.ip}"
 
 
 def compute_cell(ctx: OrbitsContext, zeta0: float, p: float) -> list:
@@ -92,13 +79,13 @@ def compute_cell(ctx: OrbitsContext, zeta0: float, p: float) -> list:
                          steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev)
 
 
-def run_orbit_cell(store: str, ctx: OrbitsContext, cell: OrbitCell) -> OrbitsResult:
+def run_orbit_cell(store: str, ctx: OrbitsContext, cell: Cell) -> OrbitsResult:
     """Compute and store one cell's orbits (idempotent: the same chunks each time)."""
     t0 = time.perf_counter()
     branches = compute_cell(ctx, cell.zeta0, cell.p)
     seconds = time.perf_counter() - t0
     write_cell(store, cell.iz, cell.ip, branches, seconds)
-    return OrbitsResult(cell.name, seconds, len(branches), sum(len(b.branch.bifurcations) for b in branches))
+    return OrbitsResult(cell_name(cell), seconds, len(branches), sum(len(b.branch.bifurcations) for b in branches))
 
 
 class OrbitsStage:
@@ -115,14 +102,14 @@ class OrbitsStage:
 
     def pending(self, study, store: Path) -> Pending:
         done = np.asarray(orbits_group(store)["done"][...]).astype(bool)
-        cells = study_cells(study)
-        todo = [c for c in cells if not done[c.iz, c.ip]]
-        return Pending(todo, len(todo), len(cells))
+        all_cells = cells(study)
+        todo = [c for c in all_cells if not done[c.iz, c.ip]]
+        return Pending(todo, len(todo), len(all_cells))
 
     def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
         ctx = orbits_context(study)
-        return [Task(f"orbits-{c.name}", run_orbit_cell, (str(store), ctx, c),
-                     f"orbits {c.name} (zeta0 = {c.zeta0:g}, p = {c.p:g}, s = {ctx.s_range[0]:g} to "
+        return [Task(f"orbits-{cell_name(c)}", run_orbit_cell, (str(store), ctx, c),
+                     f"orbits {cell_name(c)} (zeta0 = {c.zeta0:g}, p = {c.p:g}, s = {ctx.s_range[0]:g} to "
                      f"{ctx.s_range[1]:g})") for c in pending.work]
 
     def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
@@ -137,9 +124,9 @@ class OrbitsStage:
 
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
         """Its tasks (one per cell) and its wall time at :data:`SECONDS_PER_CELL_PER_S`."""
-        cells = study_cells(study)
-        seconds = self.seconds(study, Pending(cells, len(cells), len(cells)), ns_per_step, workers)
+        all_cells = cells(study)
+        seconds = self.seconds(study, Pending(all_cells, len(all_cells), len(all_cells)), ns_per_step, workers)
         a, b = study.orbits.cell_range(study.s)
-        work = (("orbit tasks", f"{len(cells)} (one per cell; periods {list(study.orbits.periods)}, s {a:g} to {b:g})"),)
+        work = (("orbit tasks", f"{len(all_cells)} (one per cell; periods {list(study.orbits.periods)}, s {a:g} to {b:g})"),)
         timing = (("orbits wall time", f"about {seconds:.0f} s on {workers} workers (measured seconds per cell)"),)
         return PlanRows(work, timing, seconds)

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.plan.sweep import plan
+from pipeline.plan.sweep import cells, plan
 from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
-from pipeline.stages.orbits import OrbitsStage, orbits_context, run_orbit_cell, study_cells
+from pipeline.stages.orbits import OrbitsStage, orbits_context, run_orbit_cell
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import DONE, GROUP, ORBITS_SEGMENTS, orbits_group
@@ -47,10 +47,10 @@ def serial(tmp_path_factory):
     """Every cell's task in-process, the second cell first (a partial store resumed by the first)."""
     study, path = fresh_store(tmp_path_factory.mktemp("orbits-serial"))
     stage = OrbitsStage()
-    cells = study_cells(study)
-    run_orbit_cell(str(path), orbits_context(study), cells[1])
+    grid = cells(study)
+    run_orbit_cell(str(path), orbits_context(study), grid[1])
     partial = stage.pending(study, path)
-    assert (partial.n_pending, partial.n_total, partial.work) == (1, 2, [cells[0]])
+    assert (partial.n_pending, partial.n_total, partial.work) == (1, 2, [grid[0]])
     for task in stage.tasks(study, path, partial):
         task.fn(*task.args)
     assert not stage.pending(study, path)
@@ -64,7 +64,7 @@ def test_the_demo_study_gets_the_orbits_stage():
 
 def test_rewriting_a_cell_writes_the_same_bytes(serial, tmp_path):
     study, path, _, before = serial
-    run_orbit_cell(str(path), orbits_context(study), study_cells(study)[0])
+    run_orbit_cell(str(path), orbits_context(study), cells(study)[0])
     assert chunk_bytes(path) == before
 
 
@@ -177,4 +177,4 @@ def test_verify_names_a_damaged_orbits_chunk_and_repair_withdraws_its_cell(seria
     assert not bad.ok and bad.bad_segments_of(ORBITS_SEGMENTS[0]) == ((0, 1),) and bad.bad_segments == ()
     repair = repaired_store(copy, study, plan(study), owners)
     assert repair.withdrawn_of(DONE) == ((0, 1),) and "recomputing 1 orbit cell" in repair.describe()
-    assert OrbitsStage().pending(study, copy).work == [study_cells(study)[1]]
+    assert OrbitsStage().pending(study, copy).work == [cells(study)[1]]
