@@ -20,6 +20,7 @@ import numpy as np
 
 from rotorkernel import ModelParams
 from rotorkernel.branches import cell_branches
+from rotorkernel.orbit_shape import branch_shapes
 
 from ..plan.sweep import Cell, cells
 from ..store.orbits import ORBITS_SEGMENTS, orbits_group, write_cell
@@ -83,8 +84,9 @@ def run_orbit_cell(store: str, ctx: OrbitsContext, cell: Cell) -> OrbitsResult:
     """Compute and store one cell's orbits (idempotent: the same chunks each time)."""
     t0 = time.perf_counter()
     branches = compute_cell(ctx, cell.zeta0, cell.p)
+    shapes = branch_shapes(branches, ctx.model)
     seconds = time.perf_counter() - t0
-    write_cell(store, cell.iz, cell.ip, branches, seconds)
+    write_cell(store, cell.iz, cell.ip, branches, seconds, shapes)
     return OrbitsResult(cell_name(cell), seconds, len(branches), sum(len(b.branch.bifurcations) for b in branches))
 
 

@@ -9,6 +9,10 @@ writes whole chunks of its own):
 - per branch point ``[zeta0, p, branch, point]``: ``point_s``, ``point_stable`` (1 stable, 0 not,
   -1 unused), ``point_converged``; ``point_state[..., var]`` (the model's layout) and
   ``point_multipliers[..., 2, multiplier]`` (real and imaginary parts, largest modulus first);
+  ``point_section[..., revolution, var]``, the orbit's points on the section (the state at
+  tau = 2 pi r for r below the branch's period, NaN beyond) and ``point_size[..., size_var]``,
+  the peak-to-peak of x2 and y2 over the period (:mod:`rotorkernel.orbit_shape`), so the report
+  draws and measures the orbits without integrating;
 - per bifurcation ``[zeta0, p, bifurcation]``: ``bif_s``, ``bif_type`` (:data:`BIFURCATION_TYPES`
   index, -1 unused), ``bif_period``, ``bif_multiplier[..., 2]``, ``bif_rotation_number`` (NaN
   unless a Neimark-Sacker point), ``bif_branch`` (the slot of its branch);
@@ -27,6 +31,9 @@ import zarr
 from rotorkernel import N_STATE
 from rotorkernel.bifurcations import FOLD, NEIMARK_SACKER, PERIOD_DOUBLING
 from rotorkernel.branch_data import ContinuationSettings
+from rotorkernel.orbit_shape import SIZE_VARS
+
+from ..study.orbits import PERIODS
 
 from .checksums import create_checked_array, for_writing
 from .segments import SegmentFlags
@@ -55,6 +62,8 @@ MAX_BIFURCATIONS = 64
 MAX_POINTS = ContinuationSettings.__dataclass_fields__["max_points"].default
 #: Multipliers per orbit (the state's dimension).
 N_MULTIPLIERS = N_STATE
+#: Section points per orbit: one per revolution of the longest period a study may ask for.
+MAX_PERIOD = max(PERIODS)
 
 
 def _array(g, name, shape, dtype, fill, dims, meaning: str) -> None:
@@ -83,6 +92,7 @@ def create_orbits(root: zarr.Group, study, max_points: int) -> None:
     _array(g, "point_state", (*pt, N_STATE), np.float64, np.nan, ptd + ["var"], "orbit state at tau = 0")
     _array(g, "point_multipliers", (*pt, 2, N_MULTIPLIERS), np.float64, np.nan, ptd + ["part", "multiplier"],
            "Floquet multipliers (real, imaginary), largest modulus first")
+    create_shape_arrays(g, max_points)
     bf, bfd = (*cell, MAX_BIFURCATIONS), cd + ["bifurcation"]
     _array(g, "bif_s", bf, np.float64, np.nan, bfd, "speed ratio of the bifurcation")
     _array(g, "bif_type", bf, np.int8, -1, bfd, "0 period-doubling, 1 neimark-sacker, 2 fold, -1 unused")
@@ -95,12 +105,23 @@ def create_orbits(root: zarr.Group, study, max_points: int) -> None:
     _array(g, "seconds", cell, np.float64, np.nan, cd, "wall seconds of the cell's task")
 
 
+def create_shape_arrays(g: zarr.Group, max_points: int) -> None:
+    """Create ``point_section`` and ``point_size`` in the orbits group ``g`` (empty, NaN)."""
+    pt = (*g["point_s"].shape[:3], max_points)
+    ptd = ["zeta0", "p", "branch", "point"]
+    _array(g, "point_section", (*pt, MAX_PERIOD, N_STATE), np.float64, np.nan, ptd + ["revolution", "var"],
+           "orbit state at tau = 2 pi r for each revolution r of its period (NaN beyond)")
+    _array(g, "point_size", (*pt, len(SIZE_VARS)), np.float64, np.nan, ptd + ["size_var"],
+           "peak-to-peak of x2 and y2 over the orbit's period")
+
+
 def orbits_group(path: Path | str, mode: str = "r") -> zarr.Group:
     return zarr.open_group(str(path), mode=mode, zarr_format=3)[GROUP]
 
 
-def _cell_arrays(branches, max_points: int) -> dict[str, np.ndarray]:
-    """The cell's chunks of every array (fill-valued where unused) from its ``OrbitBranch`` list."""
+def _cell_arrays(branches, shapes, max_points: int) -> dict[str, np.ndarray]:
+    """The cell's chunks of every array (fill-valued where unused) from its ``OrbitBranch`` list and
+    their :class:`rotorkernel.orbit_shape.OrbitShapes` (one per branch, in the same order)."""
     if len(branches) > MAX_BRANCHES:
         raise ValueError(f"{len(branches)} branches: the store holds at most {MAX_BRANCHES} per cell")
     g = {n: np.full(shape, fill, dtype) for n, shape, fill, dtype in (
@@ -129,8 +150,25 @@ def _cell_arrays(branches, max_points: int) -> dict[str, np.ndarray]:
         g["point_state"][k, :n] = [pt.state for pt in pts]
         mu = np.array([pt.multipliers for pt in pts], dtype=np.complex128)
         g["point_multipliers"][k, :n, 0], g["point_multipliers"][k, :n, 1] = mu.real, mu.imag
+    g.update(shape_chunks([(ob.period, len(ob.branch.points)) for ob in branches], shapes, max_points))
     g.update(_bifurcation_arrays(branches))
     return g
+
+
+def shape_chunks(branches: list[tuple[int, int]], shapes, max_points: int) -> dict[str, np.ndarray]:
+    """A cell's chunks of ``point_section`` and ``point_size`` from the (period, n_points) of each of its
+    branches and their :class:`rotorkernel.orbit_shape.OrbitShapes`, in the same order."""
+    if len(shapes) != len(branches):
+        raise ValueError(f"{len(branches)} branches and {len(shapes)} orbit shapes: one per branch")
+    out = {"point_section": np.full((MAX_BRANCHES, max_points, MAX_PERIOD, N_STATE), np.nan),
+           "point_size": np.full((MAX_BRANCHES, max_points, len(SIZE_VARS)), np.nan)}
+    for k, ((period, n), shape) in enumerate(zip(branches, shapes)):
+        if shape.period != period or period > MAX_PERIOD or shape.size.shape[0] != n:
+            raise ValueError(f"branch {k}: shapes of {shape.size.shape[0]} period-{shape.period} orbits for "
+                             f"{n} period-{period} points (at most period {MAX_PERIOD})")
+        out["point_section"][k, :n, :period] = shape.section
+        out["point_size"][k, :n] = shape.size
+    return out
 
 
 def _bifurcation_arrays(branches) -> dict[str, np.ndarray]:
@@ -149,11 +187,11 @@ def _bifurcation_arrays(branches) -> dict[str, np.ndarray]:
     return out
 
 
-def write_cell(path: Path | str, iz: int, ip: int, branches, seconds: float) -> None:
-    """Write one cell's branches and bifurcations (whole chunks), then its done flag."""
+def write_cell(path: Path | str, iz: int, ip: int, branches, seconds: float, shapes) -> None:
+    """Write one cell's branches, their orbits' shapes and bifurcations (whole chunks), then its done flag."""
     g = orbits_group(path, "r+")
     max_points = g["point_s"].shape[-1]
-    for name, values in _cell_arrays(branches, max_points).items():
+    for name, values in _cell_arrays(branches, shapes, max_points).items():
         for_writing(g[name])[iz, ip] = values
     for_writing(g["seconds"])[iz, ip] = seconds
     for_writing(g["done"])[iz, ip] = 1
