@@ -178,3 +178,75 @@ def test_verify_names_a_damaged_orbits_chunk_and_repair_withdraws_its_cell(seria
     repair = repaired_store(copy, study, plan(study), owners)
     assert repair.withdrawn_of(DONE) == ((0, 1),) and "recomputing 1 orbit cell" in repair.describe()
     assert OrbitsStage().pending(study, copy).work == [cells(study)[1]]
+
+
+def test_stored_section_points_and_sizes_are_the_orbits_integrated(serial):
+    """point_section row 0 is the orbit's state, row r its state r revolutions on; point_size its x2/y2 span."""
+    from rotorkernel.integrate import trajectory
+    from rotorkernel.params import IX2, IY2
+
+    study, path, got, _ = serial
+    for ip, p in enumerate(study.p):
+        for k in np.flatnonzero(got["branch_period"][0, ip] >= 1):
+            period, n = int(got["branch_period"][0, ip, k]), int(got["branch_n_points"][0, ip, k])
+            steps = int(got["branch_steps_per_rev"][0, ip, k])
+            sec, size = got["point_section"][0, ip, k], got["point_size"][0, ip, k]
+            np.testing.assert_array_equal(sec[:n, 0], got["point_state"][0, ip, k, :n])
+            assert np.all(np.isnan(sec[:n, period:])) and np.all(np.isnan(sec[n:])) and np.all(np.isnan(size[n:]))
+            for j in (0, n // 2, n - 1):
+                tr = trajectory(sec[j, 0], float(got["point_s"][0, ip, k, j]), 0.05, p, study.model.params,
+                                steps_per_rev=steps, revs=period).states
+                np.testing.assert_allclose(sec[j, :period], tr[0:period * steps:steps], rtol=0, atol=1e-12)
+                np.testing.assert_allclose(size[j], np.ptp(tr[:, [IX2, IY2]], axis=0), rtol=0, atol=1e-12)
+                # a periodic orbit: the period closes onto the first point (the solver's 1e-10, in the state)
+                assert np.max(np.abs(tr[-1, :9] - sec[j, 0, :9])) < 1e-6
+            if period == 2:  # two distinct points on the section
+                assert np.min(np.max(np.abs(sec[:n, 1, :8] - sec[:n, 0, :8]), axis=1)) > 1e-4
+
+
+def test_bifurcation_figures_draw_the_stored_branches(serial, tmp_path):
+    """Fig. 3 and a Fig. 9-13 grid over a real store: every branch point on a line, stable solid and
+    unstable dashed, a symbol per bifurcation at its s, a legend naming the types drawn."""
+    from pipeline.report.figures.bifurcation import bifurcation_figure, bifurcation_grid_figure
+    from pipeline.report.figures.orbit_overlay import BIFURCATION_MARKERS
+    from pipeline.report.figures.style import save_figure
+    from pipeline.report.orbit_data import cell_orbits
+
+    study, path, got, _ = serial
+    g = open_store(path)
+    s, sec, status = np.array(study.s), np.asarray(g["section"][0, 1]), np.asarray(g["status"][0, 1])
+    orbits = cell_orbits(g, 0, 1)
+    assert orbits is not None and {b.period for b in orbits.branches} == {1, 2} and orbits.bifurcations
+    fig = bifurcation_figure(s, sec, status, ("x2", "y2"), "t", orbits=orbits)
+    for ax, var in zip(fig.axes, (4, 6)):
+        lines = [ln for ln in ax.lines if ln.get_label().startswith("_orbit")]
+        assert {ln.get_linestyle() for ln in lines} == {"-", "--"}
+        for br in orbits.branches:
+            mine = [ln for ln in lines if ln.get_label().startswith(f"_orbit period-{br.period} ")]
+            assert len({ln.get_label() for ln in mine}) == 1 + (not br.stable.all()) - (not br.stable.any())
+            xy = np.concatenate([ln.get_xydata() for ln in mine])
+            for r in range(br.period):  # every point of every curve is drawn at its own s
+                want = np.column_stack([br.s, br.section[:, r, var]])
+                assert all(np.any(np.all(xy == w, axis=1)) for w in want)
+            for ln in mine:  # a solid line's own points are stable ones, a dashed line's unstable
+                x = ln.get_xdata()[1:-1]
+                on = np.isin(br.s, x)
+                assert np.all(br.stable[on] == (ln.get_linestyle() == "-"))
+        marks = [ln for ln in ax.lines if ln.get_label().startswith("_bifurcation")]
+        want = sorted((b.s, BIFURCATION_MARKERS[b.type][0]) for b in orbits.bifurcations
+                      for _ in range(next(br.period for br in orbits.branches if br.slot == b.branch)))
+        assert sorted((float(m.get_xdata()[0]), m.get_marker()) for m in marks) == want
+        assert all(np.isfinite(m.get_ydata()[0]) for m in marks)
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    types = {BIFURCATION_MARKERS[b.type][1] for b in orbits.bifurcations}
+    assert types <= set(legend) and "period-1 orbit, stable" in legend and "period-2 orbit, unstable" in legend
+    grid = bifurcation_grid_figure(s, [np.asarray(g["section"][0, i]) for i in range(2)],
+                                   [np.asarray(g["status"][0, i]) for i in range(2)], study.p, "y2", "t",
+                                   orbits_by_p=[cell_orbits(g, 0, i) for i in range(2)])
+    assert all(any(ln.get_label().startswith("_orbit") for ln in ax.lines) for ax in grid.axes)
+    a, b = save_figure(fig, tmp_path / "a"), save_figure(bifurcation_figure(s, sec, status, ("x2", "y2"), "t",
+                                                                            orbits=cell_orbits(g, 0, 1)), tmp_path / "b")
+    assert a[0].read_bytes() == b[0].read_bytes() and a[1].read_bytes() == b[1].read_bytes()
+    plain = bifurcation_figure(s, sec, status, ("x2", "y2"), "t")
+    assert not any(ln.get_label().startswith(("_orbit", "_bifurcation")) for ax in plain.axes for ln in ax.lines)
+    assert not plain.legends

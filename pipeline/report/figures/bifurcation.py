@@ -12,6 +12,8 @@ from rotorkernel import journal_position
 from rotorkernel.params import STATE_VARS
 from rotorkernel.status import CONTINUED, DIVERGED, NOT_RUN, RESTARTED, STATUS_NAMES
 
+from ..orbit_data import CellOrbits
+from .orbit_overlay import draw_orbits, orbit_legend
 from .style import (BIFURCATION_FIGSIZE, BIFURCATION_MARKER_PT, BIFURCATION_VARS, S_LABEL, STATE_INDEX,
                     axis_label, new_figure, panel_title, param_title, style)
 
@@ -103,7 +105,8 @@ def _mark_points(ax, s, status) -> None:
         )
 
 
-def _draw_bifurcation(ax, s, sec, status, var) -> None:
+def _draw_bifurcation(ax, s, sec, status, var, orbits: CellOrbits | None = None) -> set[tuple]:
+    """Draw one panel; with ``orbits`` the stored branches over the samples. Returns the overlay's legend keys."""
     values = _var_values(sec, var)  # (n_s, R)
     xs = np.broadcast_to(s[:, None], values.shape).ravel()
     ys = values.ravel()
@@ -119,6 +122,7 @@ def _draw_bifurcation(ax, s, sec, status, var) -> None:
         rasterized=True,
     )
     _mark_points(ax, s, status)
+    drawn = set() if orbits is None else draw_orbits(ax, orbits, lambda states: _var_values(states, var))
     if s.size:
         lo, hi = float(np.min(s)), float(np.max(s))
         pad = 0.01 * (hi - lo) if hi > lo else 0.05
@@ -130,6 +134,7 @@ def _draw_bifurcation(ax, s, sec, status, var) -> None:
         )
     ax.set_xlabel(S_LABEL)
     ax.set_ylabel(_section_label(var))
+    return drawn
 
 
 def _grid_shape(n: int) -> tuple[int, int]:
@@ -145,6 +150,7 @@ def bifurcation_figure(
     status,
     vars: Sequence[str] = ("x0", "y0", "x2", "y2"),
     title: str = "",
+    orbits: CellOrbits | None = None,
 ) -> Figure:
     """Bifurcation diagrams (Fig. 3): every section sample of each variable against ``s``.
 
@@ -153,6 +159,8 @@ def bifurcation_figure(
     Diverged points are marked by red crosses on the bottom axis, restarted points by dotted
     vertical lines, points not run by grey ticks; whatever finite samples a point has
     are drawn, as dots of :data:`BIFURCATION_MARKER_PT` points. Panels are lettered (a), (b), ...
+    With ``orbits`` (the cell's stored branches) every branch is drawn over the samples
+    (:mod:`pipeline.report.figures.orbit_overlay`); without, the figure is the samples alone.
     """
     vars = tuple(vars)
     if not vars:
@@ -164,11 +172,13 @@ def bifurcation_figure(
     with style():
         fig = new_figure(BIFURCATION_FIGSIZE)
         nrows, ncols = _grid_shape(len(vars))
+        drawn: set[tuple] = set()
         for i, var in enumerate(vars):
             ax = fig.add_subplot(nrows, ncols, i + 1)
-            _draw_bifurcation(ax, s, sec, st, var)
+            drawn |= _draw_bifurcation(ax, s, sec, st, var, orbits)
             if len(vars) > 1:
                 panel_title(ax, i)
+        orbit_legend(fig, drawn)
         if title:
             fig.suptitle(title)
     return fig
@@ -181,11 +191,13 @@ def bifurcation_grid_figure(
     p_values: Sequence[float],
     var: str = "y2",
     title: str = "",
+    orbits_by_p: Sequence[CellOrbits | None] | None = None,
 ) -> Figure:
     """Bifurcation diagrams of ``var`` against ``s``, one panel per damping exponent (Figs. 9-13).
 
     ``s`` (n_s,) is shared; ``sections_by_p[i]`` (n_s, R, 10) and ``statuses_by_p[i]`` (n_s,)
-    belong to ``p_values[i]``. Four values give the paper's 2x2 layout.
+    belong to ``p_values[i]``. Four values give the paper's 2x2 layout. ``orbits_by_p[i]``, where
+    given and not None, is drawn over panel i as in :func:`bifurcation_figure`.
     """
     if var not in BIFURCATION_VARS:
         raise ValueError(f"unknown variable {var!r}; expected one of {BIFURCATION_VARS}")
@@ -198,15 +210,19 @@ def bifurcation_grid_figure(
             f"for {len(p_values)} p values"
         )
     checked = [_check_bifurcation_inputs(s, sec, st) for sec, st in zip(sections_by_p, statuses_by_p)]
+    orbits_by_p = [None] * len(p_values) if orbits_by_p is None else list(orbits_by_p)
+    if len(orbits_by_p) != len(p_values):
+        raise ValueError(f"got {len(orbits_by_p)} cells' orbits for {len(p_values)} p values")
     with style():
         fig = new_figure(BIFURCATION_FIGSIZE)
         nrows, ncols = _grid_shape(len(p_values))
-        first = None
-        for i, (p, (s_i, sec, st)) in enumerate(zip(p_values, checked)):
+        first, drawn = None, set()
+        for i, (p, (s_i, sec, st), orbits) in enumerate(zip(p_values, checked, orbits_by_p)):
             ax = fig.add_subplot(nrows, ncols, i + 1, sharex=first)
             first = first or ax
-            _draw_bifurcation(ax, s_i, sec, st, var)
+            drawn |= _draw_bifurcation(ax, s_i, sec, st, var, orbits)
             panel_title(ax, i, param_title(p=p))
+        orbit_legend(fig, drawn)
         if title:
             fig.suptitle(title)
     return fig

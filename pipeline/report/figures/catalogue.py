@@ -18,6 +18,7 @@ from ..census import census_data, census_figures
 from ...stages.classify import Labels
 from ...stages.detail import DetailPoint, detail_points, stored_detail
 from ...study.study import Study
+from ..orbit_data import cell_orbits
 from .bifurcation import bifurcation_figure, bifurcation_grid_figure
 from .detail import detail_figure
 from .forces import force_figure
@@ -30,6 +31,11 @@ FIRST_FIGURE = 3
 #: What the axes' units mean, said in the captions (docs/model.md).
 UNITS_NOTE = ("Positions in units of the bearings' radial clearance delta; x2' = dx2/dtau, the velocity per "
               "radian of the rotor angle tau.")
+
+#: Caption sentence of a bifurcation diagram drawn with the stored orbits.
+ORBITS_NOTE = (" Lines: the continued periodic orbits (their points on the section; period 1 blue, period 2 "
+               "orange), stable solid, unstable dashed; symbols: their bifurcations (period doubling, "
+               "Neimark-Sacker, fold).")
 
 
 @dataclass(frozen=True)
@@ -68,19 +74,22 @@ def _figures(group: zarr.Group, study: Study, labels: Labels):
     status = np.asarray(group["status"][...])
     bz, bp = study.figures.bifurcation.zeta0, study.figures.bifurcation.p
     iz, ip = study.zeta0.index(bz), study.p.index(bp)
+    orbits = cell_orbits(group, iz, ip)
     yield (bifurcation_figure(s, section[iz, ip], status[iz, ip], ("x0", "y0", "x2", "y2"),
-                              f"Bifurcation diagrams, {param_title(zeta0=bz, p=bp)}"),
+                              f"Bifurcation diagrams, {param_title(zeta0=bz, p=bp)}", orbits=orbits),
            f"Bifurcation diagrams x0(nT), y0(nT), x2(nT), y2(nT) against s; zeta0 = {bz:g}, p = {bp:g}. "
-           "Positions in units of the bearings' radial clearance delta, on the section tau = 2 pi n.")
+           "Positions in units of the bearings' radial clearance delta, on the section tau = 2 pi n."
+           + (ORBITS_NOTE if orbits is not None else ""))
     pts = detail_points(study)
     for pt in (p for p in pts if p.kind == "orbit"):
         yield _orbit_figure(group, study, labels, pt)
     for iz, z in enumerate(study.zeta0):
+        by_p = [cell_orbits(group, iz, ip) for ip in range(len(study.p))]
         yield (bifurcation_grid_figure(s, [section[iz, ip] for ip in range(len(study.p))],
                                        [status[iz, ip] for ip in range(len(study.p))], study.p, "y2",
-                                       f"Bifurcation diagrams of $y_2$, {param_title(zeta0=z)}"),
+                                       f"Bifurcation diagrams of $y_2$, {param_title(zeta0=z)}", orbits_by_p=by_p),
                f"Bifurcation diagrams of y2(nT) against s for each p; zeta0 = {z:g}. y2 in units of the "
-               "bearings' radial clearance delta.")
+               "bearings' radial clearance delta." + (ORBITS_NOTE if any(o is not None for o in by_p) else ""))
     for pt in (p for p in pts if p.kind == "forces"):
         yield _force_figure(group, study, labels, pt)
     if study.census is not None:
