@@ -26,6 +26,7 @@ from ..store.census import GROUP
 from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
 from .figures.style import param_title
 from .layers import LAYERS, cell_evidence, layer_masks
+from .orbit_evidence import OrbitInputs, point_evidence
 from .multistability import SIZE_RATIO, multistability_json, multistability_markdown, multistability_rows
 from .table import Table1, grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown, window_text
 
@@ -110,8 +111,17 @@ def layers_json(tables) -> str:
     return json.dumps({"tables": docs}, indent=2, sort_keys=True)
 
 
-def comparison(study, tables, data: CensusData, published: PublishedTable) -> list:
-    """One CellComparison per cell of the study that the published table has."""
+def _orbit_evidence(orbits: OrbitInputs | None, iz: int, ip: int, s, inside, data: CensusData):
+    """The orbit evidence at the cell's grid points inside the window; None without its stored orbits."""
+    cell = None if orbits is None else orbits.cells.get((iz, ip))
+    if cell is None:
+        return None
+    return [point_evidence(cell, float(s[i]), data.up_section[iz, ip, i], int(data.up_code[iz, ip, i]),
+                           orbits.settings) for i in np.flatnonzero(inside)]
+
+
+def comparison(study, tables, data: CensusData, published: PublishedTable, orbits: OrbitInputs | None = None) -> list:
+    """One CellComparison per cell of the study that the published table has (with ``orbits``, their evidence)."""
     s = np.array(study.s)
     inside = interval_mask(s, [published.s_window], published.s_window)
     rows = []
@@ -130,7 +140,8 @@ def comparison(study, tables, data: CensusData, published: PublishedTable) -> li
                                    None if data.down_code is None else data.down_code[iz, ip],
                                    None if data.attractor_label is None else data.attractor_label[iz, ip],
                                    share, data.refined[iz, ip])
-            rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev))
+            orb = None if ref is None else _orbit_evidence(orbits, iz, ip, s, inside, data)
+            rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev, orb))
     return rows
 
 
@@ -141,10 +152,11 @@ def _write(path: Path, text: str) -> Path:
 
 
 def write_layers_and_comparison(out: Path, study, data: CensusData, published: PublishedTable | None,
-                                extra: tuple = ()) -> tuple[list[Path], str]:
+                                extra: tuple = (), orbits: OrbitInputs | None = None) -> tuple[list[Path], str]:
     """Write the layered tables and, with a published table, the comparison.
 
-    ``extra``: further layers as (name, Table1, mask), after the census's (the stable-orbit layer).
+    ``extra``: further layers as (name, Table1, mask), after the census's (the stable-orbit layer);
+    ``orbits``: the stored orbits the comparison's evidence names.
     Returns the paths written and the report page's HTML section for them.
     """
     tables = layer_tables(study, data) + list(extra)
@@ -154,7 +166,7 @@ def write_layers_and_comparison(out: Path, study, data: CensusData, published: P
              _write(out / "table1_layers.json", layers_json(tables) + "\n")]
     rows = None
     if published is not None:
-        rows = comparison(study, tables, data, published)
+        rows = comparison(study, tables, data, published, orbits)
         paths += [_write(out / "compare.md", compare_markdown(rows, published, np.array(study.s))),
                   _write(out / "compare.json", compare_json(rows, published) + "\n")]
     multi = None

@@ -19,6 +19,10 @@ explained from the data at that point, by the first rule that holds, in this ord
 3. ``refined near-wall path``: the upward path needed step refinement (a near-wall transient) at
    this point or at an earlier point of the same run of disagreeing points, or just before it;
 4. ``unexplained``.
+
+*Orbit evidence.* With the store's periodic orbits (an ``orbits`` section), every disagreeing
+point also names what the orbits say there, and the published onsets are read against the
+attractor's size relative to its orbit (:mod:`pipeline.report.orbit_evidence`).
 """
 
 from __future__ import annotations
@@ -31,6 +35,8 @@ import numpy as np
 
 from ..study.grid import EDGE_RTOL
 from ..study.published import PublishedTable, load_published  # noqa: F401  (the comparison reads it)
+from .orbit_evidence import (Onset, OrbitEvidence, best_threshold, cell_onsets, evidence_markdown,
+                             small_torus_markdown)
 from .table import Interval, format_intervals, grid_decimals, window_text
 
 #: The explanation kinds, in the order they are tried.
@@ -183,23 +189,30 @@ class CellComparison:
     published: tuple[Interval, ...] | None
     layers: tuple[LayerAgreement, ...]
     explanations: tuple[Explanation, ...]
+    orbit_evidence: tuple[OrbitEvidence, ...] | None = None
+    onsets: tuple[Onset, ...] = ()
 
     def as_json(self) -> dict:
-        return {
+        doc = {
             "zeta0": self.zeta0, "p": self.p,
             "published": None if self.published is None else [list(iv) for iv in self.published],
             "layers": [{"layer": a.layer, "intervals": [list(iv) for iv in a.intervals], "jaccard": a.jaccard}
                        for a in self.layers],
             "explanations": [e.as_json() for e in self.explanations],
         }
+        if self.orbit_evidence is not None:
+            doc["orbit_evidence"] = [e.as_json() for e in self.orbit_evidence]
+            doc["onsets"] = [o.as_json() for o in self.onsets]
+        return doc
 
 
 def compare_cell(zeta0: float, p: float, published: tuple[Interval, ...] | None, s: np.ndarray,
                  window: tuple[float, float], layers: dict[str, tuple[tuple[Interval, ...], np.ndarray]],
-                 evidence: CellEvidence | None) -> CellComparison:
+                 evidence: CellEvidence | None, orbits: list[OrbitEvidence] | None = None) -> CellComparison:
     """Compare one cell: ``layers`` maps a layer name to (its intervals, its periodic mask on ``s``).
 
-    ``evidence`` (on the grid points inside ``window``) is needed for a readable cell.
+    ``evidence`` (on the grid points inside ``window``) is needed for a readable cell; ``orbits``,
+    the orbit evidence at those points where the store holds the cell's orbits.
     """
     if published is None:
         rows = tuple(LayerAgreement(name, iv, None) for name, (iv, _) in layers.items())
@@ -210,7 +223,22 @@ def compare_cell(zeta0: float, p: float, published: tuple[Interval, ...] | None,
                  for name, (iv, mask) in layers.items())
     if evidence is None:
         raise ValueError(f"cell zeta0 = {zeta0:g}, p = {p:g}: a readable cell needs its evidence")
-    return CellComparison(zeta0, p, tuple(published), rows, explain_cell(evidence))
+    if orbits is None:
+        return CellComparison(zeta0, p, tuple(published), rows, explain_cell(evidence))
+    disagree = np.asarray(evidence.published, dtype=bool) != np.asarray(evidence.strict, dtype=bool)
+    eps = EDGE_RTOL * max(1.0, float(np.max(np.abs(s), initial=0.0)))
+    onsets = cell_onsets(zeta0, p, published, np.asarray(evidence.s), window, orbits, eps)
+    return CellComparison(zeta0, p, tuple(published), rows, explain_cell(evidence),
+                          tuple(orbits[i] for i in np.flatnonzero(disagree)), tuple(onsets))
+
+
+def all_onsets(rows: list[CellComparison]) -> list[Onset]:
+    """The published onsets of every cell with orbit evidence, in the rows' order."""
+    return [o for r in rows for o in r.onsets]
+
+
+def _with_orbits(rows: list[CellComparison]) -> bool:
+    return any(r.orbit_evidence is not None for r in rows)
 
 
 def layer_summary(rows: list[CellComparison], layer: str) -> tuple[float, int, int]:
@@ -228,6 +256,11 @@ def compare_json(rows: list[CellComparison], published: PublishedTable) -> str:
         summary.append({"layer": name, "mean_jaccard": mean, "exact": exact, "cells": n})
     doc = {"source": published.source, "s_window": list(published.s_window), "summary": summary,
            "cells": [r.as_json() for r in rows]}
+    if _with_orbits(rows):
+        th = best_threshold(all_onsets(rows))
+        doc["small_torus"] = None if th is None else {
+            "threshold": th.value, "explained": th.explained, "onsets": th.n, "all_explained": th.all_explained,
+            "max_inside_ratio": th.max_inside, "min_outside_ratio": th.min_outside}
     return json.dumps(doc, indent=2, sort_keys=True)
 
 
@@ -265,4 +298,6 @@ def compare_markdown(rows: list[CellComparison], published: PublishedTable, grid
         if r.published is not None and not r.explanations:
             why = "agrees"
         lines.append("| " + " | ".join([f"{r.zeta0:g}", f"{r.p:g}", pub] + cells + [why]) + " |")
+    if _with_orbits(rows):
+        lines += evidence_markdown(rows, d) + small_torus_markdown(all_onsets(rows), best_threshold(all_onsets(rows)))
     return "\n".join(lines) + "\n"

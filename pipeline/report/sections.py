@@ -29,6 +29,8 @@ from .figures.catalogue import FIGURES_DIR, write_figures
 from .labels_csv import labels_csv
 from .manifest import write_text
 from .numerics_note import numerics_note
+from .orbit_data import cell_orbits
+from .orbit_evidence import EvidenceSettings, OrbitInputs
 from .orbits import stable_orbit_layer, write_orbits_report
 from .page import figures_section, table1_section, audit_section, model_section, picked_figures_note
 from .table import table1, write_table1
@@ -117,9 +119,22 @@ class LayersSection:
 
     def write(self, inp: ReportInput) -> SectionOutput:
         data = census_data(inp.group, inp.labels, inp.study.classify.settings)
-        extra = (stable_orbit_layer(inp.group, inp.study),) if inp.study.orbits is not None else ()
-        paths, html = write_layers_and_comparison(inp.out, inp.study, data, inp.study.report.published, extra)
+        study = inp.study
+        extra = (stable_orbit_layer(inp.group, study),) if study.orbits is not None else ()
+        paths, html = write_layers_and_comparison(inp.out, study, data, study.report.published, extra,
+                                                  orbit_inputs(inp.group, study))
         return SectionOutput(paths, html)
+
+
+def orbit_inputs(group: zarr.Group, study: Study) -> OrbitInputs | None:
+    """The stored orbits of every cell and the evidence's settings; None without an orbits section."""
+    if study.orbits is None:
+        return None
+    cells = {(iz, ip): cell_orbits(group, iz, ip) for iz in range(len(study.zeta0)) for ip in range(len(study.p))}
+    c = study.classify.settings
+    tolerance = max(c.rtol * c.size_floor, c.atol)  # the recurrence tolerance of a small attractor
+    settings = EvidenceSettings(study.numerics.transient_revs, tolerance, max(study.orbits.periods))
+    return OrbitInputs(cells, settings)
 
 
 class OrbitsSection:
