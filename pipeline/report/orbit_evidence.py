@@ -276,6 +276,11 @@ def small_torus_markdown(onsets: list[Onset], th: Threshold | None) -> list[str]
         return lines
     skipped = len(onsets) - th.n
     note = f" ({skipped} onsets without an orbit on both sides left out)" if skipped else ""
+    large = [o for o in onsets if math.isfinite(o.inside.ratio) and o.inside.ratio >= 1.0]
+    ours = [o for o in onsets if o.inside.label == "periodic"]
+    lines += [f"At {len(large)} of the {len(onsets)} onsets the attractor inside the published range is at least the "
+              "orbit's size (not a small torus around it); at "
+              f"{len(ours)} our own strict label is periodic inside.", ""]
     if th.all_explained:
         lines.append(f"One threshold explains all {th.n} onsets{note}: every inside ratio (at most "
                      f"{_pct(th.max_inside)}) lies below every outside one (at least {_pct(th.min_outside)}).")
