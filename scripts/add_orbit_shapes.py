@@ -7,7 +7,8 @@ period and step count) is integrated once around its period
 (:func:`rotorkernel.orbit_shape.orbit_shapes`, what the orbits stage now does after
 :func:`rotorkernel.branches.cell_branches`), and the cell's chunks of ``point_section`` and
 ``point_size`` are written, checksummed. The arrays are created if the group lacks them; the
-other arrays and the done flags are not touched; the consolidated metadata is written again. Prints the seconds per cell.
+other arrays and the done flags are not touched; the consolidated metadata is written again.
+Prints the seconds per cell.
 """
 
 from __future__ import annotations

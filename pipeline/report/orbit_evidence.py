@@ -90,7 +90,8 @@ class OrbitEvidence:
             left = self.max_mu ** self.transient_revs * self.size
             head = (f"stable period-{self.period} orbit, slow transient ({m}: an offset of the orbit's size decays "
                     f"to {left:.1e} over the sweep's {self.transient_revs}-revolution transient, above the periodic "
-                    f"label's tolerance {self.tolerance:.0e})" if self.slow else f"stable period-{self.period} orbit ({m})")
+                    f"label's tolerance {self.tolerance:.0e})" if self.slow
+                    else f"stable period-{self.period} orbit ({m})")
         else:
             head = f"period-{self.period} orbit unstable here ({m})"
         out = f"{head}; nearest branch point s = {self.nearest_s:.4f} (Δs = {self.distance:.4f})"

@@ -102,7 +102,8 @@ def test_every_differing_point_names_its_orbit_evidence(run):
     p1 = {e["s"]: e for e in doc["cells"][0]["orbit_evidence"]}
     # below the doubling the period-1 orbit is stable; above it unstable, the doubling nearest; 0.6 has none
     assert p1[0.45]["case"] == "stable orbit" and p1[0.55]["case"] == "unstable orbit"
-    assert p1[0.55]["nearest_bifurcation"]["type"] == "period-doubling" and 0.5 < p1[0.55]["nearest_bifurcation"]["s"] < 0.52
+    bif = p1[0.55]["nearest_bifurcation"]
+    assert bif["type"] == "period-doubling" and 0.5 < bif["s"] < 0.52
     assert p1[0.6]["case"] == "no orbit"
 
 
@@ -116,3 +117,28 @@ def test_the_onsets_are_read_against_the_ratio(run):
     assert st["onsets"] == 1 and st["all_explained"] == (inside < outside)
     assert "## Finding: the small-torus reading at the published onsets" in md
     assert f"| 0.05 | 3 | range begins at 0.5 | 0.5: {100 * inside:.1f} %" in md
+
+
+def test_the_report_draws_the_orbits_and_says_so(run):
+    """The catalogue's Fig. 3 and Fig. 9 of the run: the overlay's legend in the files, the caption says it."""
+    out, _, _ = run
+    for stem in ("fig03", "fig07"):  # Fig. 3, and the one y2 grid of this single-zeta0 study (after 3 detail figures)
+        svg = (out / "figures" / f"{stem}.svg").read_text()
+        assert "period-1 orbit, stable" in svg and "period doubling" in svg, stem
+    page = (out / "index.html").read_text()
+    assert page.count("Lines: the continued periodic orbits") == 2
+
+
+def test_a_store_without_the_orbit_shapes_is_refused_with_one_line(run, tmp_path):
+    import shutil
+
+    from pipeline.errors import StoreError
+    from pipeline.report.orbit_data import cell_orbits
+
+    out, _, _ = run
+    copy = tmp_path / "store.zarr"
+    shutil.copytree(out / "store.zarr", copy)
+    shutil.rmtree(copy / "orbits" / "point_section")
+    g = zarr.open_group(str(copy), mode="r", use_consolidated=False)
+    with pytest.raises(StoreError, match="no point_section .*scripts/add_orbit_shapes.py"):
+        cell_orbits(g, 0, 0)

@@ -244,8 +244,8 @@ def test_bifurcation_figures_draw_the_stored_branches(serial, tmp_path):
                                    [np.asarray(g["status"][0, i]) for i in range(2)], study.p, "y2", "t",
                                    orbits_by_p=[cell_orbits(g, 0, i) for i in range(2)])
     assert all(any(ln.get_label().startswith("_orbit") for ln in ax.lines) for ax in grid.axes)
-    a, b = save_figure(fig, tmp_path / "a"), save_figure(bifurcation_figure(s, sec, status, ("x2", "y2"), "t",
-                                                                            orbits=cell_orbits(g, 0, 1)), tmp_path / "b")
+    again = bifurcation_figure(s, sec, status, ("x2", "y2"), "t", orbits=cell_orbits(g, 0, 1))
+    a, b = save_figure(fig, tmp_path / "a"), save_figure(again, tmp_path / "b")
     assert a[0].read_bytes() == b[0].read_bytes() and a[1].read_bytes() == b[1].read_bytes()
     plain = bifurcation_figure(s, sec, status, ("x2", "y2"), "t")
     assert not any(ln.get_label().startswith(("_orbit", "_bifurcation")) for ax in plain.axes for ln in ax.lines)
