@@ -23,11 +23,12 @@ from numba import njit, types
 
 from .model import (C_AS, C_D2, C_DAMP, C_G0, C_K0, C_K2, C_PR, PI, PI2, POWER_GENERAL,
                     POWER_HALF, POWER_ONE, POWER_THREE, POWER_TWO)
-from .vecmath import KERNEL_FLAGS, lane_kernel_attributes, signed_power, sincos, sqrt_ieee
+from .vecmath import KERNEL_FLAGS, always_inline, lane_kernel_attributes, signed_power, sincos, sqrt_ieee
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def _power_law(v, p, mode):
+    always_inline()
     if mode == POWER_THREE:
         return v * v * v
     if mode == POWER_TWO:
@@ -39,8 +40,9 @@ def _power_law(v, p, mode):
     return signed_power(v, p)
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def _rhs(u, fx, fy, damp, k0, g0, pr, k2, d2, a_s, p, mode):
+    always_inline()
     x0, vx0, y0, vy0, x2, vx2, y2, vy2, eps, phi = u
     sp, cp = sincos(phi)
     dx = x2 - x0
@@ -63,16 +65,18 @@ def _rhs(u, fx, fy, damp, k0, g0, pr, k2, d2, a_s, p, mode):
     return (vx0, ax0, vy0, ay0, vx2, ax2, vy2, ay2, deps, dphi)
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def _axpy(u, k, a):
+    always_inline()
     return (
         u[0] + a * k[0], u[1] + a * k[1], u[2] + a * k[2], u[3] + a * k[3], u[4] + a * k[4],
         u[5] + a * k[5], u[6] + a * k[6], u[7] + a * k[7], u[8] + a * k[8], u[9] + a * k[9],
     )
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def _rk4(u, h, fx0, fy0, fxm, fym, fx1, fy1, damp, k0, g0, pr, k2, d2, a_s, p, mode):
+    always_inline()
     h2 = 0.5 * h
     k1 = _rhs(u, fx0, fy0, damp, k0, g0, pr, k2, d2, a_s, p, mode)
     k2_ = _rhs(_axpy(u, k1, h2), fxm, fym, damp, k0, g0, pr, k2, d2, a_s, p, mode)
@@ -93,7 +97,7 @@ def _rk4(u, h, fx0, fy0, fxm, fym, fx1, fy1, damp, k0, g0, pr, k2, d2, a_s, p, m
     )
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def _lane_revs(u, alive, revs, n, fc, fs, coef, p, mode):
     """Integrate every lane of ``u`` (10, L) over ``revs`` revolutions from tau = 0.
 
@@ -103,6 +107,7 @@ def _lane_revs(u, alive, revs, n, fc, fs, coef, p, mode):
     (:func:`rotorkernel.model.coefficients`). Lanes with ``alive`` False are
     computed but not updated; a lane that diverges drops its flag.
     """
+    always_inline()
     damp, k0, g0, pr = coef[C_DAMP], coef[C_K0], coef[C_G0], coef[C_PR]
     k2, d2, a_s = coef[C_K2], coef[C_D2], coef[C_AS]
     h = 2.0 * math.pi / n

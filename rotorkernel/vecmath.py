@@ -23,8 +23,11 @@ Accuracy against glibc's libm (measured, see docs/model.md section 10): sin and
 cos within 1 ulp for |x| <= 1e5; ``exp(p ln a)`` within (1 + |p ln a|) 2^-52
 relative of ``a**p`` (the rounding of p ln a).
 
-All functions are ``inline="always"``: numba inlines them into the calling
-kernel, which compiles them with its own flags (:data:`KERNEL_FLAGS`).
+All functions call :func:`always_inline` first: each is compiled on its own
+and LLVM inlines it into the calling lane kernel, whose vector width then
+applies to it. numba's own ``inline="always"`` (inlining at numba's IR level)
+gives the same machine code and bits but took 25-30 s to compile each lane
+kernel, against 4-7 s this way (docs/model.md section 10).
 """
 
 from __future__ import annotations
@@ -139,6 +142,24 @@ def lane_kernel_attributes(typingctx):
 
 
 @intrinsic
+def always_inline(typingctx):
+    """Call first in a lane helper: its LLVM function gets ``alwaysinline``.
+
+    The helper is then compiled on its own (fast) and LLVM inlines it into the
+    lane kernel when the two are linked, which vectorises the lane loop as
+    numba's own IR inlining (``inline="always"``) does, at a fraction of its
+    compile time. Emits no instruction; the arithmetic is unchanged.
+    """
+
+    def codegen(context, builder, signature, args):
+        builder.function.attributes.add("alwaysinline")
+        set.add(builder.function.attributes, PREFER_512)
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
+@intrinsic
 def sqrt_ieee(typingctx, x):
     """IEEE square root (NaN for x < 0), as the ``llvm.sqrt`` intrinsic.
 
@@ -155,9 +176,10 @@ def sqrt_ieee(typingctx, x):
     return types.float64(types.float64), codegen
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def sincos(x):
     """(sin x, cos x) for finite |x| < 2^20 pi/2 (about 1.6e6), branch-free."""
+    always_inline()
     fn = (x * INVPIO2 + ROUND_SHIFT) - ROUND_SHIFT
     n = int(fn) & 3
     # three-round Cody-Waite reduction: r = x - fn pi/2, y0 + y1 = r to 151 bits
@@ -190,9 +212,10 @@ def sincos(x):
     return sn, cn
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def log_pos(a):
     """Natural log of a finite a > 0 (subnormals included), branch-free."""
+    always_inline()
     tiny = a < LOG_TINY
     a = a * LOG_SCALE if tiny else a
     ix = f64_bits(a)
@@ -210,9 +233,10 @@ def log_pos(a):
     return dk * LN2_HI - ((hfsq - (s * (hfsq + rr) + dk * LN2_LO)) - f)
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def exp_clamped(x):
     """exp(x) with x clamped to [EXP_MIN, EXP_MAX] (NaN propagates), branch-free."""
+    always_inline()
     x = EXP_MIN if x < EXP_MIN else x
     x = EXP_MAX if x > EXP_MAX else x
     fk = (x * INVLN2 + ROUND_SHIFT) - ROUND_SHIFT
@@ -225,9 +249,10 @@ def exp_clamped(x):
     return bits_f64(f64_bits(y) + (int(fk) << 52))
 
 
-@njit(inline="always", **KERNEL_FLAGS)
+@njit(**KERNEL_FLAGS)
 def signed_power(v, p):
     """sgn(v) |v|^p for p > 0 as exp(p log |v|); exactly 0 at v = 0."""
+    always_inline()
     a = abs(v)
     m = exp_clamped(p * log_pos(a if a > 0.0 else 1.0))
     # a * 0.0: exactly 0 at v = 0, NaN stays NaN
