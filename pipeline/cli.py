@@ -139,8 +139,6 @@ def run_cmd(
     target: list[Path] = []
 
     def body():
-        from .commands.run import RunOptions, run_study
-
         _positive("--workers", workers)
         if workers is not None and (scheduler or scheduler_file):
             raise UserError("--workers sizes the embedded local cluster: it cannot be used with "
@@ -150,6 +148,9 @@ def run_cmd(
             raise UserError(f"--workers sizes the embedded local cluster; this study runs on a "
                             f"{the_study.execution.cluster.kind} cluster (set execution.cluster.jobs instead)")
         target.append(out_dir or the_study.output)
+        # imported once the study is valid: a refused study never waits for dask, zarr or matplotlib
+        from .commands.run import RunOptions, run_study
+
         summary = run_study(the_study, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), progress)
         stats = summary.stats
         if stats is None:
