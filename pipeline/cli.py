@@ -167,6 +167,10 @@ def run_cmd(
             o = summary.orbits
             out.print(f"orbits: {o.cells} cells, {o.branches} branches, {o.bifurcations} bifurcations in "
                       f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)")
+        if summary.chart is not None:
+            c = summary.chart
+            out.print(f"chart: {c.p_values} p values, {c.curves} bifurcation curves ({c.points} points) in "
+                      f"{c.wall_seconds:.1f} s (tasks {c.kernel_seconds:.1f} s)")
         if summary.diverged:
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")

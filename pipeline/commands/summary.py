@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..stages.census import CensusStats
+from ..stages.chart import ChartStats
 from ..stages.detail import DetailResult
 from ..stages.orbits import OrbitsStats
 from ..stages.sweep import RunStats
@@ -25,3 +26,4 @@ class RunSummary:
     census: CensusStats | None = None
     detail: DetailResult | None = None
     orbits: OrbitsStats | None = None
+    chart: ChartStats | None = None

@@ -25,6 +25,7 @@ from ..stages.audit import AuditStage, audit_paths
 from ..study.study import Study
 from .audit import audit_is_current, audit_store, read_audit
 from .census import census_data, write_layers_and_comparison
+from .chart import write_chart_report
 from .figures.catalogue import FIGURES_DIR, write_figures
 from .labels_csv import labels_csv
 from .manifest import write_text
@@ -135,6 +136,19 @@ class OrbitsSection:
         return SectionOutput(paths, html)
 
 
+class ChartSection:
+    """The chart stage: stability_chart.json (curves and stable regions per p) and its link."""
+
+    stage = "chart"
+
+    def applies(self, study: Study) -> bool:
+        return study.orbits is not None and study.orbits.chart is not None
+
+    def write(self, inp: ReportInput) -> SectionOutput:
+        paths, html = write_chart_report(inp.group, inp.study, inp.out)
+        return SectionOutput(paths, html)
+
+
 class AuditSection:
     """The convergence audit: run through its stage when the study sets ``report.audit``, else the
     one ``rotorpipe audit`` left in the output directory (marked stale if labels changed since)."""
@@ -171,8 +185,8 @@ class FiguresSection:
 
 
 #: The report's sections, in the order of index.html.
-SECTIONS: tuple[Section, ...] = (Table1Section(), ModelSection(), LayersSection(), OrbitsSection(), AuditSection(),
-                                 FiguresSection())
+SECTIONS: tuple[Section, ...] = (Table1Section(), ModelSection(), LayersSection(), OrbitsSection(), ChartSection(),
+                                 AuditSection(), FiguresSection())
 
 
 def study_sections(study: Study, stage_names: set[str], sections: tuple[Section, ...] = SECTIONS):

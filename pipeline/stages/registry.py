@@ -9,12 +9,13 @@ from __future__ import annotations
 from ..store.segments import SegmentFlags
 from .base import Stage
 from .census import CensusStage
+from .chart import ChartStage
 from .detail import DetailStage
 from .orbits import OrbitsStage
 from .sweep import SweepStage
 
 #: Every stage, each after the stages it needs.
-STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage(), DetailStage(), OrbitsStage())
+STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage(), DetailStage(), OrbitsStage(), ChartStage())
 
 
 def study_stages(study, stages: tuple[Stage, ...] = STAGES) -> tuple[Stage, ...]:

@@ -39,6 +39,7 @@ from rotorkernel import N_STATE, STATE_VARS, SweepResult
 from rotorkernel.status import NOT_RUN, STATUS_NAMES
 
 from .census import create_census
+from .chart import create_chart
 from .orbits import create_orbits, MAX_POINTS
 from .checksums import create_checked_array, for_writing
 from ..errors import CorruptStore, StoreError
@@ -147,6 +148,8 @@ def _create(path: Path, study: Study, plan: Plan) -> None:
         create_census(g, study, study.census, nseg)
     if study.orbits is not None:
         create_orbits(g, study, MAX_POINTS)
+        if study.orbits.chart is not None:
+            create_chart(g, study)
     g.attrs[ATTR] = {
         "format": STORE_FORMAT,
         "study": study.canonical(),

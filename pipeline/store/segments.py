@@ -28,6 +28,8 @@ class SegmentFlags:
     required : arrays every store of the stage has: a missing metadata document is damage.
     per_cell : the flags have dimensions (zeta0, p) instead: one flag per cell, and a covered
         array's chunk (iz, ip, ...) belongs to the cell (iz, ip) (the orbits stage's cells).
+    per_p : the flags have the dimension (p) only: one flag per p, and a covered array's chunk
+        (ip, ...) belongs to p index ip (the chart stage's curves of one p).
     """
 
     flag: str
@@ -35,6 +37,7 @@ class SegmentFlags:
     what: str
     required: tuple[str, ...] = ()
     per_cell: bool = False
+    per_p: bool = False
 
     def owns(self, node: str) -> bool:
         """Whether ``node`` is the flag or an array it covers."""

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,7 +50,8 @@ class BadChunk:
     node : the array or group, as a path inside the store ("" for the root group).
     key : the damaged file, relative to the store ("section/c/0/1/2/0/0", "section/zarr.json").
     problem : what is wrong, a short phrase.
-    index : (iz, ip, segment) for a chunk of an array under a stage's done flags, else None.
+    index : (iz, ip, segment) for a chunk of an array under a stage's done flags ((iz, ip) per cell,
+        (ip,) per p), else None.
     cell : the (zeta0, p) values of ``index`` where the store's coordinates are readable.
     """
 
@@ -62,7 +64,9 @@ class BadChunk:
     def describe(self) -> str:
         """One line: the file, where it belongs and what is wrong with it."""
         where = ""
-        if self.index is not None:
+        if self.index is not None and len(self.index) == 1:
+            where = f" (p = {self.cell[1]:g})" if self.cell else f" (p index {self.index[0]})"
+        elif self.index is not None:
             cell = f"zeta0 = {self.cell[0]:g}, p = {self.cell[1]:g}" if self.cell else \
                 f"cell {self.index[0]},{self.index[1]}"
             where = f" ({cell}, segment {self.index[2]})" if len(self.index) > 2 else f" ({cell})"
@@ -125,10 +129,12 @@ def _read_metadata(path: Path) -> dict[str, Any] | str:
 
 
 def _segment_of(owner: SegmentFlags | None, meta: dict[str, Any], idx: tuple[int, ...]) -> tuple[int, ...] | None:
-    """The index of the flag covering chunk ``idx``: (iz, ip, segment), or (iz, ip) for a per-cell flag."""
+    """The index of the flag covering chunk ``idx``: (iz, ip, segment), (iz, ip) for a per-cell flag, (ip,) per p."""
     dims = tuple(meta.get("dimension_names") or ())
     if owner is not None and owner.per_cell and dims[:2] == ("zeta0", "p"):
         return int(idx[0]), int(idx[1])
+    if owner is not None and owner.per_p and dims[:1] == ("p",):
+        return (int(idx[0]),)
     if owner is not None and dims[:3] in SEGMENT_DIMS:
         return int(idx[0]), int(idx[1]), int(idx[2])
     return None
@@ -204,8 +210,15 @@ def _coordinate(store: Path, name: str, bad: list[BadChunk], docs) -> np.ndarray
 def _with_cells(bad: list[BadChunk], zeta0: np.ndarray | None, p: np.ndarray | None) -> list[BadChunk]:
     if zeta0 is None or p is None:
         return bad
-    return [BadChunk(b.node, b.key, b.problem, b.index, (float(zeta0[b.index[0]]), float(p[b.index[1]])))
-            if b.index is not None else b for b in bad]
+    return [BadChunk(b.node, b.key, b.problem, b.index, _cell_of(b.index, zeta0, p)) if b.index is not None else b
+            for b in bad]
+
+
+def _cell_of(index: tuple[int, ...], zeta0: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+    """(zeta0, p) of a segment's or cell's index; (NaN, p) of a per-p index."""
+    if len(index) == 1:
+        return math.nan, float(p[index[0]])
+    return float(zeta0[index[0]]), float(p[index[1]])
 
 
 def verify_store(store: Path | str, owners: tuple[SegmentFlags, ...]) -> Verification:

@@ -15,6 +15,7 @@ from pydantic import Field, field_validator, model_validator
 
 from rotorkernel.branches import BRANCH_MAX_STEPS_PER_REV
 
+from .chart import Chart
 from .schema import Frozen
 
 #: Orbit periods a study may ask for: the period-1 branch, and period-2 branches switched onto at its doublings.
@@ -31,12 +32,14 @@ class Orbits(Frozen):
     steps_per_rev : step count a branch is first continued at.
     max_steps_per_rev : largest step count a branch is refined to
         (:data:`rotorkernel.branches.BRANCH_MAX_STEPS_PER_REV`).
+    chart : the stability chart's settings (:mod:`pipeline.study.chart`); None: no chart stage.
     """
 
     periods: tuple[int, ...] = Field(PERIODS, min_length=1)
     s_range: tuple[float, float] | None = None
     steps_per_rev: int = Field(STEPS_PER_REV, ge=1)
     max_steps_per_rev: int = Field(BRANCH_MAX_STEPS_PER_REV, ge=1)
+    chart: Chart | None = None
 
     @field_validator("periods", "s_range", mode="before")
     @classmethod

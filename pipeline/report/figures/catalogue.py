@@ -15,10 +15,12 @@ import numpy as np
 import zarr
 
 from ..census import census_data, census_figures
+from ..chart import chart_data, has_chart
 from ...stages.classify import Labels
 from ...stages.detail import DetailPoint, detail_points, stored_detail
 from ...study.study import Study
 from .bifurcation import bifurcation_figure, bifurcation_grid_figure
+from .chart import chart_figure
 from .detail import detail_figure
 from .forces import force_figure
 from .style import param_title, save_figure
@@ -85,6 +87,19 @@ def _figures(group: zarr.Group, study: Study, labels: Labels):
         yield _force_figure(group, study, labels, pt)
     if study.census is not None:
         yield from census_figures(study, census_data(group, labels, study.classify.settings))
+    if has_chart(group, study):
+        yield _chart_figure(group, study)
+
+
+def _chart_figure(group: zarr.Group, study: Study):
+    chart = study.orbits.chart
+    s_range = study.orbits.cell_range(study.s)
+    fig = chart_figure(chart_data(group, study), study.p, study.zeta0, chart.zeta0_range, s_range)
+    return fig, ("Stability chart: where a stable period-1 or period-2 orbit exists in (zeta0, s), per p. The "
+                 "period-doubling and Neimark-Sacker curves are the orbits' located bifurcations that bound "
+                 f"their stable stretches, continued in zeta0 from {chart.zeta0_range[0]:g} to "
+                 f"{chart.zeta0_range[1]:g}; the shading lies between them and the ends of the continued s range "
+                 "(stability_chart.json). Dotted: the study's zeta0 values.")
 
 
 def figure_count(study: Study) -> int:
@@ -93,6 +108,8 @@ def figure_count(study: Study) -> int:
     n = 1 + sum(p.kind == "orbit" for p in pts) + len(study.zeta0) + sum(p.kind == "forces" for p in pts)
     if study.census is not None:
         n += (len(study.zeta0) * len(study.p) if study.census.down else 0) + 1
+    if study.orbits is not None and study.orbits.chart is not None:
+        n += 1
     return n
 
 
