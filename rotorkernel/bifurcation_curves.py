@@ -256,7 +256,9 @@ def follow_curve(family, kind: str, start: CurvePoint, direction: int, *, period
 
 def continue_curve(family, kind: str, zeta0: float, s: float, x_guess, *, period: int, settings: CurveSettings,
                    admissible=_always) -> BifurcationCurve:
-    """Locate the ``kind`` point of the period-``period`` orbit near (``s``, ``x_guess``) at ``zeta0``, follow both ways.
+    """Locate the ``kind`` point of the period-``period`` orbit near (``s``, ``x_guess``) at ``zeta0``; follow it.
+
+    Followed both ways in zeta0; the points are returned in increasing zeta0.
 
     A start that is not located gives a curve without points whose two stops are the reason.
     """

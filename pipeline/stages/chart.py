@@ -35,10 +35,11 @@ from .base import Pending, PlanRows, Task
 #: to the start's s: far below the 0.015 between the neighbouring doublings near s = 0.51, above
 #: the 1e-3 both are located to plus their step-count differences (the branches' levels differ).
 COVERED_S = 5e-3
-#: Wall seconds per curve point at 600 steps per revolution, for the estimate: 25 s for the 19 points
-#: of the doubling near s = 0.506 at p = 3 over zeta0 0.03 to 0.1 (loaded 2-core machine); a curve
-#: runs at its branch's step count, so a refined branch costs proportionally more (not estimated).
-SECONDS_PER_POINT = 1.3
+#: Wall seconds per curve point and per 1000 RK4 steps per revolution, for the estimate: the paper's
+#: 4 p (6 curves, 355 points, nearly all at 4800 steps) took 360 s of tasks on a loaded 2-core
+#: machine (docs/orbits.md, the chart), i.e. 1.0 s per point at 4800. A curve runs at its branch's
+#: step count; the estimate assumes the orbits section's max_steps_per_rev.
+SECONDS_PER_POINT_PER_KSTEP = 0.21
 #: Curves per p the estimate assumes (the paper's p: a doubling everywhere, a Neimark-Sacker point at some).
 CURVES_PER_P = 2
 #: Points of a curve besides range / max_step: the first steps are max_step / 4 growing by 1.5 (about 4 each way).
@@ -102,7 +103,8 @@ def p_starts(store: Path | str, ip: int, zeta0: tuple[float, ...]) -> list[Start
         if not a["done"][iz, 0]:
             continue
         for j in np.nonzero(a["bif_type"][iz, 0] >= 0)[0]:
-            kind, k, s = BIFURCATION_TYPES[a["bif_type"][iz, 0, j]], int(a["bif_branch"][iz, 0, j]), a["bif_s"][iz, 0, j]
+            kind, k = BIFURCATION_TYPES[a["bif_type"][iz, 0, j]], int(a["bif_branch"][iz, 0, j])
+            s = a["bif_s"][iz, 0, j]
             if kind not in CURVE_TYPES or not _bounds(a, iz, 0, k, s):
                 continue
             near = int(np.nanargmin(np.abs(a["point_s"][iz, 0, k] - s)))
@@ -170,21 +172,22 @@ class ChartStage:
         return out
 
     def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
-        """Pending p at CURVES_PER_P curves of SECONDS_PER_POINT per point, one p per worker at a time."""
+        """Pending p at CURVES_PER_P curves of SECONDS_PER_POINT_PER_KSTEP per point, one p per worker at a time."""
         a, b = study.orbits.chart.zeta0_range
         points = (b - a) / study.orbits.chart.max_step + RAMP_POINTS
-        return CURVES_PER_P * points * SECONDS_PER_POINT * -(-pending.n_pending // max(workers, 1))
+        per_point = SECONDS_PER_POINT_PER_KSTEP * study.orbits.max_steps_per_rev / 1000.0
+        return CURVES_PER_P * points * per_point * -(-pending.n_pending // max(workers, 1))
 
     def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> ChartStats:
         return ChartStats(len(results), sum(r.n_curves for r in results), sum(r.n_points for r in results),
                           wall_seconds, sum(r.kernel_seconds for r in results))
 
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
-        """Its tasks (one per p) and its wall time at SECONDS_PER_POINT."""
+        """Its tasks (one per p) and its wall time at SECONDS_PER_POINT_PER_KSTEP."""
         n = len(study.p)
         seconds = self.seconds(study, Pending(list(range(n)), n, n), ns_per_step, workers)
         a, b = study.orbits.chart.zeta0_range
         work = (("chart tasks", f"{n} (one per p; curves over zeta0 {a:g} to {b:g})"),)
         timing = (("chart wall time", f"about {seconds:.0f} s on {workers} workers (measured seconds per curve point "
-                                      "at 600 steps per revolution)"),)
+                                      f"at {study.orbits.max_steps_per_rev} steps per revolution)"),)
         return PlanRows(work, timing, seconds)

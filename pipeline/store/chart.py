@@ -111,7 +111,7 @@ def write_p(path: Path | str, ip: int, curves, starts, seconds: float) -> None:
 
 
 def read_curves(root: zarr.Group) -> list[dict]:
-    """Every stored curve of a done p as a plain dict: ip, type, period, stops, start, its points' zeta0, s, multiplier."""
+    """Every stored curve of a done p as a plain dict: ip, type, period, stops, start, points' zeta0, s, multiplier."""
     g = root[GROUP]
     a = {name: np.asarray(g[name][...]) for name in g.array_keys()}
     out = []

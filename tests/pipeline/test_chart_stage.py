@@ -186,3 +186,25 @@ def test_without_every_p_done_the_chart_is_not_in_the_report(serial, tmp_path):
     for_writing(zarr.open_array(str(copy / DONE), mode="r+"))[1] = 0
     assert not has_chart(open_store(copy), study)
     assert [c["p"] for c in chart_data(open_store(copy), study)["curves"]] == [study.p[0]]
+
+
+def test_a_run_of_the_demo_writes_the_chart_into_the_report(tmp_path):
+    """``rotorpipe run``: the chart stage's line, stability_chart.json in the manifest and linked from
+    index.html, and the chart figure last in the catalogue (a PNG drawn by matplotlib)."""
+    from tests.pipeline.conftest import describe, flat, run_cli
+
+    out = tmp_path / "out"
+    proc = run_cli("run", DEMO, "--out", out, "--workers", "2", timeout=900)
+    assert proc.returncode == 0, describe(proc)
+    assert "chart: 2 p values, 2 bifurcation curves" in flat(proc.stdout)
+    manifest = (out / "manifest.json").read_text()
+    assert CHART_JSON in manifest
+    page = (out / "index.html").read_text()
+    assert f'href="{CHART_JSON}"' in page and "Stability chart: where a stable period-1" in page
+    figures = sorted((out / "figures").glob("fig*.png"))
+    last = figures[-1].stem
+    assert f"{last}.png" in page.rsplit("Stability chart: where a stable period-1", 1)[0].rsplit("<figure", 1)[-1]
+    assert figures[-1].stat().st_size > 10_000
+    from pipeline.report.figures.catalogue import figure_count
+
+    assert figure_count(load_study(DEMO)) == len(figures)

@@ -62,12 +62,14 @@ def test_done_flags_are_declared_once_and_cover_only_their_own_arrays():
     """Each flag array belongs to one stage; a flag never covers itself or another stage's flag."""
     flags = segment_flags()
     names = [f.flag for f in flags]
-    assert names == ["done", "census/down_done", "census/ensemble_done", "orbits/done"]
+    assert names == ["done", "census/down_done", "census/ensemble_done", "orbits/done", "chart/done"]
     for f in flags:
         assert f.owns(f.flag) and not any(f.covers(other) for other in names)
-    sweep, down, ensemble, orbits = flags
+    sweep, down, ensemble, orbits, chart = flags
     assert orbits.per_cell and orbits.covers("orbits/point_state") and not sweep.covers("orbits/point_state")
     assert not orbits.covers("census/down_section") and not orbits.covers("section")
+    assert chart.per_p and not chart.per_cell and chart.covers("chart/point_s") and not orbits.covers("chart/point_s")
+    assert not chart.covers("orbits/point_s") and not chart.covers("section")
     assert sweep.covers("section") and sweep.covers("kernel_seconds") and not sweep.covers("label")
     assert down.covers("census/down_section") and not down.covers("census/ensemble_done")
     assert ensemble.covers("census/member_attractor") and not ensemble.covers("census/down_section")
