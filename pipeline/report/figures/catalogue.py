@@ -99,7 +99,8 @@ def _chart_figure(group: zarr.Group, study: Study):
                  "period-doubling and Neimark-Sacker curves are the orbits' located bifurcations that bound "
                  f"their stable stretches, continued in zeta0 from {chart.zeta0_range[0]:g} to "
                  f"{chart.zeta0_range[1]:g}; the shading lies between them and the ends of the continued s range "
-                 "(stability_chart.json). Dotted: the study's zeta0 values.")
+                 "(stability_chart.json); a stretch known only at its cell (an end not continued, e.g. a fold) is "
+                 "a bar with a diamond there. Dotted: the study's zeta0 values.")
 
 
 def figure_count(study: Study) -> int:

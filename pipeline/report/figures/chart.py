@@ -17,6 +17,8 @@ CHART_FIGSIZE = (DOUBLE_COLUMN_IN, 3.0)
 #: Shading of the stable regions by period, and the curves' styles by type.
 REGION_STYLE = {1: {"color": "tab:blue", "alpha": 0.25, "label": "stable period-1 orbit"},
                 2: {"color": "tab:orange", "alpha": 0.45, "label": "stable period-2 orbit"}}
+#: Marker of a region known only at its cells (drawn at the middle of its s-interval).
+CELL_MARKER = "D"
 #: Legend entries per row below the panels (five do not fit across a double column).
 LEGEND_COLUMNS = 3
 CURVE_STYLE = {"period-doubling": {"color": "tab:red", "linestyle": "-", "label": "period doubling"},
@@ -24,13 +26,15 @@ CURVE_STYLE = {"period-doubling": {"color": "tab:red", "linestyle": "-", "label"
 
 
 def _shade(ax, region: dict) -> None:
-    """A region over its zeta0; one known only at a cell (an end not continued, e.g. a fold) as a bar there."""
+    """A region over its zeta0; one known only at a cell (an end not continued, e.g. a fold) as a bar there,
+    with a marker so that a short one stays visible."""
     st = REGION_STYLE[region["period"]]
     z, lo, hi = (np.asarray(region[k]) for k in ("zeta0", "s_lo", "s_hi"))
     if z.size > 1:
         ax.fill_between(z, lo, hi, color=st["color"], alpha=st["alpha"], linewidth=0)
     elif z.size == 1:
         ax.vlines(z, lo, hi, color=st["color"], linewidth=3)
+        ax.plot(z, 0.5 * (lo + hi), marker=CELL_MARKER, markersize=4, color=st["color"], linestyle="none")
 
 
 def chart_figure(data: dict, p_values, zeta0_marks, zeta0_range, s_range, title: str = ""):
