@@ -23,7 +23,8 @@ The curve stops, with the reason as a status (never an exception), at the ends
 of the zeta0 range (``zeta0-range``), where the crossing leaves the s range
 (``s-range``), where the orbit cannot be solved (``orbit-lost``), where the
 orbit is solved but its test function no longer changes sign near the
-prediction (``crossing-lost``), where that happens with |ds/dzeta0| above
+prediction (``crossing-lost``; a Neimark-Sacker crossing whose rotation number jumped by more
+than MAX_ROTATION_STEP is another complex pair's and counts as lost), where that happens with |ds/dzeta0| above
 TURN_SLOPE, i.e. the curve turns back in zeta0 (``turn``: two crossings
 merged), where a Neimark-Sacker point's critical pair has become real
 (``neutral-saddle``: a 1:1 or 1:2 resonance ends the curve), or after
@@ -60,6 +61,11 @@ GROWTH = 1.5
 #: stopped within min_step of a turn, s(zeta0) ~ sqrt(zeta0_t - zeta0) has slope
 #: >= 1 / (2 sqrt(2 min_step)) ~ 35 per unit of its curvature scale at the default min_step.
 TURN_SLOPE = 10.0
+#: Largest change of a Neimark-Sacker point's rotation number arg(mu) / 2 pi between consecutive curve
+#: points: a larger one is another complex pair's crossing (the bialternate test function changes sign
+#: at every pair's), rejected like a lost crossing. The paper's curves change it by at most 0.011 per
+#: step of 0.005 in zeta0 (docs/orbits.md, the chart).
+MAX_ROTATION_STEP = 0.05
 #: A root of f^k = x is of lower period when f^d(x) = x to this max-norm for a proper divisor d
 #: (the value of rotorkernel.orbits.LOWER_PERIOD_DISTANCE).
 LOWER_PERIOD_DISTANCE = 1e-6
@@ -221,6 +227,10 @@ def _predict(pts: list[CurvePoint], z: float) -> tuple[float, np.ndarray]:
     return a.s + t * (a.s - b.s), a.state + t * (a.state - b.state)
 
 
+def _rotation(pt: CurvePoint) -> float:
+    return math.atan2(pt.multiplier.imag, pt.multiplier.real) / (2.0 * math.pi)
+
+
 def _slope(pts: list[CurvePoint]) -> float:
     if len(pts) < 2:
         return 0.0
@@ -241,6 +251,8 @@ def follow_curve(family, kind: str, start: CurvePoint, direction: int, *, period
         s_pred, x_pred = _predict(pts, z)
         new, status = locate_crossing(family(z), kind, s_pred, x_pred, z, period=period, settings=settings,
                                       admissible=admissible)
+        if new is not None and kind == NEIMARK_SACKER and abs(_rotation(new) - _rotation(a)) > MAX_ROTATION_STEP:
+            new, status = None, CROSSING_LOST
         if new is None:
             failure = status
             dz *= 0.5

@@ -115,3 +115,32 @@ def test_no_crossing_near_the_guess_is_reported():
     point, status = locate_crossing(henon(0.3), PERIOD_DOUBLING, 0.1, henon_fixed_point(0.1, 0.3), 0.3, period=1,
                                     settings=settings)
     assert point is None and status == CROSSING_LOST
+
+
+def two_pairs_family(b):
+    """The circle family beside a second complex pair rho R(0.6 pi), rho = 1 + a - 0.05 (rotation number 0.3).
+
+    The second pair crosses the unit circle on the line a = 0.05, near where the circle turns
+    (a -> 0 as b -> 1): the bialternate test function changes sign there too.
+    """
+    c, s_ = math.cos(0.6 * math.pi), math.sin(0.6 * math.pi)
+
+    def f(x, a):
+        r, rot = 1.0 + a * a + b * b, (1.0 + a - 0.05) * np.array([[c, -s_], [s_, c]])
+        jac = np.zeros((4, 4))
+        jac[:2, :2] = [[r * (1.0 - x[1]), -r * x[0]], [1.0, 0.0]]
+        jac[2:, 2:] = rot
+        return np.array([r * x[0] * (1.0 - x[1]), x[0], *(rot @ x[2:])]), jac
+    return iterated(f)
+
+
+def test_a_neimark_sacker_curve_does_not_jump_to_another_pair():
+    """Near the turn the nearest sign change is the other pair's (rotation 0.3, not 1/6): rejected, the curve
+    stops as a turn, every point on the circle with rotation number 1/6."""
+    settings = CurveSettings(-0.5, 1.2, -2.0, 2.0, max_step=0.05)
+    curve = continue_curve(two_pairs_family, NEIMARK_SACKER, 0.0, 1.0, np.array([0.5, 0.5, 0.0, 0.0]), period=1,
+                           settings=settings)
+    assert curve.stop_high == TURN and 0.99 < curve.zeta0[-1] < 1.0
+    assert np.max(np.abs(curve.s - np.sqrt(1.0 - curve.zeta0 ** 2))) <= S_TOL
+    assert all(abs(math.atan2(q.multiplier.imag, q.multiplier.real) / (2 * math.pi) - 1 / 6) < 1e-3
+               for q in curve.points)
