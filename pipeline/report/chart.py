@@ -132,10 +132,13 @@ def _region(p: float, key: tuple, seen: list, curves: list[dict]) -> dict:
 
 
 def chart_data(root: zarr.Group, study) -> dict:
-    """{"curves": [...], "regions": [...]} of every p (the content of stability_chart.json)."""
+    """{"curves": [...], "regions": [...]} of every p whose chart is stored (the content of stability_chart.json)."""
     curves_all = read_curves(root)
+    done = np.asarray(root[GROUP]["done"][...])
     out_curves, regions = [], []
     for ip, p in enumerate(study.p):
+        if not done[ip]:
+            continue
         curves = [c for c in curves_all if c["ip"] == ip]
         for i, c in enumerate(curves):
             out_curves.append({"p": p, "index": i, "type": c["type"], "period": c["period"], "stop_low": c["stop_low"],

@@ -167,7 +167,7 @@ class ChartStage:
         for ip in pending.work:
             starts = p_starts(store, ip, study.zeta0)
             out.append(Task(f"chart-p{ip}", run_chart_p, (str(store), ctx, ip, float(study.p[ip]), starts),
-                            f"chart p{ip} (p = {study.p[ip]:g}, {len(starts)} located bifurcations, zeta0 = "
+                            f"chart p{ip} (p = {study.p[ip]:g}, {len(starts)} bounding bifurcations, zeta0 = "
                             f"{ctx.chart.zeta0_range[0]:g} to {ctx.chart.zeta0_range[1]:g})"))
         return out
 

@@ -185,7 +185,8 @@ def test_without_every_p_done_the_chart_is_not_in_the_report(serial, tmp_path):
     shutil.copytree(path, copy)
     for_writing(zarr.open_array(str(copy / DONE), mode="r+"))[1] = 0
     assert not has_chart(open_store(copy), study)
-    assert [c["p"] for c in chart_data(open_store(copy), study)["curves"]] == [study.p[0]]
+    data = chart_data(open_store(copy), study)
+    assert [c["p"] for c in data["curves"]] == [r["p"] for r in data["regions"]] == [study.p[0]]
 
 
 def test_a_run_of_the_demo_writes_the_chart_into_the_report(tmp_path):
