@@ -52,7 +52,7 @@ class BadChunk:
     problem : what is wrong, a short phrase.
     index : (iz, ip, segment) for a chunk of an array under a stage's done flags ((iz, ip) per cell,
         (ip,) per p), else None.
-    cell : the (zeta0, p) values of ``index`` where the store's coordinates are readable.
+    cell : the (zeta0, p) values of ``index`` where the store's coordinates are readable ((NaN, p) per p).
     """
 
     node: str
