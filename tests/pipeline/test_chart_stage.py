@@ -209,3 +209,10 @@ def test_a_run_of_the_demo_writes_the_chart_into_the_report(tmp_path):
     from pipeline.report.figures.catalogue import figure_count
 
     assert figure_count(load_study(DEMO)) == len(figures)
+
+
+def test_plan_rows_count_one_task_per_p_and_scale_with_the_workers():
+    study = load_study(DEMO)
+    one, two = ChartStage().plan_rows(study, 100.0, 1), ChartStage().plan_rows(study, 100.0, 2)
+    assert one.work[0] == ("chart tasks", "2 (one per p; curves over zeta0 0.04 to 0.07)")
+    assert one.seconds == pytest.approx(2 * two.seconds) and two.seconds > 0
