@@ -300,5 +300,25 @@ def rotor_curve(kind: str, zeta0: float, s: float, state, p: float, params, *, p
     return BifurcationCurve(curve.type, curve.period, pts, curve.stop_low, curve.stop_high)
 
 
+def rotor_step_error(curve: BifurcationCurve, p: float, params, *, steps_per_rev: int,
+                     settings: CurveSettings) -> float:
+    """The curve's step-count check: largest |s(2n) - s(n)| of its first, middle and last points.
+
+    Each is located again with the map at twice ``steps_per_rev`` (n, the curve's level), from its
+    own s and state; NaN if one is not located there (or the curve has no points).
+    """
+    n = len(curve.points)
+    worst = math.nan if n == 0 else 0.0
+    for i in sorted({0, n // 2, n - 1}) if n else ():
+        q = curve.points[i]
+        evaluate = RotorMap(q.zeta0, float(p), params, 2 * int(steps_per_rev)).evaluate
+        fine, _ = locate_crossing(evaluate, curve.type, q.s, to_solver(q.state), q.zeta0, period=curve.period,
+                                  settings=settings, admissible=outside_wall)
+        if fine is None:
+            return math.nan
+        worst = max(worst, abs(fine.s - q.s))
+    return worst
+
+
 __all__ = ["BifurcationCurve", "CURVE_TYPES", "CurvePoint", "CurveSettings", "STOPS", "continue_curve",
-           "follow_curve", "locate_crossing", "rotor_curve"]
+           "follow_curve", "locate_crossing", "rotor_curve", "rotor_step_error"]

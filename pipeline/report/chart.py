@@ -142,7 +142,8 @@ def chart_data(root: zarr.Group, study) -> dict:
         curves = [c for c in curves_all if c["ip"] == ip]
         for i, c in enumerate(curves):
             out_curves.append({"p": p, "index": i, "type": c["type"], "period": c["period"], "stop_low": c["stop_low"],
-                               "stop_high": c["stop_high"], "start": c["start"],
+                               "stop_high": c["stop_high"], "start": c["start"], "steps_per_rev": c["steps_per_rev"],
+                               "step_error": None if np.isnan(c["step_error"]) else c["step_error"],
                                "points": np.column_stack([c["zeta0"], c["s"]]).tolist()})
         for key, seen in sorted(_stretches(root, study, ip, curves).items(), key=lambda kv: str(kv[0])):
             regions.append(_region(p, key, seen, curves))

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from rotorkernel import ModelParams
-from rotorkernel.bifurcation_curves import CURVE_TYPES, BifurcationCurve, CurveSettings, rotor_curve
+from rotorkernel.bifurcation_curves import CURVE_TYPES, BifurcationCurve, CurveSettings, rotor_curve, rotor_step_error
 
 from ..store.chart import CHART_SEGMENTS, chart_group, write_p
 from ..store.orbits import BIFURCATION_TYPES, orbits_group
@@ -36,10 +36,11 @@ from .base import Pending, PlanRows, Task
 #: the 1e-3 both are located to plus their step-count differences (the branches' levels differ).
 COVERED_S = 5e-3
 #: Wall seconds per curve point and per 1000 RK4 steps per revolution, for the estimate: the paper's
-#: 4 p (6 curves, 355 points, nearly all at 4800 steps) took 360 s of tasks on a loaded 2-core
-#: machine (docs/orbits.md, the chart), i.e. 1.0 s per point at 4800. A curve runs at its branch's
-#: step count; the estimate assumes the orbits section's max_steps_per_rev.
-SECONDS_PER_POINT_PER_KSTEP = 0.21
+#: 4 p (6 curves, 355 points, nearly all at 4800 steps, with their step checks) took 160 s of tasks
+#: on a loaded 2-core machine with the numba cache warm (docs/orbits.md, the chart), 0.45 s per
+#: point at 4800. A curve runs at its branch's step count; the estimate assumes the orbits
+#: section's max_steps_per_rev.
+SECONDS_PER_POINT_PER_KSTEP = 0.1
 #: Curves per p the estimate assumes (the paper's p: a doubling everywhere, a Neimark-Sacker point at some).
 CURVES_PER_P = 2
 #: Points of a curve besides range / max_step: the first steps are max_step / 4 growing by 1.5 (about 4 each way).
@@ -121,26 +122,32 @@ def covered(curve: BifurcationCurve, start: Start) -> bool:
     return bool(z[0] <= start.zeta0 <= z[-1] and abs(np.interp(start.zeta0, z, s) - start.s) <= COVERED_S)
 
 
-def p_curves(ctx: ChartContext, p: float, starts: list[Start]) -> tuple[list[BifurcationCurve], list[Start]]:
-    """The curves of one p from ``starts`` in order, each start skipped that a curve before it covers."""
+def p_curves(ctx: ChartContext, p: float, starts: list[Start]):
+    """The curves of one p from ``starts`` in order, each start skipped that a curve before it covers.
+
+    Returns the curves, the starts they came from and each curve's step error
+    (:func:`rotorkernel.bifurcation_curves.rotor_step_error`).
+    """
     settings = CurveSettings(ctx.chart.zeta0_range[0], ctx.chart.zeta0_range[1], ctx.s_range[0], ctx.s_range[1],
                              max_step=ctx.chart.max_step)
-    curves, used = [], []
+    curves, used, errors = [], [], []
     for st in starts:
         if any(covered(c, st) for c in curves):
             continue
-        curves.append(rotor_curve(st.type, st.zeta0, st.s, st.state, p, ctx.model, period=st.period,
-                                  steps_per_rev=st.steps_per_rev, settings=settings))
+        curve = rotor_curve(st.type, st.zeta0, st.s, st.state, p, ctx.model, period=st.period,
+                            steps_per_rev=st.steps_per_rev, settings=settings)
+        curves.append(curve)
         used.append(st)
-    return curves, used
+        errors.append(rotor_step_error(curve, p, ctx.model, steps_per_rev=st.steps_per_rev, settings=settings))
+    return curves, used, errors
 
 
 def run_chart_p(store: str, ctx: ChartContext, ip: int, p: float, starts: list[Start]) -> ChartResult:
     """Compute and store one p's curves (idempotent: the same chunks each time)."""
     t0 = time.perf_counter()
-    curves, used = p_curves(ctx, p, starts)
+    curves, used, errors = p_curves(ctx, p, starts)
     seconds = time.perf_counter() - t0
-    write_p(store, ip, curves, [(st.zeta0, st.s) for st in used], seconds)
+    write_p(store, ip, curves, [(st.zeta0, st.s, st.steps_per_rev) for st in used], errors, seconds)
     return ChartResult(f"p{ip}", seconds, len(curves), sum(len(c.points) for c in curves))
 
 

@@ -28,6 +28,9 @@ from rotorkernel import periodic_orbit
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
 DEMO = JOBS / "chart-demo.yaml"
+#: What the demo's curves at 600 steps per revolution must agree with at 1200 (the branches' own
+#: n/2n multiplier tolerance, 3e-4, is at most 1e-3 in s at the study's crossings: model.md section 11).
+STEP_ERROR = 1e-3
 #: Arrays whose bytes depend on the run, not on the computation (wall time of a task).
 TIMING = ("seconds",)
 
@@ -109,6 +112,7 @@ def test_each_curve_passes_its_start_and_the_multiplier_crosses_minus_one_there(
     og = orbits_group(path)
     for c in curves:
         assert (c["stop_low"], c["stop_high"]) == ("zeta0-range", "zeta0-range")
+        assert c["steps_per_rev"] == 600 and 0.0 <= c["step_error"] <= STEP_ERROR
         assert c["zeta0"][0] == 0.04 and c["zeta0"][-1] == 0.07 and np.max(np.diff(c["zeta0"])) <= 0.01 + 1e-12
         stored_pd = og["bif_s"][0, c["ip"]][0]
         assert abs(np.interp(0.05, c["zeta0"], c["s"]) - stored_pd) <= 1e-3
