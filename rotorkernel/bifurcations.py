@@ -61,7 +61,8 @@ def critical_multiplier(kind: str, mu: np.ndarray) -> complex:
 def _at(evaluate, a: BranchPoint, sigma: float, period, settings, admissible) -> BranchPoint | None:
     """The branch point at arclength ``sigma`` along ``a``'s tangent."""
     y = np.append(a.state, a.s) + sigma * a.tangent
-    c = correct(evaluate, y, a.tangent, period=period, tolerance=settings.tolerance, admissible=admissible)
+    c = correct(evaluate, y, a.tangent, period=period, tolerance=settings.tolerance, admissible=admissible,
+                chord=a.bordered)
     return None if c is None else make_point(c.x, c.s, c.jacobian, c.g_s, a.tangent)
 
 

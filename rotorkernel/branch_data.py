@@ -50,6 +50,8 @@ class BranchPoint:
     multipliers : (n,) complex eigenvalues of the Jacobian of f^period, largest modulus first.
     stable : all multipliers inside the unit circle.
     tangent : (n + 1,) unit tangent of the branch in (x, s), in the map's coordinates.
+    bordered : (n, n + 1) [J - I, dG/ds] at the point (the map's coordinates), which the
+        corrector of the next points reuses as its chord matrix.
     """
 
     s: float
@@ -57,6 +59,7 @@ class BranchPoint:
     multipliers: np.ndarray
     stable: bool
     tangent: np.ndarray = field(repr=False)
+    bordered: np.ndarray | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -129,4 +132,4 @@ def make_point(x, s, jac, g_s, previous) -> BranchPoint:
     mu = np.linalg.eigvals(jac)
     mu = mu[np.argsort(-np.abs(mu), kind="stable")]
     return BranchPoint(float(s), np.array(x), mu, bool(np.max(np.abs(mu)) < 1.0),
-                       tangent(jac, g_s, previous))
+                       tangent(jac, g_s, previous), np.hstack([jac - np.eye(jac.shape[0]), g_s[:, None]]))

@@ -1,14 +1,13 @@
 """Branches of the rotor's periodic orbits in s: continuation, bifurcations, the period-2 branches of doublings.
 
 The generic machinery (:mod:`rotorkernel.continuation`, :mod:`rotorkernel.bifurcations`)
-runs on the stroboscopic map of :mod:`rotorkernel.shooting` at one step count
-per branch. Every point of a branch is then solved again at twice the steps and
-must agree with it as a single orbit must (:func:`rotorkernel.orbits.periodic_orbit`:
-x0, y0, x2, y2, eps within ``step_tolerance``, multipliers within
-``multiplier_tolerance``). A branch with a point that fails, or that stopped
-before the end of its s-range, is continued again at twice the steps, up to
-``max_steps_per_rev``; the first level whose branch passes everywhere is kept,
-else the finest. States are returned in the model's layout.
+runs on the stroboscopic map of :mod:`rotorkernel.shooting`. A branch is continued at
+the study's step count; every point is then solved again at twice its steps and must
+agree with it as a single orbit must (x0, y0, x2, y2, eps within ``step_tolerance``,
+multipliers within ``multiplier_tolerance``, the same stability and test-function signs).
+Only the stretches whose failures decide something, or where the continuation stalled,
+are continued again at more steps, up to ``max_steps_per_rev``
+(:mod:`rotorkernel.stretches`). States are returned in the model's layout.
 """
 
 from __future__ import annotations
@@ -21,19 +20,18 @@ import numpy as np
 
 from .bifurcations import PERIOD_DOUBLING
 from .continuation import Branch, ContinuationSettings, continue_branch
-from .switching import switch_period_doubling
+from .stretches import LOCAL_POINTS, refine_stretches
+from .switching import switch_period_doubling, without_parent_doublings
 from .integrate import sweep
-from .newton import solve_fixed_point
-from .orbits import (MULTIPLIER_TOLERANCE, ORBIT_TOLERANCE, multiplier_distance, outside_wall,
-                     periodic_orbit, sorted_multipliers, state_distance)
+from .orbits import multiplier_tolerance_for, outside_wall, periodic_orbit
 from .params import ModelParams, static_state
 from .refine import MAX_STEPS_PER_REV, TOLERANCE
 from .shooting import RotorMap, to_solver, to_state
 
-#: Largest step count a branch is continued at (3 doublings of the published
-#: 600): a whole branch is recomputed per level, so the sweep's 76800 would
-#: cost minutes per cell; single orbits (periodic_orbit) go to the sweep's limit.
-BRANCH_MAX_STEPS_PER_REV = 4800
+#: Largest step count a stretch of a branch is refined to: the sweep's (only the stretches that
+#: fail are continued again, rotorkernel.stretches, so the sweep's limit is affordable; at
+#: (0.1, 0.5) the lowest speeds need it).
+BRANCH_MAX_STEPS_PER_REV = MAX_STEPS_PER_REV
 #: Revolutions of the sweep that finds the first orbit of a cell from the static state.
 START_TRANSIENT_REVS = 1000
 #: Grid step and number of the speed ratios tried for a cell's first orbit (the study's s-grid).
@@ -43,6 +41,9 @@ START_TRIES = 10
 #: that branch is this close to it in s and in the positions and velocities
 #: (max norm): the switch amplitude is 0.02, the doubled orbit O(sqrt(ds)) from it.
 COVERED_DISTANCE = 0.1
+#: Why a branch may stop and be complete: at the end of its s-range, or closed on itself
+#: (a period-2 loop joining two doublings). Any other stop refines it.
+COMPLETE_STOPS = ("s-bound", "closed")
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,9 @@ class OrbitBranch:
     period : orbit period in revolutions.
     steps_per_rev : the step count the branch was continued at.
     branch : the points and bifurcations (states in the model's layout; tangents in solver coordinates).
-    converged : (n_points,) each point agreed with its solve at 2 x steps_per_rev.
+    converged : (n_points,) each point agreed with its solve at twice its steps.
+    point_steps : (n_points,) steps per revolution each point was solved at: ``steps_per_rev``, or
+        more on a locally refined stretch (:mod:`rotorkernel.stretches`).
     """
 
     zeta0: float
@@ -64,22 +67,12 @@ class OrbitBranch:
     steps_per_rev: int
     branch: Branch
     converged: np.ndarray
+    point_steps: np.ndarray
 
     @property
     def all_converged(self) -> bool:
-        """Every point passed and the branch ran to the end of its s-range."""
-        return bool(self.converged.all()) and self.branch.stop == "s-bound"
-
-
-def _check_point(rotor: RotorMap, z: np.ndarray, s: float, period: int, mu: np.ndarray, step_tolerance: float,
-                 multiplier_tolerance: float) -> bool:
-    """The branch point z (solver coordinates) agrees with its solve at twice the steps."""
-    fine = solve_fixed_point(rotor.with_steps(2 * rotor.steps_per_rev).evaluate, z, s, period=period,
-                             tolerance=ORBIT_TOLERANCE, admissible=outside_wall)
-    if not fine.converged:
-        return False
-    return (state_distance(z, fine.x) <= step_tolerance
-            and multiplier_distance(mu, sorted_multipliers(fine.jacobian)) <= multiplier_tolerance)
+        """Every point passed and the branch is complete (:data:`COMPLETE_STOPS`)."""
+        return bool(self.converged.all()) and self.branch.stop in COMPLETE_STOPS
 
 
 def _to_model(branch: Branch) -> Branch:
@@ -89,61 +82,75 @@ def _to_model(branch: Branch) -> Branch:
     return Branch(branch.period, points, bifs, branch.stop)
 
 
-def _finish(rotor: RotorMap, branch: Branch, step_tolerance, multiplier_tolerance) -> OrbitBranch:
-    ok = np.array([_check_point(rotor, pt.state, pt.s, branch.period, pt.multipliers, step_tolerance,
-                                multiplier_tolerance) for pt in branch.points], dtype=bool)
-    return OrbitBranch(rotor.zeta0, rotor.p, branch.period, rotor.steps_per_rev, _to_model(branch), ok)
+def refined_branch(run, rotor: RotorMap, *, settings: ContinuationSettings, max_steps_per_rev: int,
+                   step_tolerance: float, multiplier_tolerance: float, start_steps_per_rev: int = 0,
+                   tidy=None) -> OrbitBranch | None:
+    """``run(rotor, settings) -> Branch | None`` at rotor's steps, its failing and stalled stretches
+    refined (:func:`rotorkernel.stretches.refine_stretches`); None if it gave no point.
+
+    ``start_steps_per_rev`` above rotor's: the branch's first LOCAL_POINTS points are continued at
+    it, as a refined stretch (the level its first orbit needed), then it goes on at rotor's.
+    ``tidy(branch) -> branch``: applied to the refined branch (solver coordinates).
+    """
+    level = max(start_steps_per_rev, rotor.steps_per_rev)
+    first = settings if level == rotor.steps_per_rev else dataclasses.replace(settings, max_points=LOCAL_POINTS)
+    branch = run(rotor.with_steps(level), first)
+    if branch is None or not branch.points:
+        return None
+    branch, steps, ok = refine_stretches(rotor, branch, settings=settings, max_steps_per_rev=max_steps_per_rev,
+                                         step_tolerance=step_tolerance, multiplier_tolerance=multiplier_tolerance,
+                                         level=level)
+    branch = tidy(branch) if tidy is not None else branch
+    return OrbitBranch(rotor.zeta0, rotor.p, branch.period, rotor.steps_per_rev, _to_model(branch), ok, steps)
 
 
-def refined_branch(run, rotor: RotorMap, *, max_steps_per_rev: int, step_tolerance: float,
-                   multiplier_tolerance: float) -> OrbitBranch | None:
-    """``run(rotor) -> Branch | None`` at rotor's steps, doubled until every point passes (module docstring)."""
-    best = None
-    while rotor.steps_per_rev <= max_steps_per_rev:
-        branch = run(rotor)
-        if branch is not None and branch.points:
-            best = _finish(rotor, branch, step_tolerance, multiplier_tolerance)
-            if best.all_converged:
-                return best
-        rotor = rotor.with_steps(2 * rotor.steps_per_rev)
-    return best
+def _tolerance(multiplier_tolerance: float | None, p: float) -> float:
+    return multiplier_tolerance_for(float(p)) if multiplier_tolerance is None else float(multiplier_tolerance)
 
 
 def continue_orbit(state, s0: float, direction: int, zeta0: float, p: float, params: ModelParams = ModelParams(),
                    *, period: int = 1, settings: ContinuationSettings, steps_per_rev: int = 600,
                    max_steps_per_rev: int = BRANCH_MAX_STEPS_PER_REV, step_tolerance: float = TOLERANCE,
-                   multiplier_tolerance: float = MULTIPLIER_TOLERANCE) -> OrbitBranch | None:
+                   multiplier_tolerance: float | None = None, start_steps_per_rev: int = 0) -> OrbitBranch | None:
     """Continue the period-``period`` orbit through ``state`` at ``s0`` towards ``direction`` (+1: up in s).
 
-    Starts at ``steps_per_rev`` (the orbit's own level); refines up to
-    ``max_steps_per_rev`` or that level, whichever is larger. None if no branch point was solved.
+    Continued at ``steps_per_rev`` (its first stretch at ``start_steps_per_rev`` if larger, e.g. the
+    level the orbit was found at), stretches refined up to ``max_steps_per_rev``.
+    ``multiplier_tolerance`` None: :func:`rotorkernel.orbits.multiplier_tolerance_for` of p.
+    None if no branch point was solved.
     """
     z = to_solver(np.asarray(state, dtype=np.float64))
 
-    def run(rotor):
-        return continue_branch(rotor.evaluate, z, s0, direction, period=period, settings=settings,
+    def run(rotor, local):
+        return continue_branch(rotor.evaluate, z, s0, direction, period=period, settings=local,
                                admissible=outside_wall)
 
-    return refined_branch(run, RotorMap(float(zeta0), float(p), params, int(steps_per_rev)),
+    return refined_branch(run, RotorMap(float(zeta0), float(p), params, int(steps_per_rev)), settings=settings,
                           max_steps_per_rev=max(max_steps_per_rev, int(steps_per_rev)), step_tolerance=step_tolerance,
-                          multiplier_tolerance=multiplier_tolerance)
+                          multiplier_tolerance=_tolerance(multiplier_tolerance, p),
+                          start_steps_per_rev=start_steps_per_rev)
 
 
 def doubled_branch(parent: OrbitBranch, index: int, params: ModelParams, *, settings: ContinuationSettings,
                    max_steps_per_rev: int = BRANCH_MAX_STEPS_PER_REV, step_tolerance: float = TOLERANCE,
-                   multiplier_tolerance: float = MULTIPLIER_TOLERANCE) -> OrbitBranch | None:
+                   multiplier_tolerance: float | None = None) -> OrbitBranch | None:
     """The period-2k branch switched onto at bifurcation ``index`` (a period doubling) of ``parent``."""
     bif = parent.branch.bifurcations[index]
     bif_z = dataclasses.replace(bif, state=to_solver(bif.state))
     doublings = [b for b in parent.branch.bifurcations if b.type == PERIOD_DOUBLING]
 
-    def run(rotor):
-        return switch_period_doubling(rotor.evaluate, bif_z, settings=settings, admissible=outside_wall,
+    def run(rotor, local):
+        return switch_period_doubling(rotor.evaluate, bif_z, settings=local, admissible=outside_wall,
                                       doublings=doublings)
 
-    return refined_branch(run, RotorMap(parent.zeta0, parent.p, params, parent.steps_per_rev),
-                          max_steps_per_rev=max_steps_per_rev, step_tolerance=step_tolerance,
-                          multiplier_tolerance=multiplier_tolerance)
+    rotor = RotorMap(parent.zeta0, parent.p, params, parent.steps_per_rev)
+
+    def tidy(branch):  # the refined stretches' crossings where the branch meets its parent, and repeats
+        return without_parent_doublings(rotor.evaluate, branch, bif.period, doublings, settings)
+
+    return refined_branch(run, rotor, settings=settings, max_steps_per_rev=max_steps_per_rev,
+                          step_tolerance=step_tolerance, multiplier_tolerance=_tolerance(multiplier_tolerance, parent.p),
+                          tidy=tidy)
 
 
 def first_orbit(zeta0: float, p: float, params: ModelParams, s_grid: np.ndarray, steps_per_rev: int):
@@ -171,7 +178,9 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
     state at the first s of s_start, s_start + START_STEP, ... (at most
     START_TRIES of them) where Newton converges: at p = 0.5 and the lowest s the
     housing velocity stays near 0, where |v|^0.5 makes the RK4 map non-smooth and
-    the residual stalls above the tolerance. Returns [] if none is found.
+    the residual stalls above the tolerance. The branch's first stretch is continued at the level
+    the first orbit passed at, the rest at ``steps_per_rev`` with its failing stretches refined.
+    Returns [] if none is found.
     """
     s_grid = np.round(s_start + START_STEP * np.arange(START_TRIES), 10)
     found = first_orbit(zeta0, p, params, s_grid, steps_per_rev)
@@ -179,9 +188,8 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
         return []
     s0, orbit = found
     settings = settings or ContinuationSettings(s_min=s0, s_max=s_end)
-    one = continue_orbit(orbit.state, s0, +1, zeta0, p, params, settings=settings,
-                         steps_per_rev=orbit.steps_per_rev,
-                         max_steps_per_rev=max(max_steps_per_rev, orbit.steps_per_rev))
+    one = continue_orbit(orbit.state, s0, +1, zeta0, p, params, settings=settings, steps_per_rev=steps_per_rev,
+                         max_steps_per_rev=max_steps_per_rev, start_steps_per_rev=orbit.steps_per_rev)
     out = [one] if one is not None else []
     if one is not None and 2 in periods:
         for i, bif in enumerate(one.branch.bifurcations):

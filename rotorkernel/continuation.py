@@ -77,24 +77,25 @@ def _passes(refs: list[np.ndarray], a: BranchPoint, b: BranchPoint) -> bool:
 
 
 def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationSettings,
-           admissible=_always, skip_first_step: bool = False) -> Branch:
+           admissible=_always, skip_first_step: bool = False, origin: BranchPoint | None = None) -> Branch:
     """Continue the branch from ``first`` along its tangent until s leaves [s_min, s_max] or the steps fail.
 
     ``skip_first_step``: no bifurcation test on the first step (a branch switched
     onto at a bifurcation starts next to it). A branch that comes back to its
     first point, or to an image f^j of it (the same orbit of period > 1), stops
-    as "closed": it has been followed once round.
+    as "closed": it has been followed once round. ``origin``: the branch's first point when
+    ``first`` continues a branch begun elsewhere (closure is tested against it).
     """
     points = [first]
     bifs: list = []
     ds = settings.ds
     stop = "max-points"
-    refs = _orbit_of(evaluate, first, period)
+    refs = _orbit_of(evaluate, origin or first, period)
     while len(points) < settings.max_points:
         a = points[-1]
         y_a = np.append(a.state, a.s)
         c = correct(evaluate, y_a + ds * a.tangent, a.tangent, period=period, tolerance=settings.tolerance,
-                    max_step=max(ds, settings.ds_min), admissible=admissible)
+                    max_step=max(ds, settings.ds_min), admissible=admissible, chord=a.bordered)
         b = None if c is None else make_point(c.x, c.s, c.jacobian, c.g_s, a.tangent)
         if b is None or math.acos(min(1.0, abs(float(b.tangent @ a.tangent)))) > settings.max_turn:
             ds *= 0.5

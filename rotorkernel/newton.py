@@ -26,6 +26,12 @@ SHRINK_RATIO = 0.25
 DS_DIFF = 1e-6
 #: Smallest trust radius before the solve gives up (below it the step is noise).
 MIN_RADIUS = 1e-13
+#: Chord iterations of the corrector (a nearby point's Jacobian reused, one map evaluation
+#: without Jacobian each: a third of the lanes of one with it, and no dG/ds) before it falls
+#: back to Newton, and the residual reduction each must achieve (linear convergence at a rate
+#: of 0.5 or better; a predictor within a step of the point it reuses converges in 3 to 6).
+CHORD_ITERATIONS = 10
+CHORD_CONTRACTION = 0.5
 
 
 @dataclass(frozen=True)
@@ -155,13 +161,52 @@ class Corrected:
     iterations: int
 
 
+def _chord(evaluate, y_pred: np.ndarray, direction: np.ndarray, bordered: np.ndarray, *, period: int,
+           tolerance: float, max_step: float, admissible) -> np.ndarray | None:
+    """Chord iterations on the corrector's system with the fixed matrix [``bordered``; direction]: the
+    converged y, or None when a step fails to contract the residual by CHORD_CONTRACTION."""
+    h = np.vstack([bordered, direction[None, :]])
+    y = np.array(y_pred, dtype=np.float64)
+    n, last = y.size - 1, math.inf
+    for _ in range(CHORD_ITERATIONS):
+        x = y[:n]
+        out = evaluate(x, float(y[n]), period, False) if admissible(x) else None
+        if out is None:
+            return None
+        g = out[0] - x
+        res = float(np.max(np.abs(g)))
+        if res <= tolerance:
+            return y
+        if res > CHORD_CONTRACTION * last:
+            return None
+        last = res
+        try:
+            d = -np.linalg.solve(h, np.concatenate([g, [direction @ (y - y_pred)]]))
+        except np.linalg.LinAlgError:
+            return None
+        norm = np.linalg.norm(d)
+        y = y + (d * (max_step / norm) if norm > max_step else d)
+    return None
+
+
 def correct(evaluate, y_pred: np.ndarray, direction: np.ndarray, *, period: int, tolerance: float,
-            max_iterations: int = 8, max_step: float = 0.2, admissible=_always) -> Corrected | None:
+            max_iterations: int = 8, max_step: float = 0.2, admissible=_always,
+            chord: np.ndarray | None = None) -> Corrected | None:
     """Newton on [f^period(x) - x; direction . (y - y_pred)] = 0 from ``y_pred`` (None on failure).
 
     Steps are bounded to ``max_step`` (2-norm in y) and never enter the
     inadmissible region; converged when the residual's max-norm is <= tolerance.
+    ``chord``: the bordered Jacobian [J - I, dG/ds] of a nearby solved point; chord
+    iterations with it come first (:func:`_chord`), and only the converged point's
+    Jacobian and dG/ds are evaluated (``iterations`` 1: Jacobians evaluated); Newton
+    from ``y_pred`` if they do not converge.
     """
+    if chord is not None:
+        y_c = _chord(evaluate, y_pred, direction, chord, period=period, tolerance=tolerance, max_step=max_step,
+                     admissible=admissible)
+        done = None if y_c is None else _solved(evaluate, y_c, period, tolerance, 1, admissible)
+        if done is not None:
+            return done
     y = np.array(y_pred, dtype=np.float64)
     n = y.size - 1
     for it in range(1, max_iterations + 1):
@@ -183,9 +228,15 @@ def correct(evaluate, y_pred: np.ndarray, direction: np.ndarray, *, period: int,
         if norm > max_step:
             d *= max_step / norm
         y = y + d
+    return _solved(evaluate, y, period, tolerance, max_iterations, admissible)
+
+
+def _solved(evaluate, y: np.ndarray, period: int, tolerance: float, iterations: int, admissible) -> Corrected | None:
+    """``y`` as a corrected point (Jacobian and dG/ds evaluated there), None unless it meets the tolerance."""
+    n = y.size - 1
     x, s = y[:n], float(y[n])
     out = evaluate(x, s, period, True) if admissible(x) else None
     if out is None or np.max(np.abs(out[0] - x)) > tolerance:
         return None
     g_s = s_derivative(evaluate, x, s, period)
-    return None if g_s is None else Corrected(x.copy(), s, out[1], g_s, max_iterations)
+    return None if g_s is None else Corrected(x.copy(), s, out[1], g_s, iterations)

@@ -44,6 +44,16 @@ ORBIT_TOLERANCE = 1e-10
 #: to 2n: 3e-7 at 600 steps for p = 1 (falling ~16x per doubling), but a
 #: 1e-5 floor for p = 0.5 that does not fall with the steps (docs/model.md).
 MULTIPLIER_TOLERANCE = 3e-4
+#: The same agreement for p < 1 (:func:`multiplier_tolerance_for`): there the RK4 map is only piecewise
+#: smooth (sgn(v)|v|^p) and the n/2n change of the multipliers has a floor that does not fall with
+#: the step count, measured 3.6e-6 to 2.3e-5 at (0.05, 0.5, 0.5) from 600 to 19200 steps and up to
+#: 6e-4 where |mu| reaches 3.6 (docs/model.md section 11). No step count meets 3e-4 reliably there,
+#: so refining for it only costs time; 1e-3 lies above the whole measured floor. It is not what
+#: decides stability: a branch point must also give the same stability and the same signs of the
+#: three test functions at n and 2n (rotorkernel.branches).
+FLOOR_MULTIPLIER_TOLERANCE = 1e-3
+#: Exponents below this have the floor (|v|^p is not differentiable at v = 0 for p < 1).
+SMOOTH_P = 1.0
 #: A root of P^k(z) = z is of lower period d when P^d(z) = z to this max-norm
 #: distance (far above the solve's 1e-10, far below the distinct points of a
 #: genuine period-k orbit).
@@ -93,6 +103,11 @@ class Orbit:
     def stable(self) -> bool:
         """All multipliers inside the unit circle."""
         return self.max_abs_multiplier < 1.0
+
+
+def multiplier_tolerance_for(p: float) -> float:
+    """The n/2n multiplier agreement for exponent ``p``: MULTIPLIER_TOLERANCE, or FLOOR_MULTIPLIER_TOLERANCE below SMOOTH_P."""
+    return MULTIPLIER_TOLERANCE if p >= SMOOTH_P else FLOOR_MULTIPLIER_TOLERANCE
 
 
 def outside_wall(z: np.ndarray) -> bool:
@@ -145,7 +160,7 @@ def _check_inputs(u_guess, s, zeta0, p, period, steps_per_rev, tolerance) -> np.
 def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
                    period: int = 1, steps_per_rev: int = 600, tolerance: float = ORBIT_TOLERANCE,
                    max_steps_per_rev: int = MAX_STEPS_PER_REV, step_tolerance: float = TOLERANCE,
-                   multiplier_tolerance: float = MULTIPLIER_TOLERANCE) -> Orbit:
+                   multiplier_tolerance: float | None = None) -> Orbit:
     """The period-``period`` orbit of the stroboscopic map near ``u_guess`` at speed ratio ``s``.
 
     Parameters
@@ -155,9 +170,12 @@ def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParam
     period : k, the orbit is a fixed point of P^k.
     steps_per_rev, max_steps_per_rev : first and largest refinement level.
     tolerance : max-norm of P^k(z) - z the Newton solve must meet.
-    step_tolerance, multiplier_tolerance : what n and 2n must agree to (module docstring).
+    step_tolerance, multiplier_tolerance : what n and 2n must agree to (module docstring);
+        multiplier_tolerance None: :func:`multiplier_tolerance_for` of p.
     """
     u = _check_inputs(u_guess, s, zeta0, p, period, steps_per_rev, tolerance)
+    if multiplier_tolerance is None:
+        multiplier_tolerance = multiplier_tolerance_for(float(p))
     n = int(steps_per_rev)
     levels = step_levels(n, max_steps_per_rev)
     z = to_solver(u)

@@ -37,7 +37,7 @@ def switch_period_doubling(evaluate, bif: Bifurcation, *, settings: Continuation
     None if no such point was found (the amplitude is quartered twice on failure).
     ``doublings``: all period doublings of the parent branch (default: ``bif``);
     the doubled branch meets its parent at each of them (see
-    :func:`_without_parent_doublings`).
+    :func:`without_parent_doublings`).
     """
     period = 2 * bif.period
     out = evaluate(bif.state, bif.s, bif.period, True)
@@ -55,12 +55,12 @@ def switch_period_doubling(evaluate, bif: Bifurcation, *, settings: Continuation
                 first = make_point(c.x, c.s, c.jacobian, c.g_s, direction)
                 branch = follow(evaluate, first, period=period, settings=settings, admissible=admissible,
                                 skip_first_step=True)
-                return _without_parent_doublings(evaluate, branch, bif.period, doublings or [bif], settings)
+                return without_parent_doublings(evaluate, branch, bif.period, doublings or [bif], settings)
         amplitude *= 0.25
     return None
 
 
-def _without_parent_doublings(evaluate, branch, parent_period: int, doublings, settings):
+def without_parent_doublings(evaluate, branch, parent_period: int, doublings, settings):
     """``branch`` without the crossings it has where it meets its parent, each of its bifurcations once.
 
     Where the period-2k orbit shrinks onto the period-k one at a doubling, its
@@ -99,4 +99,4 @@ def _same_orbit(evaluate, b: Bifurcation, other: Bifurcation, period: int, setti
     return False
 
 
-__all__ = ["PARENT_DISTANCE", "SWITCH_AMPLITUDE", "switch_period_doubling"]
+__all__ = ["PARENT_DISTANCE", "SWITCH_AMPLITUDE", "switch_period_doubling", "without_parent_doublings"]

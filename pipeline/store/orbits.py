@@ -7,7 +7,8 @@ writes whole chunks of its own):
   that passed the n/2n check) ``[zeta0, p, branch]`` (-1 / 0 in unused slots);
 - ``stable_from``, ``stable_to[zeta0, p, branch, interval]``: the branch's stable stretches (NaN unused);
 - per branch point ``[zeta0, p, branch, point]``: ``point_s``, ``point_stable`` (1 stable, 0 not,
-  -1 unused), ``point_converged``; ``point_state[..., var]`` (the model's layout) and
+  -1 unused), ``point_converged``, ``point_steps_per_rev`` (the steps it was solved at: more than
+  the branch's on a locally refined stretch, -1 unused); ``point_state[..., var]`` (the model's layout) and
   ``point_multipliers[..., 2, multiplier]`` (real and imaginary parts, largest modulus first);
 - per bifurcation ``[zeta0, p, bifurcation]``: ``bif_s``, ``bif_type`` (:data:`BIFURCATION_TYPES`
   index, -1 unused), ``bif_period``, ``bif_multiplier[..., 2]``, ``bif_rotation_number`` (NaN
@@ -80,6 +81,7 @@ def create_orbits(root: zarr.Group, study, max_points: int) -> None:
     _array(g, "point_s", pt, np.float64, np.nan, ptd, "speed ratio of the branch point")
     _array(g, "point_stable", pt, np.int8, -1, ptd, "1 if every multiplier lies inside the unit circle")
     _array(g, "point_converged", pt, np.int8, -1, ptd, "1 if the point passed the n/2n step check")
+    _array(g, "point_steps_per_rev", pt, np.int32, -1, ptd, "RK4 steps per revolution the point was solved at")
     _array(g, "point_state", (*pt, N_STATE), np.float64, np.nan, ptd + ["var"], "orbit state at tau = 0")
     _array(g, "point_multipliers", (*pt, 2, N_MULTIPLIERS), np.float64, np.nan, ptd + ["part", "multiplier"],
            "Floquet multipliers (real, imaginary), largest modulus first")
@@ -111,6 +113,7 @@ def _cell_arrays(branches, max_points: int) -> dict[str, np.ndarray]:
         ("point_s", (MAX_BRANCHES, max_points), np.nan, np.float64),
         ("point_stable", (MAX_BRANCHES, max_points), -1, np.int8),
         ("point_converged", (MAX_BRANCHES, max_points), -1, np.int8),
+        ("point_steps_per_rev", (MAX_BRANCHES, max_points), -1, np.int32),
         ("point_state", (MAX_BRANCHES, max_points, N_STATE), np.nan, np.float64),
         ("point_multipliers", (MAX_BRANCHES, max_points, 2, N_MULTIPLIERS), np.nan, np.float64))}
     for k, ob in enumerate(branches):
@@ -126,6 +129,7 @@ def _cell_arrays(branches, max_points: int) -> dict[str, np.ndarray]:
         g["point_s"][k, :n] = [pt.s for pt in pts]
         g["point_stable"][k, :n] = [pt.stable for pt in pts]
         g["point_converged"][k, :n] = ob.converged
+        g["point_steps_per_rev"][k, :n] = ob.point_steps
         g["point_state"][k, :n] = [pt.state for pt in pts]
         mu = np.array([pt.multipliers for pt in pts], dtype=np.complex128)
         g["point_multipliers"][k, :n, 0], g["point_multipliers"][k, :n, 1] = mu.real, mu.imag

@@ -1,0 +1,94 @@
+"""Local step refinement of a branch (rotorkernel.stretches) on a map whose step error is known.
+
+The map: x0 -> s x0 (1 - x0) + A(s) / n^2 (the logistic map with a step-count error that is
+large only near s = 2.7), every other coordinate -> 0.5 z + 0.05 (fixed at 0.1, inside the
+wall), n the steps per revolution. Its period doubling is at s = 3 exactly (A(3) ~ 1e-4 / n^2).
+A correct local refinement continues again only the stretch near 2.7, to the step count whose
+n/2n state change is below 1e-4, keeps 600 elsewhere, and locates the doubling at 3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from rotorkernel.bifurcations import PERIOD_DOUBLING
+from rotorkernel.branch_data import ContinuationSettings
+from rotorkernel.continuation import continue_branch
+from rotorkernel.orbits import outside_wall
+from rotorkernel.params import N_STATE
+from rotorkernel.refine import TOLERANCE
+from rotorkernel.stretches import LOCAL_POINTS, refine_stretches
+
+#: Amplitude and centre of the step error: at n = 600 the fixed point moves by ~2e-3 from n to 2n
+#: at s = 2.7 (fails the 1e-4 state check); at 4800 by 3e-5 (passes).
+AMPLITUDE, CENTRE, WIDTH = 1e3, 2.7, 0.05
+
+
+def error(s: float, n: int) -> float:
+    return AMPLITUDE * math.exp(-((s - CENTRE) / WIDTH) ** 2) / n ** 2
+
+
+@dataclass(frozen=True)
+class StepMap:
+    """A map with a RotorMap's interface (steps_per_rev, with_steps, evaluate)."""
+
+    steps_per_rev: int
+
+    def with_steps(self, n: int) -> "StepMap":
+        return StepMap(int(n))
+
+    def evaluate(self, z, s, period=1, jacobian=True):
+        x = np.array(z, dtype=np.float64)
+        jac = np.eye(N_STATE)
+        for _ in range(period):
+            d = np.full(N_STATE, 0.5)
+            d[0] = s * (1.0 - 2.0 * x[0])
+            x = np.concatenate([[s * x[0] * (1.0 - x[0]) + error(s, self.steps_per_rev)], 0.5 * x[1:] + 0.05])
+            jac = np.diag(d) @ jac
+        return x, (jac if jacobian else None)
+
+
+@pytest.fixture(scope="module")
+def refined():
+    settings = ContinuationSettings(s_min=2.5, s_max=3.2)
+    rotor = StepMap(600)
+    x0 = np.full(N_STATE, 0.1)
+    x0[0] = 1.0 - 1.0 / 2.5
+    coarse = continue_branch(rotor.evaluate, x0, 2.5, +1, settings=settings, admissible=outside_wall)
+    branch, steps, ok = refine_stretches(rotor, coarse, settings=settings, max_steps_per_rev=76800,
+                                         step_tolerance=TOLERANCE, multiplier_tolerance=3e-4)
+    return coarse, branch, steps, ok
+
+
+def test_only_the_stretch_with_the_step_error_is_refined(refined):
+    coarse, branch, steps, ok = refined
+    s = branch.s
+    assert branch.stop == "s-bound" and len(steps) == len(s)
+    near = np.abs(s - CENTRE) <= 0.02
+    far = (s < CENTRE - 0.15) | (s > 3.0)  # a refined stretch starts at the last good point, runs LOCAL_POINTS
+    assert near.any() and np.all(steps[near] >= 2400)
+    assert np.all(steps[far] == 600) and ok[far].all()
+    # every point's state is converged at its own level: its n/2n change of x0 (the fixed point
+    # moves by the error over 1 - f' = s - 1) is below the state tolerance ...
+    change = np.array([abs(error(v, n) - error(v, 2 * n)) / (v - 1.0) for v, n in zip(s, steps)])
+    assert np.all(change <= TOLERANCE)
+    # ... and a point kept as not converged failed on its multiplier alone (mu = s (1 - 2 x0)
+    # moves by 2 s times that change), which decides nothing away from the doubling
+    assert np.all(2.0 * s[~ok] * change[~ok] > 3e-4) and np.all(np.abs(s[~ok] - 3.0) > 0.1)
+    # every refined stretch is short, the branch goes back to 600 after it
+    runs = np.diff(np.flatnonzero(np.diff(steps) != 0))
+    assert runs.size == 0 or runs.max() <= 4 * LOCAL_POINTS
+    assert (np.diff(s) > 0).all()  # s increases along the branch: no point repeated at a join
+
+
+def test_the_doubling_is_located_at_three(refined):
+    _, branch, _, _ = refined
+    pds = [b for b in branch.bifurcations if b.type == PERIOD_DOUBLING]
+    assert len(pds) == 1 and abs(pds[0].s - 3.0) <= 1e-3 and pds[0].located
+    assert all(0 <= b.index < len(branch.points) - 1 for b in branch.bifurcations)
+    lo, hi = branch.points[pds[0].index].s, branch.points[pds[0].index + 1].s
+    assert lo <= pds[0].s <= hi
