@@ -165,8 +165,11 @@ def run_cmd(
                       f"(kernel {c.kernel_seconds:.1f} s); at most {c.max_attractors} attractors at a point")
         if summary.orbits is not None:
             o = summary.orbits
-            out.print(f"orbits: {o.cells} cells, {o.branches} branches, {o.bifurcations} bifurcations in "
-                      f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)")
+            out.print(f"orbits: {o.cells} cells, {o.branches} branches ({o.seed_branches} from the sweep's periodic "
+                      f"points), {o.bifurcations} bifurcations in "
+                      f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)"
+                      + (f"; {o.seeds_left} seeds off every branch left unfollowed (the store's branch slots are "
+                         "full)" if o.seeds_left else ""))
         if summary.diverged:
             out.print(f"{summary.diverged} points diverged (status 'diverged' in the store and the tables)")
         out.print(f"total {summary.total_seconds:.1f} s; store {summary.store}; report {summary.manifest.parent}")

@@ -1,7 +1,8 @@
 """``rotorpipe cell --orbits``: the periodic orbits at one point (zeta0, p, s) of a study with orbits.
 
 The branches come from the store's ``orbits`` group when it holds the cell (``source``
-"store"), else from :func:`pipeline.stages.orbits.compute_cell` in-process ("computed"). Every
+"store"), else from :func:`pipeline.stages.orbits.compute_cell` in-process ("computed": the branch of
+the low-s orbit and those of its doublings; the seeded branches need the sweep's store). Every
 crossing of s by a branch gives a guess, its point nearest s, which
 :func:`rotorkernel.orbits.periodic_orbit` solves at s exactly (period and step count of the branch).
 """
@@ -57,7 +58,7 @@ def _stored_branches(store: Path, study, iz: int, ip: int):
 
 def _computed_branches(study, zeta0: float, p: float):
     return [(ob.period, ob.steps_per_rev, ob.branch.s, np.array([pt.state for pt in ob.branch.points]))
-            for ob in compute_cell(orbits_context(study), zeta0, p)]
+            for ob in compute_cell(orbits_context(study), zeta0, p)[0]]
 
 
 def _guesses(s_pts: np.ndarray, s: float) -> list[int]:

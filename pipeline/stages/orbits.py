@@ -19,10 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from rotorkernel import ModelParams
+from rotorkernel.branch_data import ContinuationSettings
 from rotorkernel.branches import cell_branches
+from rotorkernel.classify import ClassifySettings, Label, classify_cell
+from rotorkernel.seeds import Seed, seed_branches
 
 from ..plan.sweep import Cell, cells
-from ..store.orbits import ORBITS_SEGMENTS, orbits_group, write_cell
+from ..store.layout import open_store
+from ..store.orbits import MAX_BRANCHES, ORBITS_SEGMENTS, orbits_group, write_cell
 from ..study.orbits import Orbits
 from .base import Pending, PlanRows, Task
 
@@ -39,6 +43,8 @@ class OrbitsContext:
     model: ModelParams
     orbits: Orbits
     s_range: tuple[float, float]
+    classify: ClassifySettings
+    s: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,8 @@ class OrbitsResult:
     kernel_seconds: float
     n_branches: int
     n_bifurcations: int
+    n_seed_branches: int
+    n_seeds_left: int
 
 
 @dataclass(frozen=True)
@@ -60,11 +68,14 @@ class OrbitsStats:
     bifurcations: int
     wall_seconds: float
     kernel_seconds: float
+    seed_branches: int
+    seeds_left: int
 
 
 def orbits_context(study) -> OrbitsContext:
     """The orbit tasks' context of ``study`` (which has an orbits section)."""
-    return OrbitsContext(study.model.params, study.orbits, study.orbits.cell_range(study.s))
+    return OrbitsContext(study.model.params, study.orbits, study.orbits.cell_range(study.s), study.classify.settings,
+                         tuple(study.s))
 
 
 def cell_name(cell: Cell) -> str:
@@ -72,27 +83,56 @@ def cell_name(cell: Cell) -> str:
     return f"z{cell.iz}-p{cell.ip}"
 
 
-def compute_cell(ctx: OrbitsContext, zeta0: float, p: float) -> list:
-    """The cell's branches (:func:`rotorkernel.branches.cell_branches` with the study's settings)."""
+def compute_cell(ctx: OrbitsContext, zeta0: float, p: float,
+                 seeds: tuple[Seed, ...] = ()) -> tuple[list, int, int]:
+    """The cell's branches (:func:`rotorkernel.branches.cell_branches` with the study's settings), then
+    those of its ``seeds`` (:func:`rotorkernel.seeds.seed_branches`, up to the store's MAX_BRANCHES);
+    how many came from seeds; how many seeds off every branch were left for want of slots."""
     o = ctx.orbits
-    return cell_branches(zeta0, p, ctx.model, s_start=ctx.s_range[0], s_end=ctx.s_range[1], periods=o.periods,
-                         steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev)
+    branches = cell_branches(zeta0, p, ctx.model, s_start=ctx.s_range[0], s_end=ctx.s_range[1], periods=o.periods,
+                             steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev)
+    if not seeds:
+        return branches, 0, 0
+    seeded = seed_branches(seeds, branches, zeta0, p, ctx.model,
+                           settings=ContinuationSettings(s_min=ctx.s_range[0], s_max=ctx.s_range[1]),
+                           steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev,
+                           max_branches=MAX_BRANCHES - len(branches))
+    return branches + list(seeded.branches), len(seeded.branches), seeded.left
+
+
+def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:
+    """The cell's sweep points labelled period-k (k in the section's periods) inside the s-range, in s order.
+
+    Labels from :func:`rotorkernel.classify.classify_cell` on the stored section, status and
+    Lyapunov exponent under the study's classify settings (what the report's labels are); each seed
+    carries the last k section points of its record. Only the stored sweep is read, so the seeds do
+    not depend on the segmentation or the worker count.
+    """
+    g = open_store(store)
+    section = np.asarray(g["section"][cell.iz, cell.ip])
+    labels = classify_cell(section, np.asarray(g["lyapunov"][cell.iz, cell.ip]),
+                           np.asarray(g["status"][cell.iz, cell.ip]), ctx.classify)
+    lo, hi = ctx.s_range
+    return tuple(Seed(float(s), int(k), section[i, -int(k):].copy()) for i, (s, code, k) in
+                 enumerate(zip(ctx.s, labels.code, labels.period))
+                 if code == Label.PERIODIC and int(k) in ctx.orbits.periods and lo <= s <= hi)
 
 
 def run_orbit_cell(store: str, ctx: OrbitsContext, cell: Cell) -> OrbitsResult:
-    """Compute and store one cell's orbits (idempotent: the same chunks each time)."""
+    """Compute and store one cell's orbits, seeded by the stored sweep (idempotent: the same chunks each time)."""
     t0 = time.perf_counter()
-    branches = compute_cell(ctx, cell.zeta0, cell.p)
+    branches, n_seeded, n_left = compute_cell(ctx, cell.zeta0, cell.p, cell_seeds(store, ctx, cell))
     seconds = time.perf_counter() - t0
     write_cell(store, cell.iz, cell.ip, branches, seconds)
-    return OrbitsResult(cell_name(cell), seconds, len(branches), sum(len(b.branch.bifurcations) for b in branches))
+    return OrbitsResult(cell_name(cell), seconds, len(branches), sum(len(b.branch.bifurcations) for b in branches),
+                        n_seeded, n_left)
 
 
 class OrbitsStage:
     """Periodic orbits continued in s and their bifurcations: one task per cell (module docstring)."""
 
     name = "orbits"
-    needs: tuple[str, ...] = ()
+    needs: tuple[str, ...] = ("sweep",)
     summary = "orbits"
     display = "lines"
     segments = ORBITS_SEGMENTS
@@ -120,7 +160,8 @@ class OrbitsStage:
 
     def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> OrbitsStats:
         return OrbitsStats(len(results), sum(r.n_branches for r in results), sum(r.n_bifurcations for r in results),
-                           wall_seconds, sum(r.kernel_seconds for r in results))
+                           wall_seconds, sum(r.kernel_seconds for r in results), sum(r.n_seed_branches for r in results),
+                           sum(r.n_seeds_left for r in results))
 
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
         """Its tasks (one per cell) and its wall time at :data:`SECONDS_PER_CELL_PER_S`."""

@@ -49,9 +49,9 @@ ORBITS_SEGMENTS = (SegmentFlags(DONE, _covered, "orbit cell", per_cell=True),)
 BIFURCATION_TYPES = (PERIOD_DOUBLING, NEIMARK_SACKER, FOLD)
 #: Slots per cell: branches (the period-1 one and its doublings' period-2 ones), stable stretches
 #: per branch, bifurcations. Generous for the paper's cells (at most 1 + 2 branches, 6 bifurcations).
-MAX_BRANCHES = 8
+MAX_BRANCHES = 16
 MAX_INTERVALS = 16
-MAX_BIFURCATIONS = 64
+MAX_BIFURCATIONS = 128
 #: Point slots per branch: the continuation's cap on a branch's points (ContinuationSettings.max_points).
 MAX_POINTS = ContinuationSettings.__dataclass_fields__["max_points"].default
 #: Multipliers per orbit (the state's dimension).

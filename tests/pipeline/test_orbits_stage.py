@@ -1,5 +1,6 @@
-"""The orbits stage on a real store: resume, serial against a real dask cluster, idempotent
-rewrite, and bifurcations.json against :func:`rotorkernel.branches.cell_branches` called directly."""
+"""The orbits stage on a real store: resume, serial against a real dask cluster (on a sweep stored
+with another segmentation), idempotent rewrite, the seeds read from the stored sweep, and
+bifurcations.json against :func:`rotorkernel.branches.cell_branches` called directly."""
 
 from __future__ import annotations
 
@@ -11,7 +12,9 @@ import pytest
 
 from pipeline.plan.sweep import cells, plan
 from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
-from pipeline.stages.orbits import OrbitsStage, orbits_context, run_orbit_cell
+from pipeline.stages.base import After
+from pipeline.stages.orbits import OrbitsStage, cell_seeds, compute_cell, orbits_context, run_orbit_cell
+from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import DONE, GROUP, ORBITS_SEGMENTS, orbits_group
@@ -24,10 +27,22 @@ DEMO = JOBS / "orbits-demo.yaml"
 TIMING = ("seconds",)
 
 
-def fresh_store(tmp: Path):
+def run_in_process(stage, study, path: Path) -> list:
+    """Every pending task of ``stage`` in this process, in order (an After argument is that task's result)."""
+    results: dict = {}
+    for task in stage.tasks(study, path, stage.pending(study, path)):
+        results[task.key] = task.fn(*(results[a.key] if isinstance(a, After) else a for a in task.args))
+    return list(results.values())
+
+
+def fresh_store(tmp: Path, segment_points: int | None = None):
+    """A store of the demo study with its sweep computed in-process (the orbits stage needs it)."""
     study = load_study(DEMO)
+    if segment_points is not None:
+        study = study.model_copy(update={"segment_points": segment_points})
     path = store_path(tmp)
     prepare_store(path, study, plan(study))
+    run_in_process(SweepStage(), study, path)
     return study, path
 
 
@@ -57,9 +72,10 @@ def serial(tmp_path_factory):
     return study, path, arrays(path), chunk_bytes(path)
 
 
-def test_the_demo_study_gets_the_orbits_stage():
+def test_the_demo_and_the_paper_get_the_orbits_stage_after_the_sweep():
+    assert OrbitsStage.needs == ("sweep",)
     assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "detail", "orbits"]
-    assert "orbits" not in [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))]
+    assert [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))] == ["sweep", "detail", "orbits"]
 
 
 def test_rewriting_a_cell_writes_the_same_bytes(serial, tmp_path):
@@ -69,17 +85,25 @@ def test_rewriting_a_cell_writes_the_same_bytes(serial, tmp_path):
 
 
 def test_dask_run_equals_the_serial_run_and_resumes(serial, tmp_path):
-    """2 worker processes: the same bits as the in-process run; a second run has nothing to do."""
+    """2 worker processes on a sweep stored in 1-point segments (the serial run's has 2): the same
+    seeds and the same bits as the in-process run; a second run has nothing to do."""
     from distributed import Client, LocalCluster
 
     from pipeline.commands.stages import run_alone
 
-    study, path = fresh_store(tmp_path)
+    study, path = fresh_store(tmp_path, segment_points=1)
+    seeds = [(cell_seeds(str(path), orbits_context(study), c), cell_seeds(str(serial[1]), orbits_context(serial[0]), c))
+             for c in cells(study)]
+    assert any(ours for ours, _ in seeds)  # p = 1: the sweep sits on period-2 attractors from s = 0.45
+    for ours, theirs in seeds:
+        assert len(ours) == len(theirs)
+        assert all(a.s == b.s and a.period == b.period and np.array_equal(a.points, b.points)
+                   for a, b in zip(ours, theirs))
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
         stats = run_alone(client, path, study, OrbitsStage())
         again = run_alone(client, path, study, OrbitsStage())
-    assert stats.cells == 2 and again.cells == 0
+    assert stats.cells == 2 and again.cells == 0 and stats.seeds_left == 0
     got = arrays(path)
     assert set(got) == set(serial[2])
     for name, values in serial[2].items():
@@ -95,15 +119,20 @@ def test_bifurcations_json_matches_cell_branches(serial, tmp_path):
     assert set(got) == {"bifurcations", "branches"}
     want_bifs, want_branches = [], []
     lo, hi = study.orbits.cell_range(study.s)
-    for z in study.zeta0:
-        for p in study.p:
-            branches = cell_branches(z, p, study.model.params, s_start=lo, s_end=hi, periods=study.orbits.periods,
-                                     steps_per_rev=study.orbits.steps_per_rev,
-                                     max_steps_per_rev=study.orbits.max_steps_per_rev)
-            want_bifs += [{k: r[k] for k in ("zeta0", "p", "period", "type", "s", "multiplier")}
-                          for r in bifurcation_rows(branches)]
-            want_branches += [{"zeta0": z, "p": p, "period": ob.period,
-                               "stable": [list(iv) for iv in ob.branch.stable_intervals()]} for ob in branches]
+    ctx = orbits_context(study)
+    for cell in cells(study):
+        z, p = cell.zeta0, cell.p
+        branches = cell_branches(z, p, study.model.params, s_start=lo, s_end=hi, periods=study.orbits.periods,
+                                 steps_per_rev=study.orbits.steps_per_rev,
+                                 max_steps_per_rev=study.orbits.max_steps_per_rev)
+        seeded, n_seeded, _ = compute_cell(ctx, z, p, cell_seeds(str(path), ctx, cell))
+        # the seeds only add branches after those of the low-s orbit and its doublings
+        assert len(seeded) == len(branches) + n_seeded
+        assert bifurcation_rows(seeded[:len(branches)]) == bifurcation_rows(branches)
+        want_bifs += [{k: r[k] for k in ("zeta0", "p", "period", "type", "s", "multiplier")}
+                      for r in bifurcation_rows(seeded)]
+        want_branches += [{"zeta0": z, "p": p, "period": ob.period,
+                           "stable": [list(iv) for iv in ob.branch.stable_intervals()]} for ob in seeded]
     assert got == {"bifurcations": want_bifs, "branches": want_branches}
     assert all(set(b) == {"zeta0", "p", "period", "type", "s", "multiplier"} for b in got["bifurcations"])
     assert all(set(b) == {"zeta0", "p", "period", "stable"} for b in got["branches"])
