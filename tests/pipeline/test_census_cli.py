@@ -18,9 +18,11 @@ PUBLISHED = REPO / "jobs" / "paper-table1.json"
 
 
 def test_a_study_without_census_keeps_its_identity():
-    """jobs/paper-census.yaml without its census section hashes as jobs/paper.yaml: only the census adds."""
+    """jobs/paper-census.yaml without its census section hashes as jobs/paper.yaml without its orbits
+    section: the census adds, and the paper's orbits are not part of the census study."""
     study = load_study(REPO / "jobs" / "paper.yaml")
-    assert study.census is None and "census" not in study.identity()
+    assert study.census is None and "census" not in study.identity() and study.orbits is not None
+    study = study.model_copy(update={"orbits": None})
     data = yaml.safe_load((REPO / "jobs" / "paper-census.yaml").read_text())
     census = study_from_data(data, base=REPO / "jobs")
     del data["census"]

@@ -15,10 +15,12 @@ from pipeline.report.page import picked_figures_note
 from pipeline.study.study import Study, load_study, study_from_canonical, study_from_data
 
 #: Identity hashes of the shipped studies, recorded before the schema became the domain object:
-#: a change here means every existing store of these studies is refused.
+#: a change here means every existing store of these studies is refused. The paper's changed once
+#: since, on purpose: jobs/paper.yaml (and paper-slurm.yaml, the same computation) gained the
+#: orbits section (was 691815823c1a788a3c2f9c893a3850519aaf1b6780e1ea784d8175ee43a496e8).
 IDENTITY = {
-    "paper": "691815823c1a788a3c2f9c893a3850519aaf1b6780e1ea784d8175ee43a496e8",
-    "paper-slurm": "691815823c1a788a3c2f9c893a3850519aaf1b6780e1ea784d8175ee43a496e8",
+    "paper": "61f960fe3cdfb159c1d8d9177ab6e7b79bef95179096789c25518de8cf8e2451",
+    "paper-slurm": "61f960fe3cdfb159c1d8d9177ab6e7b79bef95179096789c25518de8cf8e2451",
     "smoke": "44a30b16037ecaa27e22800f80e5b516d2fc425b87e8459255eba3a315925f7b",
     "paper-census": "69a4b1fc0370d7b00734afbfe70fe028e92e5da18434756a10c0a154f6a4f1ad",
 }
