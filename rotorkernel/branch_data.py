@@ -26,6 +26,8 @@ class ContinuationSettings:
     tolerance : max-norm of f^k(x) - x a point must meet.
     s_tolerance : |s_hi - s_lo| of the bracket a bifurcation is located to.
     max_turn : largest angle (radians) between consecutive tangents.
+    unstable_span : stop a branch ("left-stable") once it has run this far in s (summed |ds|)
+        since its last stable point, or since its first point if none was stable; None: never.
     """
 
     s_min: float
@@ -37,6 +39,7 @@ class ContinuationSettings:
     tolerance: float = 1e-10
     s_tolerance: float = 1e-3
     max_turn: float = 0.3
+    unstable_span: float | None = None
 
 
 @dataclass(frozen=True)

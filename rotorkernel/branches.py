@@ -28,10 +28,12 @@ from .params import ModelParams, static_state
 from .refine import MAX_STEPS_PER_REV, TOLERANCE
 from .shooting import RotorMap, to_solver, to_state
 
-#: Largest step count a stretch of a branch is refined to: the sweep's (only the stretches that
-#: fail are continued again, rotorkernel.stretches, so the sweep's limit is affordable; at
-#: (0.1, 0.5) the lowest speeds need it).
-BRANCH_MAX_STEPS_PER_REV = MAX_STEPS_PER_REV
+#: Largest step count a stretch of a branch is refined to for a failing check (3 doublings of the
+#: published 600; a stalled stretch may go to the sweep's 76800, rotorkernel.stretches). Above it,
+#: at p = 0.5, the multipliers' n/2n floor decides as much as the step count and each stretch
+#: costs 16 to 128 times more (with the sweep's limit the p = 0.5 cells at zeta0 0.01 and 0.02
+#: took 320 and 270 s, against 161 and 138 s with whole branches refined to 4800).
+BRANCH_MAX_STEPS_PER_REV = 4800
 #: Revolutions of the sweep that finds the first orbit of a cell from the static state.
 START_TRANSIENT_REVS = 1000
 #: Grid step and number of the speed ratios tried for a cell's first orbit (the study's s-grid).
@@ -41,9 +43,9 @@ START_TRIES = 10
 #: that branch is this close to it in s and in the positions and velocities
 #: (max norm): the switch amplitude is 0.02, the doubled orbit O(sqrt(ds)) from it.
 COVERED_DISTANCE = 0.1
-#: Why a branch may stop and be complete: at the end of its s-range, or closed on itself
-#: (a period-2 loop joining two doublings). Any other stop refines it.
-COMPLETE_STOPS = ("s-bound", "closed")
+#: Why a branch may stop and be complete: at the end of its s-range, closed on itself (a
+#: period-2 loop joining two doublings), or unstable for settings.unstable_span (a seed's branch).
+COMPLETE_STOPS = ("s-bound", "closed", "left-stable")
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,8 @@ class OrbitBranch:
     converged : (n_points,) each point agreed with its solve at twice its steps.
     point_steps : (n_points,) steps per revolution each point was solved at: ``steps_per_rev``, or
         more on a locally refined stretch (:mod:`rotorkernel.stretches`).
+    origin : where it started: "low-s" (the cell's first orbit), "doubling" (switched onto at a
+        period doubling of its parent) or "seed" (a periodic attractor of the sweep, rotorkernel.seeds).
     """
 
     zeta0: float
@@ -68,6 +72,7 @@ class OrbitBranch:
     branch: Branch
     converged: np.ndarray
     point_steps: np.ndarray
+    origin: str = "low-s"
 
     @property
     def all_converged(self) -> bool:
@@ -148,9 +153,10 @@ def doubled_branch(parent: OrbitBranch, index: int, params: ModelParams, *, sett
     def tidy(branch):  # the refined stretches' crossings where the branch meets its parent, and repeats
         return without_parent_doublings(rotor.evaluate, branch, bif.period, doublings, settings)
 
-    return refined_branch(run, rotor, settings=settings, max_steps_per_rev=max_steps_per_rev,
-                          step_tolerance=step_tolerance, multiplier_tolerance=_tolerance(multiplier_tolerance, parent.p),
-                          tidy=tidy)
+    two = refined_branch(run, rotor, settings=settings, max_steps_per_rev=max_steps_per_rev,
+                         step_tolerance=step_tolerance, multiplier_tolerance=_tolerance(multiplier_tolerance, parent.p),
+                         tidy=tidy)
+    return None if two is None else dataclasses.replace(two, origin="doubling")
 
 
 def first_orbit(zeta0: float, p: float, params: ModelParams, s_grid: np.ndarray, steps_per_rev: int):

@@ -83,7 +83,8 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
     ``skip_first_step``: no bifurcation test on the first step (a branch switched
     onto at a bifurcation starts next to it). A branch that comes back to its
     first point, or to an image f^j of it (the same orbit of period > 1), stops
-    as "closed": it has been followed once round. ``origin``: the branch's first point when
+    as "closed": it has been followed once round; with ``settings.unstable_span`` one that has
+    been unstable that far in s stops as "left-stable". ``origin``: the branch's first point when
     ``first`` continues a branch begun elsewhere (closure is tested against it).
     """
     points = [first]
@@ -91,6 +92,7 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
     ds = settings.ds
     stop = "max-points"
     refs = _orbit_of(evaluate, origin or first, period)
+    travel = 0.0  # s run since the last stable point (settings.unstable_span)
     while len(points) < settings.max_points:
         a = points[-1]
         y_a = np.append(a.state, a.s)
@@ -114,8 +116,12 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
             bifs.extend(detect(evaluate, a, b, len(points) - 1, period=period, settings=settings,
                                admissible=admissible))
         points.append(b)
+        travel = 0.0 if b.stable else travel + abs(b.s - a.s)
         if crossed:
             stop = "s-bound"
+            break
+        if settings.unstable_span is not None and travel >= settings.unstable_span:
+            stop = "left-stable"
             break
         if len(points) > 3 and _passes(refs, a, b):
             stop = "closed"

@@ -5,14 +5,17 @@ points of its record (the model's layout). It starts a new branch when the orbit
 of the branches already followed in its cell: its points are compared, in solver coordinates
 (phi modulo 2 pi is automatic there), with each branch of a period dividing k, interpolated
 linearly in s on every stretch of the branch that crosses the seed's s. A seed off every
-branch is solved by Newton at its s (:func:`rotorkernel.newton.solve_fixed_point`, P^k, the
-study's step count), compared again as a solved orbit, and continued in both directions
+branch is solved by Newton at its s (:func:`rotorkernel.newton.solve_fixed_point`, P^k, at the
+step count the sweep reached there: near the wall it refines), compared again as a solved orbit, and continued in both directions
 (:func:`rotorkernel.branches.continue_orbit`); later seeds are compared with these branches
-too, so an orbit gives one pair of branches however many grid points it covers.
+too, so an orbit gives one pair of branches however many grid points it covers. A seed's
+branch is followed until it has been unstable for SEED_UNSTABLE_SPAN in s, and cut where it
+joins a branch followed before it (:func:`until_joined`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,15 +33,28 @@ from .shooting import RotorMap, to_solver, to_state
 #: off the curve) and a converged sweep's remaining transient (its n/2n tolerance is 1e-4);
 #: distinct coexisting orbits of the study lie O(0.1) and more apart.
 SEED_DISTANCE = 0.02
+#: A seed's branch is followed in each direction until it has been unstable for this far in s
+#: (ContinuationSettings.unstable_span): what a seed adds is an attractor, i.e. the stable
+#: stretch of its branch and the bifurcations that end it; a quarter of a unit of s beyond
+#: them (five grid steps) also catches a stretch that turns stable again soon after. The
+#: unstable rest of the branch is not followed (it cost most of the stage's time: a seed below
+#: a cell's first orbit retraced the whole period-1 branch, 0.05 to 6).
+SEED_UNSTABLE_SPAN = 0.25
+#: Newton iterations for a seed: a converged sweep attractor lies within its 1e-4 step tolerance
+#: of the orbit, where Newton needs 3 to 5; the near-wall "period-2" labels of the paper study
+#: (eps ~ 0.98, s 0.55 to 0.95), which end on the wall with residual 1.4e-5, used all 40.
+SEED_NEWTON_ITERATIONS = 12
 
 
 @dataclass(frozen=True)
 class Seed:
-    """A sweep point labelled period-``period``: its s and the last ``period`` section points (model layout)."""
+    """A sweep point labelled period-``period``: its s, the last ``period`` section points (model
+    layout) and the steps per revolution the sweep computed them at (refined near the wall)."""
 
     s: float
     period: int
     points: np.ndarray
+    steps_per_rev: int = 600
 
 
 @dataclass(frozen=True)
@@ -52,55 +68,85 @@ class SeedOutcome:
     left: int = 0
 
 
-def on_branch(points_z: np.ndarray, s: float, branch: OrbitBranch) -> bool:
-    """One of ``points_z`` (solver coordinates) is within SEED_DISTANCE of ``branch`` at ``s``."""
+def track(branch: OrbitBranch) -> tuple[np.ndarray, np.ndarray]:
+    """The branch's points as (s, solver coordinates), what :func:`near_track` compares with."""
     pts = branch.branch.points
-    s_pts = np.array([pt.s for pt in pts])
-    z_pts = to_solver(np.array([pt.state for pt in pts]))
-    if len(pts) == 1:
-        crossings = [(0, 0.0)] if s_pts[0] == s else []
+    return np.array([pt.s for pt in pts]), to_solver(np.array([pt.state for pt in pts]))
+
+
+def near_track(points_z: np.ndarray, s: float, tracked: tuple[np.ndarray, np.ndarray]) -> bool:
+    """One of ``points_z`` (solver coordinates) is within SEED_DISTANCE of the tracked branch at ``s``."""
+    s_pts, z_pts = tracked
+    if len(s_pts) == 1:
+        z = z_pts if s_pts[0] == s else z_pts[:0]
     else:
-        crossings = [(i, (s - s_pts[i]) / (s_pts[i + 1] - s_pts[i]) if s_pts[i + 1] != s_pts[i] else 0.0)
-                     for i in range(len(pts) - 1) if (s_pts[i] - s) * (s_pts[i + 1] - s) <= 0]
-    for i, w in crossings:
-        z = z_pts[i] + w * (z_pts[min(i + 1, len(pts) - 1)] - z_pts[i])
-        if np.min(np.max(np.abs(points_z - z[None, :]), axis=1)) <= SEED_DISTANCE:
-            return True
-    return False
+        lo, hi = s_pts[:-1], s_pts[1:]
+        i = np.flatnonzero((lo - s) * (hi - s) <= 0)
+        span = hi[i] - lo[i]
+        w = np.divide(s - lo[i], span, out=np.zeros(i.size), where=span != 0)
+        z = z_pts[i] + w[:, None] * (z_pts[i + 1] - z_pts[i])
+    if not len(z):
+        return False
+    return bool(np.min(np.max(np.abs(points_z[None, :, :] - z[:, None, :]), axis=2)) <= SEED_DISTANCE)
 
 
-def _covered(points_z: np.ndarray, s: float, period: int, branches) -> bool:
-    return any(period % b.period == 0 and on_branch(points_z, s, b) for b in branches)
+def on_branch(points_z: np.ndarray, s: float, branch: OrbitBranch) -> bool:
+    """One of ``points_z`` (solver coordinates) is within SEED_DISTANCE of ``branch`` interpolated at ``s``."""
+    return near_track(points_z, s, track(branch))
+
+
+def _covered(points_z: np.ndarray, s: float, period: int, tracks) -> bool:
+    """On one of ``tracks`` ((period, track) pairs) of a period dividing ``period``."""
+    return any(period % k == 0 and near_track(points_z, s, t) for k, t in tracks)
+
+
+def until_joined(ob: OrbitBranch, tracks) -> OrbitBranch:
+    """``ob`` up to its first point on one of ``tracks`` (stop "joined"): from there on it would
+    retrace that branch and report its bifurcations again. ``ob`` itself if it joins none."""
+    pts = ob.branch.points
+    z = to_solver(np.array([pt.state for pt in pts]))
+    for i in range(1, len(pts)):
+        if _covered(z[i:i + 1], pts[i].s, ob.period, tracks):
+            branch = dataclasses.replace(ob.branch, points=pts[:i + 1], stop="joined",
+                                         bifurcations=tuple(b for b in ob.branch.bifurcations if b.index < i))
+            return dataclasses.replace(ob, branch=branch, converged=ob.converged[:i + 1],
+                                       point_steps=ob.point_steps[:i + 1])
+    return ob
 
 
 def seed_branches(seeds, followed, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
                   settings: ContinuationSettings, steps_per_rev: int, max_steps_per_rev: int,
                   max_branches: int | None = None) -> SeedOutcome:
     """The branches of the ``seeds`` (in their order) that lie on none of ``followed`` nor on each other,
-    at most ``max_branches`` new ones (the seeds beyond are counted as ``left``)."""
-    rotor = RotorMap(float(zeta0), float(p), params, int(steps_per_rev))
+    at most ``max_branches`` new ones (the seeds beyond are counted as ``left``), each followed
+    until it has been unstable for SEED_UNSTABLE_SPAN in s (or to the s-range's ends)."""
+    settings = dataclasses.replace(settings, unstable_span=SEED_UNSTABLE_SPAN)
     new: list[OrbitBranch] = []
+    tracks = [(b.period, track(b)) for b in followed]
     on, failed, left = 0, 0, 0
     for seed in seeds:
         if max_branches is not None and len(new) + 2 > max_branches:
             left += 1
             continue
         z = to_solver(np.asarray(seed.points, dtype=np.float64))
-        if _covered(z, seed.s, seed.period, list(followed) + new):
+        if _covered(z, seed.s, seed.period, tracks):
             on += 1
             continue
+        rotor = RotorMap(float(zeta0), float(p), params, max(int(seed.steps_per_rev), int(steps_per_rev)))
         sol = solve_fixed_point(rotor.evaluate, z[-1], seed.s, period=seed.period, tolerance=ORBIT_TOLERANCE,
-                                admissible=outside_wall)
+                                admissible=outside_wall, max_iterations=SEED_NEWTON_ITERATIONS)
         if not sol.converged:
             failed += 1
             continue
         period = lower_period(rotor, sol.x, seed.s, seed.period)
-        if _covered(sol.x[None, :], seed.s, period, list(followed) + new):
+        if _covered(sol.x[None, :], seed.s, period, tracks):
             on += 1
             continue
         for direction in (+1, -1):
             ob = continue_orbit(to_state(sol.x), seed.s, direction, zeta0, p, params, period=period, settings=settings,
-                                steps_per_rev=steps_per_rev, max_steps_per_rev=max_steps_per_rev)
+                                steps_per_rev=steps_per_rev, max_steps_per_rev=max_steps_per_rev,
+                                start_steps_per_rev=rotor.steps_per_rev)
             if ob is not None and len(ob.branch.points) > 1:
-                new.append(ob)
+                new.append(dataclasses.replace(until_joined(ob, tracks), origin="seed"))
+        tracks += [(b.period, track(b)) for b in new[len(tracks) - len(followed):]]
     return SeedOutcome(tuple(new), on, failed, left)

@@ -24,6 +24,7 @@ from .branch_data import Branch, BranchPoint, ContinuationSettings, make_point
 from .continuation import follow
 from .newton import s_derivative, solve_fixed_point
 from .orbits import MULTIPLIER_TOLERANCE, ORBIT_TOLERANCE, multiplier_distance, outside_wall, sorted_multipliers, state_distance
+from .refine import MAX_STEPS_PER_REV
 from .shooting import RotorMap
 
 #: Points of a locally refined stretch before the branch goes back to its own level (the
@@ -34,6 +35,10 @@ LOCAL_POINTS = 10
 #: smooth-exponent tolerance whatever p (rotorkernel.orbits.MULTIPLIER_TOLERANCE: 3e-4 in mu is
 #: at most 1e-3 in s at the study's crossings); only points that bracket nothing get p's floor.
 BRACKET_TOLERANCE = MULTIPLIER_TOLERANCE
+#: Largest step count a stalled stretch is refined to (the sweep's): where the continuation cannot
+#: go on at all (p = 0.5, lowest speeds, (0.1, 0.5) near s = 0.15) only 76800 passes. A stretch
+#: refined for a failing check stops at max_steps_per_rev (the section's, 4800 by default).
+STALL_MAX_STEPS_PER_REV = MAX_STEPS_PER_REV
 #: Why a continuation stalls where refining may pass (any other stop is an end).
 STALLS = ("step-too-small", "bound-not-solved")
 
@@ -132,6 +137,7 @@ def refine_stretches(rotor: RotorMap, branch: Branch, *, settings: ContinuationS
     Returns (branch, point steps, point passed).
     """
     base, cap = rotor.steps_per_rev, max(max_steps_per_rev, rotor.steps_per_rev, level)
+    stall_cap = max(cap, STALL_MAX_STEPS_PER_REV)
     got, cur, level, passed, origin = _Pieces(), branch, max(level, base), 0, branch.points[0]
     while True:
         checks = [check_point(rotor.with_steps(level), pt.state, pt.s, cur.period, pt.multipliers, step_tolerance)
@@ -142,16 +148,16 @@ def refine_stretches(rotor: RotorMap, branch: Branch, *, settings: ContinuationS
         stop = cur.stop
         if stop == "max-points" and level != base and k is None:  # a local stretch done: back to its own level
             passed, nxt = level, base
-        elif k is not None or (stop in STALLS and 2 * level <= cap):
+        elif k is not None or (stop in STALLS and 2 * level <= stall_cap):
             again = level == base and passed > base and (k if k is not None else len(cur.points)) <= 1
             nxt = passed if again else 2 * level  # failing again at once: straight to the level that passed
         else:
             break
         remaining, level_was = settings.max_points - len(got.points) + 1, level
-        start, level = (_restart_up(rotor, got.points[-1] if got.points else cur.points[0], nxt, cap, cur.period,
+        start, level = (_restart_up(rotor, got.points[-1] if got.points else cur.points[0], nxt, stall_cap, cur.period,
                                     settings) if remaining > 1 else (None, nxt))
         if start is None and got.points and nxt < level_was:  # back down failed: go on at the level that passed
-            start, level = _restart_up(rotor, got.points[-1], level_was, cap, cur.period, settings)
+            start, level = _restart_up(rotor, got.points[-1], level_was, stall_cap, cur.period, settings)
         if start is None:
             stop = "max-points" if remaining <= 1 else "restart-failed"
             break

@@ -1,11 +1,13 @@
 """Compare a bifurcation table with the reference one, every difference listed.
 
-    python scripts/compare_bifurcations.py NEW.json [--reference results/orbits/bifurcations_paper.json]
-        [--tolerance 1e-3]
+    python scripts/compare_bifurcations.py NEW [--reference results/orbits/bifurcations_paper.json]
+        [--tolerance 1e-3] [--without-seeds]
 
-Both files may be a run's ``bifurcations.json`` (``{"bifurcations": [...], "branches": [...]}``)
+Both tables may be a run's ``bifurcations.json`` (``{"bifurcations": [...], "branches": [...]}``)
 or the table of ``scripts/orbit_branches.py`` (``{"cells": [{"zeta0", "p", "bifurcations",
-"branches"}]}``). Per cell (zeta0, p), branch period and type, the bifurcations are matched in
+"branches"}]}``); NEW may also be a run's ``store.zarr``, read directly, where
+``--without-seeds`` leaves out the branches started from the sweep's periodic attractors (the
+reference has none). Per cell (zeta0, p), branch period and type, the bifurcations are matched in
 s order, nearest pairs first; the script prints every matched pair whose |delta s| exceeds the
 tolerance (a reference point with ``located: false`` is reported but not counted as a
 failure), every bifurcation found in one table only, and the cells whose stable stretches
@@ -21,12 +23,55 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+import numpy as np
+
 #: The issue's location requirement for a bifurcation: |delta s| <= 1e-3.
 TOLERANCE = 1e-3
 
 
-def _rows(path: Path) -> tuple[list[dict], list[dict]]:
-    """(bifurcations, branches) of either file shape, every row with its zeta0 and p."""
+def _seeded(o, iz: int, ip: int, grid: set) -> set[int]:
+    """Branch slots of a cell started from a seed: ``branch_origin`` 2, or in a store written before
+    that array existed, every branch after the first whose first point lies exactly on the s grid
+    (a seed starts at its grid point; a doubling's branch starts off the grid, next to the doubling)."""
+    slots = np.nonzero(np.asarray(o["branch_period"][iz, ip]) >= 0)[0]
+    if "branch_origin" in o:
+        return {int(b) for b in slots if int(o["branch_origin"][iz, ip, b]) == 2}
+    return {int(b) for b in slots if b > 0 and round(float(o["point_s"][iz, ip, b, 0]), 10) in grid}
+
+
+def _store_rows(path: Path, without_seeds: bool) -> tuple[list[dict], list[dict]]:
+    """(bifurcations, branches) of a run's store, the seeded branches left out if asked."""
+    import zarr
+
+    from pipeline.store.orbits import BIFURCATION_TYPES, GROUP
+
+    root = zarr.open_group(str(path), mode="r", zarr_format=3)
+    o = root[GROUP]
+    zeta0, p, s = (np.asarray(root[k][...]) for k in ("zeta0", "p", "s"))
+    grid = {round(float(v), 10) for v in s}
+    bifs, branches = [], []
+    for iz, z in enumerate(zeta0):
+        for ip, pv in enumerate(p):
+            skip = _seeded(o, iz, ip, grid) if without_seeds else set()
+            for b in np.nonzero(np.asarray(o["branch_period"][iz, ip]) >= 0)[0]:
+                if int(b) in skip:
+                    continue
+                lo, hi = np.asarray(o["stable_from"][iz, ip, b]), np.asarray(o["stable_to"][iz, ip, b])
+                branches.append({"zeta0": float(z), "p": float(pv), "period": int(o["branch_period"][iz, ip, b]),
+                                 "stable": [[float(a), float(c)] for a, c in zip(lo, hi) if np.isfinite(a)]})
+            for i in np.nonzero(np.asarray(o["bif_type"][iz, ip]) >= 0)[0]:
+                if int(o["bif_branch"][iz, ip, i]) in skip:
+                    continue
+                bifs.append({"zeta0": float(z), "p": float(pv), "period": int(o["bif_period"][iz, ip, i]),
+                             "type": BIFURCATION_TYPES[int(o["bif_type"][iz, ip, i])],
+                             "s": float(o["bif_s"][iz, ip, i])})
+    return bifs, branches
+
+
+def _rows(path: Path, without_seeds: bool = False) -> tuple[list[dict], list[dict]]:
+    """(bifurcations, branches) of either file shape or a store, every row with its zeta0 and p."""
+    if path.is_dir():
+        return _store_rows(path, without_seeds)
     data = json.loads(path.read_text())
     if "cells" not in data:
         return data["bifurcations"], data["branches"]
@@ -62,10 +107,10 @@ def _union(intervals: list[list[float]], tol: float) -> list[tuple[float, float]
     return [tuple(iv) for iv in out]
 
 
-def compare(ref_path: Path, new_path: Path, tol: float) -> tuple[list[str], int]:
+def compare(ref_path: Path, new_path: Path, tol: float, without_seeds: bool = False) -> tuple[list[str], int]:
     """Lines describing every difference, and how many of them count as failures."""
     ref_bifs, ref_br = _rows(ref_path)
-    new_bifs, new_br = _rows(new_path)
+    new_bifs, new_br = _rows(new_path, without_seeds)
     groups: dict[tuple, tuple[list, list]] = defaultdict(lambda: ([], []))
     for side, rows in ((0, ref_bifs), (1, new_bifs)):
         for r in rows:
@@ -108,8 +153,9 @@ def main() -> None:
     ap.add_argument("new", type=Path)
     ap.add_argument("--reference", type=Path, default=Path("results/orbits/bifurcations_paper.json"))
     ap.add_argument("--tolerance", type=float, default=TOLERANCE)
+    ap.add_argument("--without-seeds", action="store_true", help="leave out a store's seeded branches")
     args = ap.parse_args()
-    lines, failures = compare(args.reference, args.new, args.tolerance)
+    lines, failures = compare(args.reference, args.new, args.tolerance, args.without_seeds)
     print("\n".join(lines))
     sys.exit(1 if failures else 0)
 

@@ -105,7 +105,8 @@ def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:
 
     Labels from :func:`rotorkernel.classify.classify_cell` on the stored section, status and
     Lyapunov exponent under the study's classify settings (what the report's labels are); each seed
-    carries the last k section points of its record. Only the stored sweep is read, so the seeds do
+    carries the last k section points of its record and the steps per revolution they were
+    computed at. Only the stored sweep is read, so the seeds do
     not depend on the segmentation or the worker count.
     """
     g = open_store(store)
@@ -113,7 +114,8 @@ def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:
     labels = classify_cell(section, np.asarray(g["lyapunov"][cell.iz, cell.ip]),
                            np.asarray(g["status"][cell.iz, cell.ip]), ctx.classify)
     lo, hi = ctx.s_range
-    return tuple(Seed(float(s), int(k), section[i, -int(k):].copy()) for i, (s, code, k) in
+    steps = np.asarray(g["steps_per_rev"][cell.iz, cell.ip])
+    return tuple(Seed(float(s), int(k), section[i, -int(k):].copy(), int(steps[i])) for i, (s, code, k) in
                  enumerate(zip(ctx.s, labels.code, labels.period))
                  if code == Label.PERIODIC and int(k) in ctx.orbits.periods and lo <= s <= hi)
 

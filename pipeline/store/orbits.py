@@ -4,7 +4,8 @@ Layout of ``<output>/store.zarr/orbits`` (one chunk per cell in every array, so 
 writes whole chunks of its own):
 
 - ``branch_period``, ``branch_steps_per_rev``, ``branch_n_points``, ``branch_converged`` (points
-  that passed the n/2n check) ``[zeta0, p, branch]`` (-1 / 0 in unused slots);
+  that passed the n/2n check), ``branch_origin`` (:data:`BRANCH_ORIGINS` index) ``[zeta0, p, branch]``
+  (-1 / 0 in unused slots);
 - ``stable_from``, ``stable_to[zeta0, p, branch, interval]``: the branch's stable stretches (NaN unused);
 - per branch point ``[zeta0, p, branch, point]``: ``point_s``, ``point_stable`` (1 stable, 0 not,
   -1 unused), ``point_converged``, ``point_steps_per_rev`` (the steps it was solved at: more than
@@ -45,6 +46,8 @@ def _covered(node: str) -> bool:
 
 #: The orbits stage's done flags for verification and repair (pipeline.store.segments).
 ORBITS_SEGMENTS = (SegmentFlags(DONE, _covered, "orbit cell", per_cell=True),)
+#: Where a branch started, in the order of its ``branch_origin`` code (rotorkernel.branches.OrbitBranch.origin).
+BRANCH_ORIGINS = ("low-s", "doubling", "seed")
 #: Bifurcation types in the order of their ``bif_type`` code (the names rotorkernel.bifurcations uses).
 BIFURCATION_TYPES = (PERIOD_DOUBLING, NEIMARK_SACKER, FOLD)
 #: Slots per cell: branches (the period-1 one and its doublings' period-2 ones), stable stretches
@@ -74,7 +77,8 @@ def create_orbits(root: zarr.Group, study, max_points: int) -> None:
             ("branch_period", np.int16, -1, "orbit period of the branch (revolutions), -1 unused"),
             ("branch_steps_per_rev", np.int32, -1, "RK4 steps per revolution the branch was continued at"),
             ("branch_n_points", np.int32, 0, "points on the branch"),
-            ("branch_converged", np.int32, 0, "points that agree with their solve at twice the steps")):
+            ("branch_converged", np.int32, 0, "points that agree with their solve at twice the steps"),
+            ("branch_origin", np.int8, -1, "0 the cell's low-s orbit, 1 a period doubling, 2 a sweep seed")):
         _array(g, name, b, dtype, fill, bd, meaning)
     for name in ("stable_from", "stable_to"):
         _array(g, name, (*b, MAX_INTERVALS), np.float64, np.nan, bd + ["interval"], f"stable stretch: {name[7:]} s")
@@ -108,6 +112,7 @@ def _cell_arrays(branches, max_points: int) -> dict[str, np.ndarray]:
     g = {n: np.full(shape, fill, dtype) for n, shape, fill, dtype in (
         ("branch_period", MAX_BRANCHES, -1, np.int16), ("branch_steps_per_rev", MAX_BRANCHES, -1, np.int32),
         ("branch_n_points", MAX_BRANCHES, 0, np.int32), ("branch_converged", MAX_BRANCHES, 0, np.int32),
+        ("branch_origin", MAX_BRANCHES, -1, np.int8),
         ("stable_from", (MAX_BRANCHES, MAX_INTERVALS), np.nan, np.float64),
         ("stable_to", (MAX_BRANCHES, MAX_INTERVALS), np.nan, np.float64),
         ("point_s", (MAX_BRANCHES, max_points), np.nan, np.float64),
@@ -123,6 +128,7 @@ def _cell_arrays(branches, max_points: int) -> dict[str, np.ndarray]:
                              f"at most {max_points} and {MAX_INTERVALS}")
         g["branch_period"][k], g["branch_steps_per_rev"][k] = ob.period, ob.steps_per_rev
         g["branch_n_points"][k], g["branch_converged"][k] = len(pts), int(ob.converged.sum())
+        g["branch_origin"][k] = BRANCH_ORIGINS.index(ob.origin)
         for i, (a, b) in enumerate(stable):
             g["stable_from"][k, i], g["stable_to"][k, i] = a, b
         n = len(pts)

@@ -19,8 +19,8 @@ from pipeline.study.study import Study, load_study, study_from_canonical, study_
 #: since, on purpose: jobs/paper.yaml (and paper-slurm.yaml, the same computation) gained the
 #: orbits section (was 691815823c1a788a3c2f9c893a3850519aaf1b6780e1ea784d8175ee43a496e8).
 IDENTITY = {
-    "paper": "61f960fe3cdfb159c1d8d9177ab6e7b79bef95179096789c25518de8cf8e2451",
-    "paper-slurm": "61f960fe3cdfb159c1d8d9177ab6e7b79bef95179096789c25518de8cf8e2451",
+    "paper": "459c619a1bcf8b09832b739d483912ef907c0743ca00cda6defebf3a2bae1c1b",
+    "paper-slurm": "459c619a1bcf8b09832b739d483912ef907c0743ca00cda6defebf3a2bae1c1b",
     "smoke": "44a30b16037ecaa27e22800f80e5b516d2fc425b87e8459255eba3a315925f7b",
     "paper-census": "69a4b1fc0370d7b00734afbfe70fe028e92e5da18434756a10c0a154f6a4f1ad",
 }
