@@ -31,9 +31,9 @@ from ..study.orbits import Orbits
 from .base import Pending, PlanRows, Task
 
 #: Wall seconds per cell and per unit of s of the continued range, for the estimate: the paper's
-#: 20 cells over s 0.05 to 6 took 46 to 557 s per cell on a loaded 2-core machine (docs/model.md
-#: section 11), 179 s on average, i.e. about 30 s per unit s.
-SECONDS_PER_CELL_PER_S = 30.0
+#: 20 cells over s 0.05 to 6 took 9 to 163 s per cell, 989 s of tasks in all, on this 2-core
+#: machine at load 6 to 9 (docs/orbits.md, "Measured"), i.e. about 8.3 s per unit s.
+SECONDS_PER_CELL_PER_S = 8.3
 
 
 @dataclass(frozen=True)
