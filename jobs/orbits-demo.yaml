@@ -1,6 +1,7 @@
 # The orbit stage's demonstration and the tests' study: 2 cells over s 0.45 to 0.6, across the
-# period doubling near s = 0.51, with the period-2 branches (seconds). Branches stay at 600
-# steps per revolution (no refinement), so a point that fails the n/2n check is kept as it is.
+# period doubling near s = 0.51, with the period-2 branches (seconds). A stretch that fails the
+# n/2n check is not refined (max 600), its points are kept as they are; only a stalled
+# continuation would be (docs/model.md section 11).
 name: orbits-demo
 grid:
   zeta0: [0.05]
