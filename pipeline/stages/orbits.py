@@ -1,13 +1,15 @@
 """The orbits stage of ``rotorpipe run``: per cell its branches of periodic orbits and their bifurcations.
 
-One task per cell (zeta0, p), which calls :func:`rotorkernel.branches.cell_branches` and writes
-the cell's chunks of the store's ``orbits`` group, then its done flag. One task per cell rather
-than per cell and branch: a cell's period-2 branches are switched onto at its period-1 branch's
-doublings, and a doubling already reached by an earlier period-2 branch (a closed loop joining
-two doublings) is skipped, so the branches of a cell depend on one another in order; and the
-period-1 branch, which every other one waits for, is most of a cell's time. The task starts from
-the static state (not from the sweep's store), so its result depends only on the cell and the
-study's model and orbits settings, never on the worker count or the segmentation.
+One task per cell (zeta0, p), after the sweep: :func:`rotorkernel.branches.cell_branches`, then
+the branches of the cell's seeds (the sweep's periodic points off those branches,
+:func:`rotorkernel.seeds.seed_branches`), then the cell's chunks of the store's ``orbits`` group,
+then its done flag. One task per cell rather than per cell and branch: a cell's period-2 branches
+are switched onto at its period-1 branch's doublings, a doubling already reached by an earlier
+period-2 branch (a closed loop joining two doublings) is skipped, and a seed is followed only if
+no branch found before it passes through it, so the branches of a cell depend on one another in
+order. The task reads the cell's stored sweep (section, status, Lyapunov exponent, steps) and
+the study only, so its result does not depend on the worker count or the segmentation (the
+sweep's stored arrays do not).
 """
 
 from __future__ import annotations
