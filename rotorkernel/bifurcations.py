@@ -7,8 +7,9 @@ each real for a real map and zero exactly at its crossing:
 * fold: prod (mu_i - 1), a real multiplier through +1;
 * Neimark-Sacker: prod_{i<j} (mu_i mu_j - 1) (the bialternate product), a
   complex pair through the unit circle. It also vanishes where two real
-  multipliers have mu_i mu_j = 1 (a neutral saddle, no bifurcation): a sign
-  change whose critical pair is real is not reported.
+  multipliers have mu_i mu_j = 1 (a neutral saddle, no bifurcation), or two of
+  different complex pairs do off the unit circle: a sign change whose critical pair
+  is real, or not on the unit circle (NS_MODULUS_TOLERANCE), is not reported.
 
 A sign change between consecutive branch points is located by bisection in
 arclength (corrector from the first point along its tangent) until the two
@@ -30,6 +31,11 @@ PERIOD_DOUBLING, NEIMARK_SACKER, FOLD = "period-doubling", "neimark-sacker", "fo
 BIFURCATION_TYPES = (PERIOD_DOUBLING, NEIMARK_SACKER, FOLD)
 #: A multiplier counts as complex (for typing a Neimark-Sacker point) above this |Im|.
 IMAG_TOL = 1e-7
+#: Largest ||mu| - 1| of a located Neimark-Sacker pair. The bialternate product also vanishes where
+#: two multipliers of different pairs have mu_i mu_j = 1 off the unit circle (|mu_i| = 1 / |mu_j|):
+#: no bifurcation. Every Neimark-Sacker point of the 20 paper cells has ||mu| - 1| <= 8.5e-4; the
+#: one such product found there, on a period-2 branch of (0.2, 2) at s = 2.0217, has |mu| = 1.47.
+NS_MODULUS_TOLERANCE = 0.05
 #: Most bisection steps of one location (arclength halves each time).
 MAX_BISECTIONS = 40
 
@@ -88,7 +94,7 @@ def locate(evaluate, kind: str, a: BranchPoint, b: BranchPoint, index: int, *, p
     w = min(max(w, 0.0), 1.0)
     near = p_lo if w < 0.5 else p_hi
     mu = critical_multiplier(kind, near.multipliers)
-    if kind == NEIMARK_SACKER and abs(mu.imag) <= IMAG_TOL:
+    if kind == NEIMARK_SACKER and (abs(mu.imag) <= IMAG_TOL or abs(abs(mu) - 1.0) > NS_MODULUS_TOLERANCE):
         return None
     rotation = cmath.phase(mu) / (2.0 * math.pi) if kind == NEIMARK_SACKER else math.nan
     return Bifurcation(float(p_lo.s + w * (p_hi.s - p_lo.s)), kind, period, mu, rotation,
