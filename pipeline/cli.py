@@ -166,8 +166,11 @@ def run_cmd(
                       f"(kernel {c.kernel_seconds:.1f} s); at most {c.max_attractors} attractors at a point")
         if summary.orbits is not None:
             o = summary.orbits
-            out.print(f"orbits: {o.cells} cells, {o.branches} branches, {o.bifurcations} bifurcations in "
-                      f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)")
+            out.print(f"orbits: {o.cells} cells, {o.branches} branches ({o.seed_branches} from the sweep's periodic "
+                      f"points), {o.bifurcations} bifurcations in "
+                      f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)"
+                      + (f"; {o.seeds_left} seeds off every branch left unfollowed (the store's branch slots are "
+                         "full)" if o.seeds_left else ""))
         if summary.chart is not None:
             c = summary.chart
             out.print(f"chart: {c.p_values} p values, {c.curves} bifurcation curves ({c.points} points) in "

@@ -26,6 +26,8 @@ class ContinuationSettings:
     tolerance : max-norm of f^k(x) - x a point must meet.
     s_tolerance : |s_hi - s_lo| of the bracket a bifurcation is located to.
     max_turn : largest angle (radians) between consecutive tangents.
+    unstable_span : stop a branch ("left-stable") once it has run this far in s (summed |ds|)
+        since its last stable point, or since its first point if none was stable; None: never.
     """
 
     s_min: float
@@ -37,6 +39,7 @@ class ContinuationSettings:
     tolerance: float = 1e-10
     s_tolerance: float = 1e-3
     max_turn: float = 0.3
+    unstable_span: float | None = None
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,8 @@ class BranchPoint:
     multipliers : (n,) complex eigenvalues of the Jacobian of f^period, largest modulus first.
     stable : all multipliers inside the unit circle.
     tangent : (n + 1,) unit tangent of the branch in (x, s), in the map's coordinates.
+    bordered : (n, n + 1) [J - I, dG/ds] at the point (the map's coordinates), which the
+        corrector of the next points reuses as its chord matrix.
     """
 
     s: float
@@ -57,6 +62,7 @@ class BranchPoint:
     multipliers: np.ndarray
     stable: bool
     tangent: np.ndarray = field(repr=False)
+    bordered: np.ndarray | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -129,4 +135,4 @@ def make_point(x, s, jac, g_s, previous) -> BranchPoint:
     mu = np.linalg.eigvals(jac)
     mu = mu[np.argsort(-np.abs(mu), kind="stable")]
     return BranchPoint(float(s), np.array(x), mu, bool(np.max(np.abs(mu)) < 1.0),
-                       tangent(jac, g_s, previous))
+                       tangent(jac, g_s, previous), np.hstack([jac - np.eye(jac.shape[0]), g_s[:, None]]))

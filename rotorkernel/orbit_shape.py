@@ -1,8 +1,8 @@
 """The shape of continued periodic orbits: their points on the section and their size.
 
 Each point of a branch (a period-k orbit at one s) is integrated once around its period with
-the sweep's RK4 (:func:`rotorkernel.integrate.trajectory`) at the branch's own step count,
-from its state at tau = 0. Kept per point:
+the sweep's RK4 (:func:`rotorkernel.integrate.trajectory`) at the step count the point was
+solved at (a branch's own, or more on a locally refined stretch), from its state at tau = 0. Kept per point:
 
 - ``section``: the state at tau = 2 pi r for r = 0 .. k - 1, the orbit's k points on the
   stroboscopic section (row 0 is the orbit's state; a period-2 whirl has two);
@@ -45,10 +45,11 @@ class OrbitShapes:
 
 
 def orbit_shapes(states, s_values, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
-                 period: int, steps_per_rev: int) -> OrbitShapes:
+                 period: int, steps_per_rev) -> OrbitShapes:
     """Section points and sizes of the period-``period`` orbits ``states`` (n, 10) at ``s_values`` (n,).
 
-    Every orbit is integrated ``period`` revolutions at ``steps_per_rev`` from its state.
+    Every orbit is integrated ``period`` revolutions from its state at ``steps_per_rev``: one
+    step count for all, or one per orbit (n,).
     """
     u = np.asarray(states, dtype=np.float64).reshape(-1, N_STATE)
     s = np.asarray(s_values, dtype=np.float64).reshape(-1)
@@ -56,10 +57,12 @@ def orbit_shapes(states, s_values, zeta0: float, p: float, params: ModelParams =
         raise ValueError(f"{u.shape[0]} states and {s.shape[0]} speed ratios: one s per state")
     if int(period) != period or period < 1:
         raise ValueError(f"period = {period!r}: must be an integer >= 1 (revolutions)")
-    k, n = int(period), int(steps_per_rev)
+    steps = np.broadcast_to(np.asarray(steps_per_rev, dtype=np.int64), s.shape)
+    k = int(period)
     section = np.full((u.shape[0], k, N_STATE), np.nan)
     size = np.full((u.shape[0], len(SIZE_INDEX)), np.nan)
     for i in range(u.shape[0]):
+        n = int(steps[i])
         tr = trajectory(u[i], float(s[i]), zeta0, p, params, steps_per_rev=n, revs=k)
         if tr.status != OK:
             continue
@@ -76,5 +79,5 @@ def branch_shapes(branches, params: ModelParams = ModelParams()) -> list[OrbitSh
         pts = ob.branch.points
         states = np.array([pt.state for pt in pts], dtype=np.float64).reshape(-1, N_STATE)
         out.append(orbit_shapes(states, [pt.s for pt in pts], ob.zeta0, ob.p, params, period=ob.period,
-                                steps_per_rev=ob.steps_per_rev))
+                                steps_per_rev=ob.point_steps))
     return out

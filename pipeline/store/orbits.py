@@ -4,10 +4,12 @@ Layout of ``<output>/store.zarr/orbits`` (one chunk per cell in every array, so 
 writes whole chunks of its own):
 
 - ``branch_period``, ``branch_steps_per_rev``, ``branch_n_points``, ``branch_converged`` (points
-  that passed the n/2n check) ``[zeta0, p, branch]`` (-1 / 0 in unused slots);
+  that passed the n/2n check), ``branch_origin`` (:data:`BRANCH_ORIGINS` index) ``[zeta0, p, branch]``
+  (-1 / 0 in unused slots);
 - ``stable_from``, ``stable_to[zeta0, p, branch, interval]``: the branch's stable stretches (NaN unused);
 - per branch point ``[zeta0, p, branch, point]``: ``point_s``, ``point_stable`` (1 stable, 0 not,
-  -1 unused), ``point_converged``; ``point_state[..., var]`` (the model's layout) and
+  -1 unused), ``point_converged``, ``point_steps_per_rev`` (the steps it was solved at: more than
+  the branch's on a locally refined stretch, -1 unused); ``point_state[..., var]`` (the model's layout) and
   ``point_multipliers[..., 2, multiplier]`` (real and imaginary parts, largest modulus first);
   ``point_section[..., revolution, var]``, the orbit's points on the section (the state at
   tau = 2 pi r for r below the branch's period, NaN beyond) and ``point_size[..., size_var]``,
@@ -51,13 +53,15 @@ def _covered(node: str) -> bool:
 
 #: The orbits stage's done flags for verification and repair (pipeline.store.segments).
 ORBITS_SEGMENTS = (SegmentFlags(DONE, _covered, "orbit cell", per_cell=True),)
+#: Where a branch started, in the order of its ``branch_origin`` code (rotorkernel.branches.OrbitBranch.origin).
+BRANCH_ORIGINS = ("low-s", "doubling", "seed")
 #: Bifurcation types in the order of their ``bif_type`` code (the names rotorkernel.bifurcations uses).
 BIFURCATION_TYPES = (PERIOD_DOUBLING, NEIMARK_SACKER, FOLD)
 #: Slots per cell: branches (the period-1 one and its doublings' period-2 ones), stable stretches
 #: per branch, bifurcations. Generous for the paper's cells (at most 1 + 2 branches, 6 bifurcations).
-MAX_BRANCHES = 8
+MAX_BRANCHES = 16
 MAX_INTERVALS = 16
-MAX_BIFURCATIONS = 64
+MAX_BIFURCATIONS = 128
 #: Point slots per branch: the continuation's cap on a branch's points (ContinuationSettings.max_points).
 MAX_POINTS = ContinuationSettings.__dataclass_fields__["max_points"].default
 #: Multipliers per orbit (the state's dimension).
@@ -82,13 +86,15 @@ def create_orbits(root: zarr.Group, study, max_points: int) -> None:
             ("branch_period", np.int16, -1, "orbit period of the branch (revolutions), -1 unused"),
             ("branch_steps_per_rev", np.int32, -1, "RK4 steps per revolution the branch was continued at"),
             ("branch_n_points", np.int32, 0, "points on the branch"),
-            ("branch_converged", np.int32, 0, "points that agree with their solve at twice the steps")):
+            ("branch_converged", np.int32, 0, "points that agree with their solve at twice the steps"),
+            ("branch_origin", np.int8, -1, "0 the cell's low-s orbit, 1 a period doubling, 2 a sweep seed")):
         _array(g, name, b, dtype, fill, bd, meaning)
     for name in ("stable_from", "stable_to"):
         _array(g, name, (*b, MAX_INTERVALS), np.float64, np.nan, bd + ["interval"], f"stable stretch: {name[7:]} s")
     _array(g, "point_s", pt, np.float64, np.nan, ptd, "speed ratio of the branch point")
     _array(g, "point_stable", pt, np.int8, -1, ptd, "1 if every multiplier lies inside the unit circle")
     _array(g, "point_converged", pt, np.int8, -1, ptd, "1 if the point passed the n/2n step check")
+    _array(g, "point_steps_per_rev", pt, np.int32, -1, ptd, "RK4 steps per revolution the point was solved at")
     _array(g, "point_state", (*pt, N_STATE), np.float64, np.nan, ptd + ["var"], "orbit state at tau = 0")
     _array(g, "point_multipliers", (*pt, 2, N_MULTIPLIERS), np.float64, np.nan, ptd + ["part", "multiplier"],
            "Floquet multipliers (real, imaginary), largest modulus first")
@@ -127,11 +133,13 @@ def _cell_arrays(branches, shapes, max_points: int) -> dict[str, np.ndarray]:
     g = {n: np.full(shape, fill, dtype) for n, shape, fill, dtype in (
         ("branch_period", MAX_BRANCHES, -1, np.int16), ("branch_steps_per_rev", MAX_BRANCHES, -1, np.int32),
         ("branch_n_points", MAX_BRANCHES, 0, np.int32), ("branch_converged", MAX_BRANCHES, 0, np.int32),
+        ("branch_origin", MAX_BRANCHES, -1, np.int8),
         ("stable_from", (MAX_BRANCHES, MAX_INTERVALS), np.nan, np.float64),
         ("stable_to", (MAX_BRANCHES, MAX_INTERVALS), np.nan, np.float64),
         ("point_s", (MAX_BRANCHES, max_points), np.nan, np.float64),
         ("point_stable", (MAX_BRANCHES, max_points), -1, np.int8),
         ("point_converged", (MAX_BRANCHES, max_points), -1, np.int8),
+        ("point_steps_per_rev", (MAX_BRANCHES, max_points), -1, np.int32),
         ("point_state", (MAX_BRANCHES, max_points, N_STATE), np.nan, np.float64),
         ("point_multipliers", (MAX_BRANCHES, max_points, 2, N_MULTIPLIERS), np.nan, np.float64))}
     for k, ob in enumerate(branches):
@@ -141,12 +149,14 @@ def _cell_arrays(branches, shapes, max_points: int) -> dict[str, np.ndarray]:
                              f"at most {max_points} and {MAX_INTERVALS}")
         g["branch_period"][k], g["branch_steps_per_rev"][k] = ob.period, ob.steps_per_rev
         g["branch_n_points"][k], g["branch_converged"][k] = len(pts), int(ob.converged.sum())
+        g["branch_origin"][k] = BRANCH_ORIGINS.index(ob.origin)
         for i, (a, b) in enumerate(stable):
             g["stable_from"][k, i], g["stable_to"][k, i] = a, b
         n = len(pts)
         g["point_s"][k, :n] = [pt.s for pt in pts]
         g["point_stable"][k, :n] = [pt.stable for pt in pts]
         g["point_converged"][k, :n] = ob.converged
+        g["point_steps_per_rev"][k, :n] = ob.point_steps
         g["point_state"][k, :n] = [pt.state for pt in pts]
         mu = np.array([pt.multipliers for pt in pts], dtype=np.complex128)
         g["point_multipliers"][k, :n, 0], g["point_multipliers"][k, :n, 1] = mu.real, mu.imag
