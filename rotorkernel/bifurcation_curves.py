@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bifurcations import IMAG_TOL, NEIMARK_SACKER, PERIOD_DOUBLING, critical_multiplier, test_value
-from .newton import _always, solve_fixed_point
+from .newton import _always, least_period, solve_fixed_point
 from .orbits import outside_wall
 from .shooting import RotorMap, to_solver, to_state
 
@@ -66,9 +66,6 @@ TURN_SLOPE = 10.0
 #: at every pair's), rejected like a lost crossing. The paper's curves change it by at most 0.011 per
 #: step of 0.005 in zeta0 (docs/orbits.md, the chart).
 MAX_ROTATION_STEP = 0.05
-#: A root of f^k = x is of lower period when f^d(x) = x to this max-norm for a proper divisor d
-#: (the value of rotorkernel.orbits.LOWER_PERIOD_DISTANCE).
-LOWER_PERIOD_DISTANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -138,19 +135,10 @@ class _Sample:
     mu: np.ndarray
 
 
-def _lower_period(evaluate, x, s, period) -> bool:
-    for d in range(1, period):
-        if period % d == 0:
-            out = evaluate(x, s, d, False)
-            if out is not None and np.max(np.abs(out[0] - x)) <= LOWER_PERIOD_DISTANCE:
-                return True
-    return False
-
-
 def _solve(evaluate, kind, x_guess, s, period, settings, admissible) -> _Sample | None:
     """The orbit at s (None: not solved, or a root of lower period) and its test value."""
     sol = solve_fixed_point(evaluate, x_guess, s, period=period, tolerance=settings.tolerance, admissible=admissible)
-    if not sol.converged or _lower_period(evaluate, sol.x, s, period):
+    if not sol.converged or least_period(evaluate, sol.x, s, period) < period:
         return None
     mu = np.linalg.eigvals(sol.jacobian)
     return _Sample(float(s), test_value(kind, mu), sol.x, mu)

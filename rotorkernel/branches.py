@@ -43,9 +43,10 @@ START_TRIES = 10
 #: that branch is this close to it in s and in the positions and velocities
 #: (max norm): the switch amplitude is 0.02, the doubled orbit O(sqrt(ds)) from it.
 COVERED_DISTANCE = 0.1
-#: Why a branch may stop and be complete: at the end of its s-range, closed on itself (a
-#: period-2 loop joining two doublings), or unstable for settings.unstable_span (a seed's branch).
-COMPLETE_STOPS = ("s-bound", "closed", "left-stable")
+#: Why a branch may stop and be complete: at the end of its s-range, closed on itself, at
+#: the lower-period branch it doubled from (a period-2 loop at its second doubling), or
+#: unstable for settings.unstable_span (a seed's branch).
+COMPLETE_STOPS = ("s-bound", "closed", "lower-period", "left-stable")
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .bifurcations import detect
 from .branch_data import Branch, BranchPoint, ContinuationSettings, make_point
-from .newton import _always, correct, s_derivative, solve_fixed_point
+from .newton import _always, correct, least_period, s_derivative, solve_fixed_point
 
 #: Step growth after a corrector that needed at most EASY_ITERATIONS Jacobians.
 GROWTH = 1.5
@@ -83,7 +83,11 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
     ``skip_first_step``: no bifurcation test on the first step (a branch switched
     onto at a bifurcation starts next to it). A branch that comes back to its
     first point, or to an image f^j of it (the same orbit of period > 1), stops
-    as "closed": it has been followed once round; with ``settings.unstable_span`` one that has
+    as "closed": it has been followed once round. A branch of period > 1 whose next
+    point would be of a lower period (f^d(x) = x for a proper divisor d) has reached
+    the branch it doubled from (a period-2 loop at its second doubling) and stops as
+    "lower-period", without that point: beyond it the corrector may follow the
+    lower-period branch, whose orbits are fixed points of f^period too. With ``settings.unstable_span`` one that has
     been unstable that far in s stops as "left-stable". ``origin``: the branch's first point when
     ``first`` continues a branch begun elsewhere (closure is tested against it).
     """
@@ -112,6 +116,9 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
             if b is None:
                 stop = "bound-not-solved"
                 break
+        if period > 1 and least_period(evaluate, b.state, b.s, period) < period:
+            stop = "lower-period"
+            break
         if not (skip_first_step and len(points) == 1):
             bifs.extend(detect(evaluate, a, b, len(points) - 1, period=period, settings=settings,
                                admissible=admissible))

@@ -32,6 +32,10 @@ MIN_RADIUS = 1e-13
 #: of 0.5 or better; a predictor within a step of the point it reuses converges in 3 to 6).
 CHORD_ITERATIONS = 10
 CHORD_CONTRACTION = 0.5
+#: A root of P^k(x) = x is of lower period d when P^d(x) = x to this max-norm
+#: distance (far above a solve's 1e-10, far below the distinct points of a
+#: genuine period-k orbit).
+LOWER_PERIOD_DISTANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -55,6 +59,16 @@ class NewtonResult:
     iterations: int
     converged: bool
     reason: str
+
+
+def least_period(evaluate, x, s: float, period: int) -> int:
+    """The least d dividing ``period`` with f^d(x) = x to LOWER_PERIOD_DISTANCE (``period`` itself if none)."""
+    for d in range(1, period):
+        if period % d == 0:
+            out = evaluate(x, s, d, False)
+            if out is not None and np.max(np.abs(out[0] - x)) <= LOWER_PERIOD_DISTANCE:
+                return d
+    return period
 
 
 def _always(_x) -> bool:

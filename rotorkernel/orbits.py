@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .ensemble import check_scalars, checked_int
-from .newton import solve_fixed_point
+from .newton import least_period, solve_fixed_point
 from .params import IEPS, N_STATE, ModelParams
 from .refine import ERROR_VARS, MAX_STEPS_PER_REV, TOLERANCE, step_levels
 from .shooting import RotorMap, journal_eps, to_solver, to_state
@@ -54,10 +54,6 @@ MULTIPLIER_TOLERANCE = 3e-4
 FLOOR_MULTIPLIER_TOLERANCE = 1e-3
 #: Exponents below this have the floor (|v|^p is not differentiable at v = 0 for p < 1).
 SMOOTH_P = 1.0
-#: A root of P^k(z) = z is of lower period d when P^d(z) = z to this max-norm
-#: distance (far above the solve's 1e-10, far below the distinct points of a
-#: genuine period-k orbit).
-LOWER_PERIOD_DISTANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -206,13 +202,8 @@ def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParam
 
 
 def lower_period(rotor: RotorMap, z: np.ndarray, s: float, period: int) -> int:
-    """The least d dividing ``period`` with P^d(z) = z to LOWER_PERIOD_DISTANCE (``period`` itself if none)."""
-    for d in range(1, period):
-        if period % d == 0:
-            out = rotor.evaluate(z, s, d, False)
-            if out is not None and np.max(np.abs(out[0] - z)) <= LOWER_PERIOD_DISTANCE:
-                return d
-    return period
+    """The least d dividing ``period`` with P^d(z) = z (:func:`rotorkernel.newton.least_period`)."""
+    return least_period(rotor.evaluate, z, s, period)
 
 
 def _failed(sol, period: int, steps_per_rev: int) -> Orbit:

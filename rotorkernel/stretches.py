@@ -22,7 +22,7 @@ import numpy as np
 from .bifurcations import BIFURCATION_TYPES, test_value
 from .branch_data import Branch, BranchPoint, ContinuationSettings, make_point
 from .continuation import follow
-from .newton import s_derivative, solve_fixed_point
+from .newton import least_period, s_derivative, solve_fixed_point
 from .orbits import MULTIPLIER_TOLERANCE, ORBIT_TOLERANCE, multiplier_distance, outside_wall, sorted_multipliers, state_distance
 from .refine import MAX_STEPS_PER_REV
 from .shooting import RotorMap
@@ -44,10 +44,14 @@ STALLS = ("step-too-small", "bound-not-solved")
 
 
 def restart(rotor: RotorMap, pt: BranchPoint, period: int, settings: ContinuationSettings) -> BranchPoint | None:
-    """``pt`` (solver coordinates) solved again at ``rotor``'s step count, its tangent oriented along pt's."""
+    """``pt`` (solver coordinates) solved again at ``rotor``'s step count, its tangent oriented along pt's.
+
+    None if Newton fails, or if it lands on an orbit of lower period (next to a doubling the
+    period-1 orbit is a root of P^2 as close as the period-2 one).
+    """
     sol = solve_fixed_point(rotor.evaluate, pt.state, pt.s, period=period, tolerance=settings.tolerance,
                             admissible=outside_wall)
-    if not sol.converged:
+    if not sol.converged or least_period(rotor.evaluate, sol.x, pt.s, period) < period:
         return None
     g_s = s_derivative(rotor.evaluate, sol.x, pt.s, period)
     return None if g_s is None else make_point(sol.x, pt.s, sol.jacobian, g_s, pt.tangent)
@@ -144,6 +148,8 @@ def refine_stretches(rotor: RotorMap, branch: Branch, *, settings: ContinuationS
                   for pt in cur.points]
         passed_pts, k = _verdicts(cur, checks, multiplier_tolerance)
         k = k if 2 * level <= cap else None
+        if k is not None and cur.stop == "lower-period" and k >= len(cur.points) - LOCAL_POINTS:
+            k = None  # the last points before the junction with the lower-period branch: kept as they are
         got.join(cur, len(cur.points) if k is None else k, level, passed_pts)
         stop = cur.stop
         if stop == "max-points" and level != base and k is None:  # a local stretch done: back to its own level

@@ -218,11 +218,11 @@ def test_stored_section_points_and_sizes_are_the_orbits_integrated(serial):
     for ip, p in enumerate(study.p):
         for k in np.flatnonzero(got["branch_period"][0, ip] >= 1):
             period, n = int(got["branch_period"][0, ip, k]), int(got["branch_n_points"][0, ip, k])
-            steps = int(got["branch_steps_per_rev"][0, ip, k])
             sec, size = got["point_section"][0, ip, k], got["point_size"][0, ip, k]
             np.testing.assert_array_equal(sec[:n, 0], got["point_state"][0, ip, k, :n])
             assert np.all(np.isnan(sec[:n, period:])) and np.all(np.isnan(sec[n:])) and np.all(np.isnan(size[n:]))
             for j in (0, n // 2, n - 1):
+                steps = int(got["point_steps_per_rev"][0, ip, k, j])  # each point's own (a refined stretch's)
                 tr = trajectory(sec[j, 0], float(got["point_s"][0, ip, k, j]), 0.05, p, study.model.params,
                                 steps_per_rev=steps, revs=period).states
                 np.testing.assert_allclose(sec[j, :period], tr[0:period * steps:steps], rtol=0, atol=1e-12)
