@@ -67,10 +67,12 @@ def cluster_seconds(repeats: int) -> float:
 
 
 def report_seconds(output: Path) -> tuple[float, float, int, int]:
-    """(seconds per classified point, seconds per figure, points, figures) on a copy of ``output``."""
+    """(seconds per classified point, seconds per figure drawn in this process, points, figures) on a
+    copy of ``output``."""
+    from pipeline.report.figures.catalogue import figure_jobs
+    from pipeline.report.figures.jobs import FigureData, draw_job
     from pipeline.stages.classify import classify_store
-    from pipeline.report.figures.catalogue import _figures
-    from pipeline.report.figures.style import save_figure
+    from pipeline.stages.detail import check_details
     from pipeline.store.layout import open_store, store_path, stored_study
     from pipeline.study.study import study_from_canonical
 
@@ -84,9 +86,9 @@ def report_seconds(output: Path) -> tuple[float, float, int, int]:
         t_classify = time.perf_counter() - t0
         n_points = len(study.zeta0) * len(study.p) * len(study.s)
         t0 = time.perf_counter()
-        n_fig = 0
-        for n_fig, (fig, _) in enumerate(_figures(group, study, labels), start=1):
-            save_figure(fig, copy / "figures" / f"fig{n_fig:02d}")
+        data = FigureData(store_path(copy))
+        drawn = [draw_job(job, data, study, labels) for job in figure_jobs(study, check_details(group, study))]
+        n_fig = sum(d is not None for d in drawn)
         t_figures = time.perf_counter() - t0
     return t_classify / n_points, t_figures / max(n_fig, 1), n_points, n_fig
 

@@ -226,20 +226,37 @@ def multistability_section(rows) -> str:
             f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>\n")
 
 
+def census_cells(study) -> list[tuple[int, int]]:
+    """(iz, ip) of every cell in the order of its up/down figure: the bifurcation cell first."""
+    first = (study.zeta0.index(study.figures.bifurcation.zeta0), study.p.index(study.figures.bifurcation.p))
+    return [first] + [(i, j) for i in range(len(study.zeta0)) for j in range(len(study.p)) if (i, j) != first]
+
+
+def updown_entry(study, data: CensusData, iz: int, ip: int):
+    """(figure, caption) of cell (iz, ip)'s up/down overlay; None without a downward sweep."""
+    if data.down_section is None:
+        return None
+    z, p = study.zeta0[iz], study.p[ip]
+    return (cf.updown_figure(np.array(study.s), data.up_section[iz, ip], data.down_section[iz, ip],
+                             title=f"Run-up and coast-down, {param_title(zeta0=z, p=p)}"),
+            f"Bifurcation diagrams of the upward (black) and downward (orange) sweeps; zeta0 = {z:g}, p = {p:g}.")
+
+
+def multistability_entry(study, data: CensusData):
+    """(figure, caption) of the multistability map; None without attractors."""
+    if data.n_attractors is None:
+        return None
+    return (cf.multistability_figure(np.array(study.s), study.zeta0, study.p, data.n_attractors,
+                                     data.attractor_share, data.attractor_label),
+            "Multistability map: per cell, the share of the random starts reaching each attractor "
+            "(bars; periodic in blues) and the number of attractors (line) along s.")
+
+
 def census_figures(study, data: CensusData):
     """(figure, caption) of the census figures, drawn one at a time: for every cell with a downward
-    sweep the up/down overlay (bifurcation cell first), then the multistability map."""
-    if data.down_section is not None:
-        first = (study.zeta0.index(study.figures.bifurcation.zeta0), study.p.index(study.figures.bifurcation.p))
-        cells = [first] + [(i, j) for i in range(len(study.zeta0)) for j in range(len(study.p)) if (i, j) != first]
-        for iz, ip in cells:
-            z, p = study.zeta0[iz], study.p[ip]
-            yield (cf.updown_figure(np.array(study.s), data.up_section[iz, ip], data.down_section[iz, ip],
-                                    title=f"Run-up and coast-down, {param_title(zeta0=z, p=p)}"),
-                   f"Bifurcation diagrams of the upward (black) and downward (orange) sweeps; "
-                   f"zeta0 = {z:g}, p = {p:g}.")
-    if data.n_attractors is not None:
-        yield (cf.multistability_figure(np.array(study.s), study.zeta0, study.p, data.n_attractors,
-                                        data.attractor_share, data.attractor_label),
-               "Multistability map: per cell, the share of the random starts reaching each attractor "
-               "(bars; periodic in blues) and the number of attractors (line) along s.")
+    sweep the up/down overlay (bifurcation cell first, :func:`census_cells`), then the multistability map."""
+    entries = (updown_entry(study, data, iz, ip) for iz, ip in census_cells(study))
+    yield from (m for m in entries if m is not None)
+    last = multistability_entry(study, data)
+    if last is not None:
+        yield last

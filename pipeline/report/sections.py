@@ -12,6 +12,7 @@ instance into :data:`SECTIONS` where its part of the page goes.
 
 from __future__ import annotations
 
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -22,6 +23,7 @@ import zarr
 from rotorkernel.classify import Label
 
 from ..stages.audit import AuditStage, audit_paths
+from ..store.reads import StoreReads
 from ..study.study import Study
 from .audit import audit_is_current, audit_store, read_audit
 from .census import census_data, write_layers_and_comparison
@@ -40,13 +42,18 @@ from .table import table1, write_table1
 class ReportInput:
     """What every section may read: the store, the study, the output directory, the labels.
 
-    ``shared`` carries what one section computed for a later one (Table 1, the figure entries).
+    ``reads`` is the store's read-once view (:class:`pipeline.store.reads.StoreReads`): sections
+    read its arrays through it, so each is read from disk once. ``figures``: the figures being
+    drawn (futures, in catalogue order; :mod:`pipeline.report.figures.pool`). ``shared`` carries
+    what one section computed for a later one (Table 1, the figure entries).
     """
 
     group: zarr.Group
     study: Study
     out: Path
     labels: Any
+    reads: StoreReads
+    figures: list[Future] = field(default_factory=list)
     shared: dict = field(default_factory=dict)
 
 
@@ -83,15 +90,15 @@ class Table1Section:
         return True
 
     def write(self, inp: ReportInput) -> SectionOutput:
-        g, study = inp.group, inp.study
-        status = np.asarray(g["status"][...])
+        g, study = inp.reads, inp.study
+        status = g["status"]
         tab = table1(np.array(study.s), np.array(study.zeta0), np.array(study.p),
                      inp.labels.code == Label.PERIODIC, study.s_window)
-        steps, err, refined = (np.asarray(g[k][...]) for k in ("steps_per_rev", "error_estimate", "refined"))
+        steps, err, refined = (g[k] for k in ("steps_per_rev", "error_estimate", "refined"))
         note = numerics_note(study, status, steps, err)
         inp.shared["table1"] = tab
         paths = write_table1(inp.out, tab, note)
-        text = labels_csv(study, status, np.asarray(g["lyapunov"][...]), inp.labels, steps, err, refined)
+        text = labels_csv(study, status, g["lyapunov"], inp.labels, steps, err, refined)
         paths.append(write_text(inp.out / "labels.csv", text))
         return SectionOutput(paths, table1_section(study, note, tab))
 
@@ -118,15 +125,15 @@ class LayersSection:
         return study.census is not None or study.report.published is not None or study.orbits is not None
 
     def write(self, inp: ReportInput) -> SectionOutput:
-        data = census_data(inp.group, inp.labels, inp.study.classify.settings)
+        data = census_data(inp.reads, inp.labels, inp.study.classify.settings)
         study = inp.study
-        extra = (stable_orbit_layer(inp.group, study),) if study.orbits is not None else ()
+        extra = (stable_orbit_layer(inp.reads, study),) if study.orbits is not None else ()
         paths, html = write_layers_and_comparison(inp.out, study, data, study.report.published, extra,
-                                                  orbit_inputs(inp.group, study))
+                                                  orbit_inputs(inp.reads, study))
         return SectionOutput(paths, html)
 
 
-def orbit_inputs(group: zarr.Group, study: Study) -> OrbitInputs | None:
+def orbit_inputs(group: zarr.Group | StoreReads, study: Study) -> OrbitInputs | None:
     """The stored orbits of every cell and the evidence's settings; None without an orbits section."""
     if study.orbits is None:
         return None
@@ -146,7 +153,7 @@ class OrbitsSection:
         return study.orbits is not None
 
     def write(self, inp: ReportInput) -> SectionOutput:
-        paths, html = write_orbits_report(inp.group, inp.study, inp.out)
+        paths, html = write_orbits_report(inp.reads, inp.study, inp.out)
         return SectionOutput(paths, html)
 
 
@@ -171,7 +178,8 @@ class AuditSection:
 
 
 class FiguresSection:
-    """Every figure of the catalogue (each stage's figures, numbered in order) with its caption."""
+    """Every figure of the catalogue (each stage's figures, numbered in order) with its caption: the
+    figures drawn meanwhile (``inp.figures``) are written here."""
 
     stage = None
 
@@ -179,7 +187,7 @@ class FiguresSection:
         return True
 
     def write(self, inp: ReportInput) -> SectionOutput:
-        entries = write_figures(inp.group, inp.study, inp.labels, inp.out)
+        entries = write_figures(inp.figures, inp.out)
         inp.shared["figures"] = entries
         paths = [inp.out / FIGURES_DIR / f"{e.stem}.{ext}" for e in entries for ext in ("png", "svg")]
         return SectionOutput(paths, figures_section(entries, picked_figures_note(inp.study)))

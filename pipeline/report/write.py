@@ -12,30 +12,48 @@ audit section runs the convergence audit's stage when the study sets ``report.au
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import zarr
 
-from ..stages.classify import classify_store
+from ..stages.classify import classify_points, write_point_labels
 from ..stages.detail import check_details
 from ..stages.registry import segment_flags, study_stages
 from ..store.layout import ATTR, open_store, record_study, require_identity, store_path, stored_study
 from ..store.lock import output_lock
 from ..store.meta import creation_time
+from ..store.reads import StoreReads
 from ..store.repair import require_verified
 from ..study.study import Study, study_from_canonical
 from ..versions import versions
+from .figures.catalogue import figure_jobs
+from .figures.pool import FigurePool, figure_workers
 from .manifest import write_manifest, write_text
 from .page import Provenance, page_html
 from .sections import ReportInput, study_sections
 
 
-def write_report(group: zarr.Group, study: Study, out: Path) -> Path:
+def write_report(group: zarr.Group, study: Study, out: Path, pool: FigurePool | None = None,
+                 before_writing: Callable[[], object] = lambda: None) -> Path:
     """Classify, then write every section of the study's report (:mod:`pipeline.report.sections`),
-    index.html and the manifest into ``out``; returns the manifest's path."""
+    index.html and the manifest into ``out``; returns the manifest's path.
+
+    The figures are drawn by ``pool`` (one sized to the cores when None) while the other sections
+    are written. ``before_writing`` is called once the labels are computed and the figures
+    submitted, before anything is written: ``report_study`` waits there for the store's verification.
+    """
     out = Path(out)
-    check_details(group, study)  # refuse before anything is rewritten
-    inp = ReportInput(group, study, out, classify_store(group, study))
+    if pool is None:
+        with FigurePool(store_path(out), figure_workers()) as own:
+            return write_report(group, study, out, own, before_writing)
+    rows = check_details(group, study)  # refuse before anything is rewritten
+    reads = StoreReads(group)
+    labels = classify_points(reads, study)
+    figures = pool.draw(figure_jobs(study, rows), study, labels)
+    before_writing()
+    write_point_labels(group, study, labels)
+    inp = ReportInput(group, study, out, labels, reads, figures)
     paths, body = [], ""
     for section in study_sections(study, {stage.name for stage in study_stages(study)}):
         written = section.write(inp)
@@ -52,6 +70,11 @@ def provenance(group: zarr.Group) -> Provenance:
     return Provenance(creation_time(attrs), str(attrs[ATTR]["versions"]["rotorpipe"]), versions()["rotorpipe"])
 
 
+def verify(path: Path, repair_command: str) -> None:
+    """:func:`pipeline.store.repair.require_verified` against every stage's done flags (a picklable job)."""
+    require_verified(path, repair_command, segment_flags())
+
+
 def report_study(output: Path | str, study: Study | None = None) -> Path:
     """Redo the report of the run in ``output`` from its store; returns the manifest's path.
 
@@ -63,12 +86,18 @@ def report_study(output: Path | str, study: Study | None = None) -> Path:
     output = Path(output)
     path = store_path(output)
     open_store(path, mode="r")  # "not a store" before a lock file is made in a directory without one
-    with output_lock(output):
-        group = open_store(path, mode="r+")
-        require_verified(path, f"rotorpipe run STUDY.yaml --out {output}", segment_flags())  # nothing from a damaged store
-        study = study or study_from_canonical(stored_study(group), output)
-        require_identity(group, study, where=path,
-                         remedy="pass a study file that describes the store's computation")
-        manifest = write_report(group, study, output)
+    with output_lock(output), FigurePool(path, figure_workers()) as pool:
+        # verified in a worker while this process classifies and the others draw; nothing is
+        # written before it passes, and a damaged store is refused in its own words first
+        verified = pool.submit(verify, path, f"rotorpipe run STUDY.yaml --out {output}")
+        try:
+            group = open_store(path, mode="r+")
+            study = study or study_from_canonical(stored_study(group), output)
+            require_identity(group, study, where=path,
+                             remedy="pass a study file that describes the store's computation")
+            manifest = write_report(group, study, output, pool, verified.result)
+        except Exception:
+            verified.result()  # raises the store's refusal where it is damaged
+            raise
         record_study(group, study)  # only once the report is complete
     return manifest

@@ -16,7 +16,12 @@ from rotorkernel.bands import Band, band_arrays, band_label
 from rotorkernel.classify import FLAG_MEANINGS, FLAG_VALUES, classify_cell, label_text
 
 from ..store.layout import LABEL_ARRAYS, write_labels
+from ..store.reads import StoreReads
 from ..study.study import Study
+
+#: The store's label array of each :class:`Labels` field, in the fields' order.
+LABEL_FIELDS = {"label": "code", "period": "period", "creeping": "creeping", "spread": "spread",
+                "recurrence": "recurrence", "band_k": "band_k", "band_width": "band_width"}
 
 
 @dataclass(frozen=True)
@@ -43,8 +48,8 @@ class Labels:
         return self.name(iz, ip, i_s) + (" (creeping)" if self.creeping[iz, ip, i_s] else "")
 
 
-def classify_store(group: zarr.Group, study: Study) -> Labels:
-    """Classify every point from its section, status and Lyapunov exponent; write the labels back."""
+def classify_points(group: zarr.Group | StoreReads, study: Study) -> Labels:
+    """Classify every point from its section, status and Lyapunov exponent; writes nothing."""
     section = np.asarray(group["section"][...])
     status = np.asarray(group["status"][...])
     lyap = np.asarray(group["lyapunov"][...])
@@ -58,8 +63,19 @@ def classify_store(group: zarr.Group, study: Study) -> Labels:
             out["creeping"][iz, ip], out["spread"][iz, ip] = cell.creeping, cell.spread
             out["recurrence"][iz, ip] = cell.recurrence
             out["band_k"][iz, ip], out["band_width"][iz, ip] = band_arrays(section[iz, ip], cell.code, bands)
-    write_labels(group, out, {"flag_values": [int(v) for v in FLAG_VALUES],
-                              "flag_meanings": " ".join(FLAG_MEANINGS),
-                              "classify_settings": asdict(settings),
-                              "band_fraction": bands.fraction})
-    return Labels(*(out[k] for k in ("label", "period", "creeping", "spread", "recurrence", "band_k", "band_width")))
+    return Labels(*(out[name] for name in LABEL_FIELDS))
+
+
+def write_point_labels(group: zarr.Group, study: Study, labels: Labels) -> None:
+    """Write ``labels`` into the store's :data:`pipeline.store.layout.LABEL_ARRAYS`."""
+    settings, bands = study.classify.settings, study.classify.bands
+    write_labels(group, {name: getattr(labels, field) for name, field in LABEL_FIELDS.items()},
+                 {"flag_values": [int(v) for v in FLAG_VALUES], "flag_meanings": " ".join(FLAG_MEANINGS),
+                  "classify_settings": asdict(settings), "band_fraction": bands.fraction})
+
+
+def classify_store(group: zarr.Group, study: Study) -> Labels:
+    """Classify every point (:func:`classify_points`) and write the labels back."""
+    labels = classify_points(group, study)
+    write_point_labels(group, study, labels)
+    return labels

@@ -26,7 +26,7 @@ import zarr
 from rotorkernel import trajectory
 
 from ..errors import StoreError
-from ..store.detail import DETAIL_GROUP, detail_row, detail_trajectory, write_details
+from ..store.detail import DETAIL_GROUP, detail_row, detail_rows, detail_trajectory, write_details
 from ..store.layout import open_store
 from ..study.study import Study
 from .base import Pending, PlanRows, Task
@@ -97,24 +97,38 @@ def compute_details(group: zarr.Group, study: Study) -> int:
     return len(pts)
 
 
+def _not_stored(point: DetailPoint) -> StoreError:
+    return StoreError(
+        f"the store's detail trajectories do not match the study's figures settings ({point.kind} "
+        f"zeta0={point.zeta0:g} p={point.p:g} s={point.s:g}); run `rotorpipe run` with this study to "
+        "compute them"
+    )
+
+
+def _no_details() -> StoreError:
+    return StoreError("the store has no detail trajectories; run `rotorpipe run` on the study first")
+
+
 def _stored_index(group: zarr.Group, study: Study, point: DetailPoint) -> int:
     """Row of ``point`` in the store's detail group; :class:`StoreError` if the run did not compute it."""
     if DETAIL_GROUP not in group:
-        raise StoreError("the store has no detail trajectories; run `rotorpipe run` on the study first")
+        raise _no_details()
     row = detail_row(group, point.key, study.numerics.steps_per_rev, study.figures.detail_revs)
     if row is None:
-        raise StoreError(
-            f"the store's detail trajectories do not match the study's figures settings ({point.kind} "
-            f"zeta0={point.zeta0:g} p={point.p:g} s={point.s:g}); run `rotorpipe run` with this study to "
-            "compute them"
-        )
+        raise _not_stored(point)
     return row
 
 
-def check_details(group: zarr.Group, study: Study) -> None:
-    """Refuse (before anything is written) a study whose detail figures the store cannot draw."""
+def check_details(group: zarr.Group, study: Study) -> dict[tuple, int]:
+    """Refuse (before anything is written) a study whose detail figures the store cannot draw; else
+    the store's row of every detail point (by :attr:`DetailPoint.key`), its keys read once."""
+    if DETAIL_GROUP not in group:
+        raise _no_details()
+    rows = detail_rows(group, study.numerics.steps_per_rev, study.figures.detail_revs)
     for point in detail_points(study):
-        _stored_index(group, study, point)
+        if point.key not in rows:
+            raise _not_stored(point)
+    return {point.key: rows[point.key] for point in detail_points(study)}
 
 
 def stored_detail(group: zarr.Group, study: Study, point: DetailPoint) -> np.ndarray:

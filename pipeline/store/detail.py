@@ -75,15 +75,24 @@ def write_details(group: zarr.Group, keys: list[tuple[str, float, float, float]]
             force[k] = bearing_force(values)
 
 
-def detail_row(group: zarr.Group, key: tuple[str, float, float, float], steps_per_rev: int, revs: int) -> int | None:
-    """Row of ``key`` (kind, zeta0, p, s) in the detail group, or None when the store lacks it."""
+def detail_rows(group: zarr.Group, steps_per_rev: int, revs: int) -> dict[tuple[str, float, float, float], int]:
+    """Row of every key (kind, zeta0, p, s) in the detail group; empty when the store lacks it or holds
+    trajectories of other settings."""
     if DETAIL_GROUP not in group:
-        return None
+        return {}
     d = group[DETAIL_GROUP]
     if d.attrs.get(ATTR, {}) != {"steps_per_rev": steps_per_rev, "revs": revs}:
-        return None
-    keys = list(zip(np.asarray(d["kind"][:]), d["point_zeta0"][:], d["point_p"][:], d["point_s"][:], strict=True))
-    return keys.index(key) if key in keys else None
+        return {}
+    keys = zip(np.asarray(d["kind"][:]), d["point_zeta0"][:], d["point_p"][:], d["point_s"][:], strict=True)
+    rows: dict[tuple[str, float, float, float], int] = {}
+    for row, key in enumerate(keys):
+        rows.setdefault(key, row)  # the first row of a key, as list.index gives
+    return rows
+
+
+def detail_row(group: zarr.Group, key: tuple[str, float, float, float], steps_per_rev: int, revs: int) -> int | None:
+    """Row of ``key`` (kind, zeta0, p, s) in the detail group, or None when the store lacks it."""
+    return detail_rows(group, steps_per_rev, revs).get(key)
 
 
 def detail_trajectory(group: zarr.Group, row: int) -> np.ndarray:

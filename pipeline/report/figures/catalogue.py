@@ -3,26 +3,28 @@
 Numbering follows the published study: Fig. 3 the bifurcation diagrams of one
 cell, then one six-panel detail figure per detail point (Figs. 4-8), one grid
 of y2 bifurcation diagrams per zeta0 (Figs. 9-13) and one force figure per p
-(Figs. 14-17). Everything is drawn from the store; nothing is integrated.
+(Figs. 14-17), then the census figures. Everything is drawn from the store; nothing is integrated.
+Each figure is a :class:`pipeline.report.figures.jobs.FigureJob` that any process can draw
+(:mod:`pipeline.report.figures.pool`); the report writes the files in catalogue order.
 """
 
 from __future__ import annotations
 
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import zarr
 
-from ..census import census_data, census_figures
+from ..census import CensusData, census_cells, census_data, multistability_entry, updown_entry
 from ...stages.classify import Labels
-from ...stages.detail import DetailPoint, detail_points, stored_detail
+from ...stages.detail import DetailPoint, detail_points
 from ...study.study import Study
-from ..orbit_data import cell_orbits
 from .bifurcation import bifurcation_figure, bifurcation_grid_figure
 from .detail import detail_figure
 from .forces import force_figure
-from .style import param_title, save_figure
+from .jobs import FigureData, FigureJob
+from .style import param_title, write_figure_files
 
 #: Folder of the figure files inside a report's output directory.
 FIGURES_DIR = "figures"
@@ -47,10 +49,25 @@ class FigureEntry:
     caption: str
 
 
-def _orbit_figure(group: zarr.Group, study: Study, labels: Labels, pt: DetailPoint):
-    iz, ip, i_s = study.zeta0.index(pt.zeta0), study.p.index(pt.p), study.s.index(pt.s)
-    label = labels.text(iz, ip, i_s)
-    fig = detail_figure(stored_detail(group, study, pt), study.numerics.steps_per_rev,
+def _point_label(study: Study, labels: Labels, pt: DetailPoint) -> str:
+    return labels.text(study.zeta0.index(pt.zeta0), study.p.index(pt.p), study.s.index(pt.s))
+
+
+def _bifurcation(data: FigureData, study: Study, labels: Labels):
+    bz, bp = study.figures.bifurcation.zeta0, study.figures.bifurcation.p
+    iz, ip = study.zeta0.index(bz), study.p.index(bp)
+    orbits = data.orbits(iz, ip)
+    fig = bifurcation_figure(np.array(study.s), data.array("section")[iz, ip], data.array("status")[iz, ip],
+                             ("x0", "y0", "x2", "y2"), f"Bifurcation diagrams, {param_title(zeta0=bz, p=bp)}",
+                             orbits=orbits)
+    return fig, (f"Bifurcation diagrams x0(nT), y0(nT), x2(nT), y2(nT) against s; zeta0 = {bz:g}, p = {bp:g}. "
+                 "Positions in units of the bearings' radial clearance delta, on the section tau = 2 pi n."
+                 + (ORBITS_NOTE if orbits is not None else ""))
+
+
+def _orbit_figure(data: FigureData, study: Study, labels: Labels, pt: DetailPoint, row: int):
+    label = _point_label(study, labels, pt)
+    fig = detail_figure(data.detail(row), study.numerics.steps_per_rev,
                         f"{param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {label}",
                         noise=study.numerics.tolerance)
     return fig, (f"Rotor orbit, phase portraits, Poincaré map and spectra; zeta0 = {pt.zeta0:g}, p = {pt.p:g}, "
@@ -58,42 +75,48 @@ def _orbit_figure(group: zarr.Group, study: Study, labels: Labels, pt: DetailPoi
                  f"{study.numerics.tolerance:g} are drawn as one point.")
 
 
-def _force_figure(group: zarr.Group, study: Study, labels: Labels, pt: DetailPoint):
-    iz, ip, i_s = study.zeta0.index(pt.zeta0), study.p.index(pt.p), study.s.index(pt.s)
-    label = labels.text(iz, ip, i_s)
-    fig = force_figure(stored_detail(group, study, pt), f"{param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {label}")
+def _grid(data: FigureData, study: Study, labels: Labels, iz: int):
+    z, n_p = study.zeta0[iz], len(study.p)
+    section, status = data.array("section"), data.array("status")
+    by_p = [data.orbits(iz, ip) for ip in range(n_p)]
+    fig = bifurcation_grid_figure(np.array(study.s), [section[iz, ip] for ip in range(n_p)],
+                                  [status[iz, ip] for ip in range(n_p)], study.p, "y2",
+                                  f"Bifurcation diagrams of $y_2$, {param_title(zeta0=z)}", orbits_by_p=by_p)
+    return fig, (f"Bifurcation diagrams of y2(nT) against s for each p; zeta0 = {z:g}. y2 in units of the "
+                 "bearings' radial clearance delta." + (ORBITS_NOTE if any(o is not None for o in by_p) else ""))
+
+
+def _force_figure(data: FigureData, study: Study, labels: Labels, pt: DetailPoint, row: int):
+    label = _point_label(study, labels, pt)
+    fig = force_figure(data.detail(row), f"{param_title(zeta0=pt.zeta0, p=pt.p, s=pt.s)}: {label}")
     return fig, (f"Bearing transmitted force, journal orbit and rotor orbit; zeta0 = {pt.zeta0:g}, "
                  f"p = {pt.p:g}, s = {pt.s:g} ({label}). Forces in units of k2 delta, positions in units of "
                  "the bearings' radial clearance delta.")
 
 
-def _figures(group: zarr.Group, study: Study, labels: Labels):
-    """(figure, caption) of every figure in catalogue order, drawn one at a time."""
-    s = np.array(study.s)
-    section = np.asarray(group["section"][...])
-    status = np.asarray(group["status"][...])
-    bz, bp = study.figures.bifurcation.zeta0, study.figures.bifurcation.p
-    iz, ip = study.zeta0.index(bz), study.p.index(bp)
-    orbits = cell_orbits(group, iz, ip)
-    yield (bifurcation_figure(s, section[iz, ip], status[iz, ip], ("x0", "y0", "x2", "y2"),
-                              f"Bifurcation diagrams, {param_title(zeta0=bz, p=bp)}", orbits=orbits),
-           f"Bifurcation diagrams x0(nT), y0(nT), x2(nT), y2(nT) against s; zeta0 = {bz:g}, p = {bp:g}. "
-           "Positions in units of the bearings' radial clearance delta, on the section tau = 2 pi n."
-           + (ORBITS_NOTE if orbits is not None else ""))
+def _census(data: FigureData, study: Study, labels: Labels) -> CensusData:
+    return data.memo("census", lambda: census_data(data.reads, labels, study.classify.settings))
+
+
+def _updown(data: FigureData, study: Study, labels: Labels, iz: int, ip: int):
+    return updown_entry(study, _census(data, study, labels), iz, ip)
+
+
+def _multistability(data: FigureData, study: Study, labels: Labels):
+    return multistability_entry(study, _census(data, study, labels))
+
+
+def figure_jobs(study: Study, rows: dict[tuple, int]) -> list[FigureJob]:
+    """The catalogue: a job per figure, in order; ``rows``: each detail point's row in the store
+    (:func:`pipeline.stages.detail.check_details`). A figure is one entry here (draw function, arguments)."""
     pts = detail_points(study)
-    for pt in (p for p in pts if p.kind == "orbit"):
-        yield _orbit_figure(group, study, labels, pt)
-    for iz, z in enumerate(study.zeta0):
-        by_p = [cell_orbits(group, iz, ip) for ip in range(len(study.p))]
-        yield (bifurcation_grid_figure(s, [section[iz, ip] for ip in range(len(study.p))],
-                                       [status[iz, ip] for ip in range(len(study.p))], study.p, "y2",
-                                       f"Bifurcation diagrams of $y_2$, {param_title(zeta0=z)}", orbits_by_p=by_p),
-               f"Bifurcation diagrams of y2(nT) against s for each p; zeta0 = {z:g}. y2 in units of the "
-               "bearings' radial clearance delta." + (ORBITS_NOTE if any(o is not None for o in by_p) else ""))
-    for pt in (p for p in pts if p.kind == "forces"):
-        yield _force_figure(group, study, labels, pt)
-    if study.census is not None:
-        yield from census_figures(study, census_data(group, labels, study.classify.settings))
+    jobs = [FigureJob(_bifurcation)]
+    jobs += [FigureJob(_orbit_figure, (pt, rows[pt.key])) for pt in pts if pt.kind == "orbit"]
+    jobs += [FigureJob(_grid, (iz,)) for iz in range(len(study.zeta0))]
+    jobs += [FigureJob(_force_figure, (pt, rows[pt.key])) for pt in pts if pt.kind == "forces"]
+    if study.census is not None:  # drawn where the store holds the census's sweeps and attractors
+        jobs += [FigureJob(_updown, cell) for cell in census_cells(study)] + [FigureJob(_multistability)]
+    return jobs
 
 
 def figure_count(study: Study) -> int:
@@ -105,18 +128,22 @@ def figure_count(study: Study) -> int:
     return n
 
 
-def write_figures(group: zarr.Group, study: Study, labels: Labels, out: Path) -> list[FigureEntry]:
-    """Draw and save every figure of the catalogue into ``out/figures``; returns them in order.
+def write_figures(drawn: list[Future], out: Path) -> list[FigureEntry]:
+    """Write every drawn figure (futures of :class:`Drawn` or None, in catalogue order) into
+    ``out/figures``, numbered in order; returns them in order.
 
     Figure files of an earlier report that the catalogue no longer has are removed
     once the new set is written.
     """
     fdir = out / FIGURES_DIR
     entries: list[FigureEntry] = []
-    for number, (fig, caption) in enumerate(_figures(group, study, labels), start=FIRST_FIGURE):
+    for made in (future.result() for future in drawn):
+        if made is None:
+            continue
+        number = FIRST_FIGURE + len(entries)
         stem = f"fig{number:02d}"
-        save_figure(fig, fdir / stem)
-        entries.append(FigureEntry(number, stem, caption))
+        write_figure_files(fdir / stem, made.png, made.svg)
+        entries.append(FigureEntry(number, stem, made.caption))
     keep = {f"{e.stem}{ext}" for e in entries for ext in (".png", ".svg")}
     for stale in sorted(fdir.glob("fig*.*")):
         if stale.suffix in (".png", ".svg") and stale.name not in keep:

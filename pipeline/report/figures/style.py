@@ -233,19 +233,9 @@ def _atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-def save_figure(fig: Figure, stem: Path, dpi: int = PNG_DPI) -> list[Path]:
-    """Write ``<stem>.png`` and ``<stem>.svg`` byte-deterministically.
-
-    The suffixes are appended to the full name (``fig05_s2.35`` gives ``fig05_s2.35.png``).
-    The PNG carries no "Software" tag, the SVG no date and fixed element ids, so the same
-    figure always gives the same bytes. Files are written atomically; parent folders are
-    created. Returns ``[png_path, svg_path]``. Figures are built without pyplot, so nothing
-    keeps them alive once the caller drops them.
-    """
-    stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    png = stem.with_name(stem.name + ".png")
-    svg = stem.with_name(stem.name + ".svg")
+def figure_bytes(fig: Figure, dpi: int = PNG_DPI) -> tuple[bytes, bytes]:
+    """The figure as PNG and SVG bytes, byte-deterministic: the PNG carries no "Software" tag, the
+    SVG no date and fixed element ids, so the same figure always gives the same bytes."""
     with rc_context({"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path"}):
         buf = BytesIO()
         fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
@@ -253,6 +243,28 @@ def save_figure(fig: Figure, stem: Path, dpi: int = PNG_DPI) -> list[Path]:
         buf = BytesIO()
         fig.savefig(buf, format="svg", dpi=dpi, metadata={"Date": None})
         svg_bytes = buf.getvalue()
+    return png_bytes, svg_bytes
+
+
+def write_figure_files(stem: Path, png_bytes: bytes, svg_bytes: bytes) -> list[Path]:
+    """Write ``<stem>.png`` and ``<stem>.svg`` atomically (parent folders created); ``[png_path, svg_path]``.
+
+    The suffixes are appended to the full name (``fig05_s2.35`` gives ``fig05_s2.35.png``).
+    """
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    png = stem.with_name(stem.name + ".png")
+    svg = stem.with_name(stem.name + ".svg")
     _atomic_write(png, png_bytes)
     _atomic_write(svg, svg_bytes)
     return [png, svg]
+
+
+def save_figure(fig: Figure, stem: Path, dpi: int = PNG_DPI) -> list[Path]:
+    """Write ``<stem>.png`` and ``<stem>.svg`` byte-deterministically (:func:`figure_bytes`).
+
+    Files are written atomically; parent folders are created (:func:`write_figure_files`).
+    Returns ``[png_path, svg_path]``. Figures are built without pyplot, so nothing
+    keeps them alive once the caller drops them.
+    """
+    return write_figure_files(stem, *figure_bytes(fig, dpi))
