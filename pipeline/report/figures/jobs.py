@@ -4,6 +4,10 @@ A :class:`FigureJob` names a module-level drawing function and its plain argumen
 runs it with :func:`draw_job` on a :class:`FigureData` of the store (opened read-only by path) and
 gets the figure's caption and its PNG and SVG bytes, the bytes a serial report writes. Nothing
 here writes a file: the report writes the bytes once the store is verified.
+
+Figures read the sweep's, detail, orbits and census arrays, which the report never rewrites; while
+they are drawn the report writes only the label arrays and the root document (which zarr
+replaces atomically), so a worker reading the store meanwhile reads what was there before.
 """
 
 from __future__ import annotations
