@@ -161,24 +161,37 @@ class _ArrayCheck:
     bad: list[BadChunk]
 
 
+def _decodes(array: zarr.Array) -> bool:
+    """Whether every chunk on disk decodes (its checksum included), read a first-axis row of chunks at a
+    time: zarr reads the chunks of one call together, far faster than one call per chunk."""
+    try:
+        for i in range(array.cdata_shape[0]):
+            array.blocks[i]
+    except Exception:  # any decoder failure: the chunks are then read one by one to name the bad ones
+        return False
+    return True
+
+
 def _check_array(store: Path, node: str, meta: dict[str, Any], done: dict[str, np.ndarray | None],
                  owners: tuple[SegmentFlags, ...]) -> _ArrayCheck:
     array = zarr.open_array(str(store / node), mode="r", zarr_format=3)
     owner = owner_of(node, owners)
     grid = array.cdata_shape
-    bad, read = [], 0
+    found: list[tuple[tuple[int, ...], str, tuple[int, ...] | None]] = []  # (index, key, segment) on disk
+    bad: dict[tuple[int, ...], BadChunk] = {}
     for idx in itertools.product(*(range(n) for n in grid)):
         key = f"{node}/{array.metadata.encode_chunk_key(idx)}"
         segment = _segment_of(owner, meta, idx)
-        if not (store / key).is_file():
-            if _expected(node, owner, segment, done):
-                bad.append(BadChunk(node, key, "missing (written, now gone)", segment))
-            continue
-        read += 1
-        problem = _chunk_problem(array, idx)
-        if problem:
-            bad.append(BadChunk(node, key, problem, segment))
-    return _ArrayCheck(read, bad)
+        if (store / key).is_file():
+            found.append((idx, key, segment))
+        elif _expected(node, owner, segment, done):
+            bad[idx] = BadChunk(node, key, "missing (written, now gone)", segment)
+    if found and not (array.ndim and _decodes(array)):
+        for idx, key, segment in found:
+            problem = _chunk_problem(array, idx)
+            if problem:
+                bad[idx] = BadChunk(node, key, problem, segment)
+    return _ArrayCheck(len(found), [bad[idx] for idx in sorted(bad)])
 
 
 def _done_mask(store: Path, docs: dict[str, dict[str, Any] | str], node: str) -> np.ndarray | None:
@@ -188,9 +201,14 @@ def _done_mask(store: Path, docs: dict[str, dict[str, Any] | str], node: str) ->
         return None
     array = zarr.open_array(str(store / node), mode="r", zarr_format=3)
     mask = np.zeros(array.shape, dtype=bool)
+    whole = np.asarray(array[...]).astype(bool) if array.ndim and _decodes(array) else None
     for idx in itertools.product(*(range(n) for n in array.cdata_shape)):
-        if (store / node / array.metadata.encode_chunk_key(idx)).is_file() and _chunk_problem(array, idx) is None:
-            sel = tuple(slice(i * c, (i + 1) * c) for i, c in zip(idx, array.chunks, strict=True))
+        if not (store / node / array.metadata.encode_chunk_key(idx)).is_file():
+            continue
+        sel = tuple(slice(i * c, (i + 1) * c) for i, c in zip(idx, array.chunks, strict=True))
+        if whole is not None:
+            mask[sel] = whole[sel]
+        elif _chunk_problem(array, idx) is None:
             mask[sel] = np.asarray(array.blocks[idx]).astype(bool)
     return mask
 
