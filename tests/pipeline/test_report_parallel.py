@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +18,8 @@ from pipeline.stages.detail import check_details
 from pipeline.store.layout import open_store, store_path, stored_study
 from pipeline.store.reads import StoreReads
 from pipeline.study.study import study_from_canonical
+
+ROTORPIPE = str(Path(sys.executable).parent / "rotorpipe")
 
 
 def _drawn(path, workers: int):
@@ -88,3 +93,20 @@ def test_classify_points_writes_nothing_and_matches_classify_store(smoke_run, tm
         np.testing.assert_array_equal(getattr(pure, name), getattr(stored, name), err_msg=name)
     np.testing.assert_array_equal(np.asarray(group["label"][...]), pure.code)
     np.testing.assert_array_equal(np.asarray(group["band_width"][...]), pure.band_width)
+
+
+def test_report_drawn_from_a_directory_holding_another_pipeline_package(smoke_run, tmp_path):
+    """The workers import this rotorpipe, not a ``pipeline`` package in the working directory."""
+    copy = tmp_path / "smoke"
+    shutil.copytree(smoke_run, copy)
+    shutil.rmtree(copy / "figures")
+    elsewhere = tmp_path / "elsewhere"
+    for package in ("pipeline", "pipeline/report", "pipeline/report/figures"):  # an older checkout, say
+        (elsewhere / package).mkdir(parents=True)
+        (elsewhere / package / "__init__.py").write_text('"""Another package of the same name."""\n')
+    (elsewhere / "pipeline/report/figures/catalogue.py").write_text('"""No figure jobs here."""\n')
+    res = subprocess.run([ROTORPIPE, "report", str(copy)], cwd=elsewhere, capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    for png in sorted((smoke_run / "figures").glob("fig*.*")):
+        assert (copy / "figures" / png.name).read_bytes() == png.read_bytes(), png.name

@@ -3,9 +3,10 @@
 The pool is local, sized to this machine's cores, not the run's dask workers: ``rotorpipe run``
 writes its report after its cluster is closed, ``rotorpipe report`` has none, and the figure
 files go to the output directory on this machine, which a batch cluster's workers need not see.
-Workers start from a fork server (a fresh process that imports the figure modules once and forks
-every worker from them), never from this process, whose zarr I/O thread a fork would copy
-half-alive. Each worker opens the store read-only and keeps what it read for its next figures
+Workers are spawned (fresh interpreters with this process's ``sys.path``), never forked from this
+process, whose zarr I/O thread a fork would copy half-alive; nor from a fork server, which on
+Python 3.11 imports its preloaded modules with the working directory first on its path, so that a
+``pipeline`` package there (another checkout) would be drawn instead of this one. Each worker opens the store read-only and keeps what it read for its next figures
 (:class:`pipeline.report.figures.jobs.FigureData`). With one worker everything runs in this
 process, in order; the figures' bytes are the same either way.
 """
@@ -22,9 +23,8 @@ from ...stages.classify import Labels
 from ...study.study import Study
 from .jobs import Drawn, FigureData, FigureJob, draw_job
 
-#: How worker processes start (see the module docstring) and what the fork server imports first.
-START_METHOD = "forkserver"
-PRELOAD = ["pipeline.report.figures.catalogue", "pipeline.store.repair"]
+#: How worker processes start (see the module docstring).
+START_METHOD = "spawn"
 
 _DATA: FigureData | None = None  # a worker's store, set by _start_worker
 
@@ -70,7 +70,6 @@ class FigurePool:
     def __enter__(self) -> FigurePool:
         if self.workers > 1:
             ctx = multiprocessing.get_context(START_METHOD)
-            ctx.set_forkserver_preload(PRELOAD)
             self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_start_worker,
                                              initargs=(str(self.store),))
         return self
