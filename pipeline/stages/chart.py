@@ -98,7 +98,7 @@ def p_starts(store: Path | str, ip: int, zeta0: tuple[float, ...]) -> list[Start
     g = orbits_group(store)
     a = {n: np.asarray(g[n][:, ip:ip + 1]) for n in ("done", "bif_s", "bif_type", "bif_period", "bif_branch",
                                                      "stable_from", "stable_to", "point_s", "point_state",
-                                                     "branch_steps_per_rev")}
+                                                     "point_steps_per_rev")}
     out = []
     for iz, z0 in enumerate(zeta0):
         if not a["done"][iz, 0]:
@@ -110,7 +110,7 @@ def p_starts(store: Path | str, ip: int, zeta0: tuple[float, ...]) -> list[Start
                 continue
             near = int(np.nanargmin(np.abs(a["point_s"][iz, 0, k] - s)))
             out.append(Start(kind, int(a["bif_period"][iz, 0, j]), float(z0), float(s),
-                             a["point_state"][iz, 0, k, near].copy(), int(a["branch_steps_per_rev"][iz, 0, k])))
+                             a["point_state"][iz, 0, k, near].copy(), int(a["point_steps_per_rev"][iz, 0, k, near])))
     return sorted(out, key=lambda q: (CURVE_TYPES.index(q.type), q.period, q.zeta0, q.s))
 
 
