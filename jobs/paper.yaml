@@ -16,4 +16,4 @@ figures:
   detail: {zeta0: 0.05, p: 3, s: [0.5, 0.55, 1.2, 2.35, 4.6]}  # Figs. 4-8
   forces: {zeta0: 0.05, s: 4.4}                              # Figs. 14-17, one per p
   detail_revs: 100
-orbits: {periods: [1, 2]}                                   # periodic orbits and bifurcations (docs/orbits.md)
+orbits: {periods: [1, 2], chart: {zeta0_range: [0.005, 0.3]}}  # periodic orbits, bifurcations, stability chart (docs/orbits.md)

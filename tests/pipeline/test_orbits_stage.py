@@ -75,7 +75,7 @@ def serial(tmp_path_factory):
 def test_the_demo_and_the_paper_get_the_orbits_stage_after_the_sweep():
     assert OrbitsStage.needs == ("sweep",)
     assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "detail", "orbits"]
-    assert [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))] == ["sweep", "detail", "orbits"]
+    assert [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))] == ["sweep", "detail", "orbits", "chart"]
 
 
 def test_rewriting_a_cell_writes_the_same_bytes(serial, tmp_path):

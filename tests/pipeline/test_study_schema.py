@@ -17,10 +17,11 @@ from pipeline.study.study import Study, load_study, study_from_canonical, study_
 #: Identity hashes of the shipped studies, recorded before the schema became the domain object:
 #: a change here means every existing store of these studies is refused. The paper's changed once
 #: since, on purpose: jobs/paper.yaml (and paper-slurm.yaml, the same computation) gained the
-#: orbits section (was 691815823c1a788a3c2f9c893a3850519aaf1b6780e1ea784d8175ee43a496e8).
+#: orbits section (was 691815823c1a788a3c2f9c893a3850519aaf1b6780e1ea784d8175ee43a496e8), then
+#: its stability chart (459c619a1bcf8b09832b739d483912ef907c0743ca00cda6defebf3a2bae1c1b).
 IDENTITY = {
-    "paper": "459c619a1bcf8b09832b739d483912ef907c0743ca00cda6defebf3a2bae1c1b",
-    "paper-slurm": "459c619a1bcf8b09832b739d483912ef907c0743ca00cda6defebf3a2bae1c1b",
+    "paper": "5192f50641dd2cf655cd681bcbd34eae58f30de2074e91d449cfb6ab10c0918f",
+    "paper-slurm": "5192f50641dd2cf655cd681bcbd34eae58f30de2074e91d449cfb6ab10c0918f",
     "smoke": "44a30b16037ecaa27e22800f80e5b516d2fc425b87e8459255eba3a315925f7b",
     "paper-census": "69a4b1fc0370d7b00734afbfe70fe028e92e5da18434756a10c0a154f6a4f1ad",
 }
