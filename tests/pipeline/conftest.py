@@ -104,6 +104,23 @@ LONG: dict[str, Any] = study_data(
 LONG_TASKS = 16
 
 
+#: Arrays of a store group that hold wall times: they differ between two runs of one computation.
+TIMING = ("seconds",)
+
+
+def group_arrays(store: Path, group: str) -> dict[str, np.ndarray]:
+    """Every array of the store's ``group`` but its timings, read whole."""
+    g = open_store(store, mode="r")[group]
+    return {name: np.asarray(g[name][...]) for name in g.array_keys() if name not in TIMING}
+
+
+def group_chunk_bytes(store: Path, group: str) -> dict[str, bytes]:
+    """The bytes of every file of the store's ``group`` but its timings, by path inside the group."""
+    root = Path(store) / group
+    return {str(f.relative_to(root)): f.read_bytes() for f in sorted(root.rglob("*"))
+            if f.is_file() and f.relative_to(root).parts[0] not in TIMING}
+
+
 def done_count(store: Path) -> int | None:
     """Segments marked done, or None while the store is missing or mid-write."""
     try:

@@ -19,11 +19,12 @@ from pipeline.stages.base import Pending
 from pipeline.stages.chart import ChartStage, run_chart_p
 from pipeline.stages.orbits import orbits_context, run_orbit_cell
 from pipeline.stages.registry import segment_flags, study_stages
-from pipeline.store.chart import CHART_SEGMENTS, DONE, GROUP, chart_group, read_curves
+from pipeline.store.chart import CHART_SEGMENTS, DONE, GROUP, read_curves
 from pipeline.store.checksums import for_writing
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import orbits_group
 from pipeline.study.study import load_study
+from tests.pipeline.conftest import group_arrays, group_chunk_bytes
 from rotorkernel import periodic_orbit
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
@@ -31,8 +32,6 @@ DEMO = JOBS / "chart-demo.yaml"
 #: What the demo's curves at 600 steps per revolution must agree with at 1200 (the branches' own
 #: n/2n multiplier tolerance, 3e-4, is at most 1e-3 in s at the study's crossings: model.md section 11).
 STEP_ERROR = 1e-3
-#: Arrays whose bytes depend on the run, not on the computation (wall time of a task).
-TIMING = ("seconds",)
 
 
 def fresh_store(tmp: Path):
@@ -47,14 +46,11 @@ def fresh_store(tmp: Path):
 
 
 def arrays(path: Path) -> dict[str, np.ndarray]:
-    g = chart_group(path)
-    return {name: np.asarray(g[name][...]) for name in g.array_keys() if name not in TIMING}
+    return group_arrays(path, GROUP)
 
 
 def chunk_bytes(path: Path) -> dict[str, bytes]:
-    root = Path(path) / GROUP
-    return {str(f.relative_to(root)): f.read_bytes() for f in sorted(root.rglob("*"))
-            if f.is_file() and f.relative_to(root).parts[0] not in TIMING}
+    return group_chunk_bytes(path, GROUP)
 
 
 @pytest.fixture(scope="module")

@@ -17,14 +17,13 @@ from pipeline.stages.orbits import OrbitsStage, cell_seeds, compute_cell, orbits
 from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
-from pipeline.store.orbits import DONE, GROUP, ORBITS_SEGMENTS, orbits_group
+from pipeline.store.orbits import DONE, GROUP, ORBITS_SEGMENTS
 from pipeline.study.study import load_study
+from tests.pipeline.conftest import group_arrays, group_chunk_bytes
 from rotorkernel.branches import bifurcation_rows, cell_branches
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
 DEMO = JOBS / "orbits-demo.yaml"
-#: Arrays whose bytes depend on the run, not on the computation (wall time of a task).
-TIMING = ("seconds",)
 
 
 def run_in_process(stage, study, path: Path) -> list:
@@ -47,14 +46,11 @@ def fresh_store(tmp: Path, segment_points: int | None = None):
 
 
 def arrays(path: Path) -> dict[str, np.ndarray]:
-    g = orbits_group(path)
-    return {name: np.asarray(g[name][...]) for name in g.array_keys() if name not in TIMING}
+    return group_arrays(path, GROUP)
 
 
 def chunk_bytes(path: Path) -> dict[str, bytes]:
-    root = Path(path) / GROUP
-    return {str(f.relative_to(root)): f.read_bytes() for f in sorted(root.rglob("*"))
-            if f.is_file() and f.relative_to(root).parts[0] not in TIMING}
+    return group_chunk_bytes(path, GROUP)
 
 
 @pytest.fixture(scope="module")
