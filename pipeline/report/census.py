@@ -23,6 +23,7 @@ from rotorkernel.classify import DEFAULT_SETTINGS, ClassifySettings, classify_se
 
 from .figures import census as cf
 from ..store.census import GROUP
+from .attractor_kinds import stored_kinds
 from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
 from .figures.style import param_title
 from .layers import LAYERS, cell_evidence, layer_masks
@@ -47,6 +48,7 @@ class CensusData:
     refined: np.ndarray
     n_diverged: np.ndarray | None = None
     attractor_size: np.ndarray | None = None
+    attractor_kind: np.ndarray | None = None
 
 
 def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
@@ -77,7 +79,7 @@ def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_
         return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
     return CensusData(up_code, up_section, k, w, down_code, down_section, n,
                       np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined,
-                      np.asarray(g["n_diverged"][...]), np.asarray(g["attractor_size"][...]))
+                      np.asarray(g["n_diverged"][...]), np.asarray(g["attractor_size"][...]), stored_kinds(g))
 
 
 def layer_tables(study, data: CensusData) -> list[tuple[str, Table1, np.ndarray]]:
@@ -247,9 +249,12 @@ def multistability_entry(study, data: CensusData):
     if data.n_attractors is None:
         return None
     return (cf.multistability_figure(np.array(study.s), study.zeta0, study.p, data.n_attractors,
-                                     data.attractor_share, data.attractor_label),
-            "Multistability map: per cell, the share of the random starts reaching each attractor "
-            "(bars; periodic in blues) and the number of attractors (line) along s.")
+                                     data.attractor_share, data.attractor_kind),
+            "Multistability map: per cell, the share of the random starts reaching each attractor along s "
+            "(stacked bars, one colour per kind of attractor, the same in every panel; a white line parts two "
+            "attractors of one kind) and, below, the number of attractors (period-k orbits, tori and chaotic "
+            "sets, not transients; one scale for every cell). An attractor reached only by the run-up or the "
+            "coast-down has no share of the starts and is counted, not drawn.")
 
 
 def census_figures(study, data: CensusData):

@@ -11,6 +11,7 @@ from rotorkernel.attractors import SOURCES
 from rotorkernel.bands import BandSettings, band_label, k_band
 from rotorkernel.classify import Classification, label_text, section_features
 
+from .attractor_kinds import kinds_of
 from .figures import census as cf
 from ..store.census import GROUP, REACHED_BITS
 from .figures.style import param_title, save_figure
@@ -48,13 +49,20 @@ def point_attractors(group: zarr.Group, iz: int, ip: int, i_s: int, bands: BandS
 
 def plot_attractors(group: zarr.Group, iz: int, ip: int, i_s: int, point: tuple[float, float, float],
                     attractors: list[dict], stem: Path) -> list[Path]:
-    """Draw every attractor of one point (section points in two planes); returns the files."""
+    """Draw every attractor of one point in the section planes, coloured by kind; returns the files.
+
+    The kinds are the stored ones (:func:`pipeline.report.attractor_kinds.stored_kinds`); the legend
+    gives each attractor's kind, share (with its interval where the record has ``share_interval``)
+    and what reached it.
+    """
     g = group[GROUP]
-    sections = np.asarray(g["attractor_section"][iz, ip, i_s, : len(attractors)])
-    codes = np.asarray(g["attractor_label"][iz, ip, i_s, : len(attractors)])
+    n = len(attractors)
+    sections = np.asarray(g["attractor_section"][iz, ip, i_s, :n])
+    kinds = kinds_of(np.asarray(g["attractor_label"][iz, ip, i_s, :n]),
+                     np.asarray(g["attractor_period"][iz, ip, i_s, :n]))
+    intervals = [a["share_interval"] for a in attractors] if all("share_interval" in a for a in attractors) else None
     z, p, s = point
-    fig = cf.attractors_figure(sections, codes, [a["label"] for a in attractors],
-                               [np.nan if a["share"] is None else a["share"] for a in attractors],
-                               [", ".join(a["reached_by"]) for a in attractors],
+    fig = cf.attractors_figure(sections, list(kinds), [np.nan if a["share"] is None else a["share"] for a in attractors],
+                               [", ".join(a["reached_by"]) for a in attractors], intervals,
                                title=f"Attractors at {param_title(zeta0=z, p=p, s=s)}")
     return save_figure(fig, stem)

@@ -45,27 +45,23 @@ def all_figures():
     s, sec, st = sweep()
     rng = np.random.default_rng(4)
     n = rng.integers(1, 3, (2, 2, s.size))
-    shares = rng.random((2, 2, s.size, 2))
+    shares = rng.random((2, 2, s.size, 2)) / 2
+    kinds = np.array(["period-2", "torus"], dtype=object)[rng.integers(0, 2, (2, 2, s.size, 2))]
     return {
         "bifurcation": bifurcation_figure(s, sec, st),
         "grid": bifurcation_grid_figure(s, [sec, sec], [st, st], [1.0, 3.0]),
         "detail": detail_figure(period1_traj(), SPR),
         "forces": force_figure(period1_traj()),
         "updown": cf.updown_figure(s, sec, sec),
-        "map": cf.multistability_figure(s, [0.01, 0.05], [1.0, 3.0], n, shares, np.ones_like(n)[..., None]
-                                        .repeat(2, axis=-1)),
-        "attractors": cf.attractors_figure(rng.normal(size=(2, 4, 10)), [1, 3], ["period-1", "chaotic"],
-                                           [0.5, 0.5], ["up", "ensemble"]),
+        "map": cf.multistability_figure(s, [0.01, 0.05], [1.0, 3.0], n, shares, kinds),
+        "attractors": cf.attractors_figure(rng.normal(size=(2, 4, 10)), ["period-1", "chaotic"], [0.5, 0.5],
+                                           ["up", "ensemble"]),
     }
 
 
 def _main_axes(fig):
-    """Axes that are panels (not the twin axes of the multistability map)."""
-    out = []
-    for ax in fig.axes:  # a twin comes after the axes it was made from
-        if not any(ax._twinned_axes.joined(ax, other) for other in out):
-            out.append(ax)
-    return out
+    """Axes that are panels (not the count panels of the multistability map, each under its share panel)."""
+    return [ax for ax in fig.axes if ax.get_label() != cf.COUNT_AXES]
 
 
 @pytest.mark.parametrize("name", list(all_figures()))

@@ -61,11 +61,11 @@ def test_census_figures_are_written(tmp_path):
     paths = save_figure(cf.updown_figure(s, sec, sec + 1, title="up/down"), tmp_path / "updown")
     n = np.array([[[1, 2, 1]]])
     shares = np.array([[[[1, np.nan], [0.25, 0.75], [1, np.nan]]]])
-    labels = np.array([[[[P, -1], [P, Q], [Q, -1]]]])
-    paths += save_figure(cf.multistability_figure(s, [0.05], [2.0], n, shares, labels), tmp_path / "multi")
-    fig = cf.attractors_figure(sec[:2], [P, Q], ["period-2", "quasi-periodic"], [0.25, 0.75], ["ensemble", "up, ensemble"], title="t")
-    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == [
-        "period-2, share 0.25 (ensemble)", "quasi-periodic, share 0.75 (up, ensemble)"]
+    kinds = np.array([[[["period-2", ""], ["period-2", "torus"], ["torus", ""]]]], dtype=object)
+    paths += save_figure(cf.multistability_figure(s, [0.05], [2.0], n, shares, kinds), tmp_path / "multi")
+    fig = cf.attractors_figure(sec[:2], ["period-2", "torus"], [0.25, 0.75], ["ensemble", "up, ensemble"], title="t")
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "period-2, share 0.25, reached by ensemble", "torus, share 0.75, reached by up, ensemble"]
     paths += save_figure(fig, tmp_path / "att")
     assert sorted(p.name for p in paths) == sorted(f"{n}.{e}" for n in ("updown", "multi", "att") for e in ("png", "svg"))
     assert all(p.stat().st_size > 5000 for p in paths)
