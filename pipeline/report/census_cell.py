@@ -62,7 +62,8 @@ def plot_attractors(group: zarr.Group, iz: int, ip: int, i_s: int, point: tuple[
                      np.asarray(g["attractor_period"][iz, ip, i_s, :n]))
     intervals = [a["share_interval"] for a in attractors] if all("share_interval" in a for a in attractors) else None
     z, p, s = point
-    fig = cf.attractors_figure(sections, list(kinds), [np.nan if a["share"] is None else a["share"] for a in attractors],
-                               [", ".join(a["reached_by"]) for a in attractors], intervals,
+    shares = [np.nan if a["share"] is None else a["share"] for a in attractors]
+    reached = [", ".join(a["reached_by"]) for a in attractors]
+    fig = cf.attractors_figure(sections, list(kinds), shares, reached, intervals,
                                title=f"Attractors at {param_title(zeta0=z, p=p, s=s)}")
     return save_figure(fig, stem)

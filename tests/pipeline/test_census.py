@@ -162,6 +162,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
 
 
 def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
+    from pipeline.report.attractor_kinds import stored_kinds
     from pipeline.report.census_cell import plot_attractors, point_attractors
     from rotorkernel.bands import BandSettings
 
@@ -174,6 +175,10 @@ def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
             assert got[0]["reached_by"][0] == "up"
             assert sum(a["share"] for a in got) == pytest.approx(1 - np.mean(c["member_attractor"][0, ip, i] < 0))
             assert set(got[0]) == {"label", "period", "share", "reached_by", "lyapunov", "size"}
+    kinds = stored_kinds(root["census"])
+    assert kinds.shape == c["attractor_label"].shape and set(kinds.ravel()) <= {"", "torus", "chaotic", "transient"} | {
+        f"period-{k}" for k in np.unique(c["attractor_period"]) if k > 0}
+    assert np.array_equal(kinds == "", c["attractor_label"] < 0)
     files = plot_attractors(root, 0, 1, 1, (0.05, 3.0, 3.0), point_attractors(root, 0, 1, 1, BandSettings()),
                             tmp_path / "att")
     assert [f.name for f in files] == ["att.png", "att.svg"]

@@ -17,7 +17,8 @@ from matplotlib.ticker import MaxNLocator
 
 from rotorkernel.params import STATE_VARS
 
-from ..attractor_kinds import CLASSES, NO_KIND, KIND_STYLE, is_attractor, kind_class, kind_colour, kind_marker, kind_rank
+from ..attractor_kinds import (CLASSES, KIND_STYLE, NO_KIND, is_attractor, kind_class, kind_colour, kind_marker,
+                              kind_rank)
 from .style import (BIFURCATION_FIGSIZE, BIFURCATION_MARKER_PT, DOUBLE_COLUMN_IN, S_LABEL, axis_label, equal_aspect,
                     new_figure, panel_title, param_title, style)
 
@@ -114,7 +115,8 @@ def _draw_shares(ax, s: np.ndarray, width: float, kinds: np.ndarray, shares: np.
                     if kind_class(kinds[i, k]) == kind_class(kinds[i, orders[i][level - 1]])]
             if same:
                 x = s[at][same]
-                ax.hlines(bottom[at][same], x - width / 2, x + width / 2, colors=SEPARATOR_COLOUR, linewidth=SEPARATOR_PT)
+                ax.hlines(bottom[at][same], x - width / 2, x + width / 2, colors=SEPARATOR_COLOUR,
+                          linewidth=SEPARATOR_PT)
         drawn.update(kind_class(kinds[i, k]) for i, k in zip(at, slots))
         bottom[at] += h
     return drawn
