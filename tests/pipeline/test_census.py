@@ -158,6 +158,10 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     # the bifurcation cell (p = 3) first, then the other cell, then the map
     assert [c.split(";")[-1] for _, c in figs[:2]] == [" zeta0 = 0.05, p = 3.", " zeta0 = 0.05, p = 2."]
     assert len(figs) == 3 and figs[2][1].startswith("Multistability map")
+    # the map's legend: the kinds with a share of the starts in this store, in the vocabulary's order
+    from pipeline.report.attractor_kinds import CLASSES, kind_class
+    drawn = {kind_class(k) for k, sh in zip(data.attractor_kind.ravel(), data.attractor_share.ravel()) if k and sh > 0}
+    assert [t.get_text() for t in figs[2][0].legends[0].get_texts()] == [c for c in CLASSES if c in drawn]
     assert [p.name for p in save_figure(figs[2][0], tmp_path / "map")] == ["map.png", "map.svg"]
 
 
