@@ -34,8 +34,8 @@ from numba import njit
 
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
 from .revolution import forcing_table
-from .lanes import lane_kernel
-from .model import N_COEF, coefficients, model_array, power_mode
+from .lanes import lane_kernel_damped
+from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
 from .status import DIVERGED, OK
 from .vecmath import KERNEL_FLAGS
@@ -55,19 +55,20 @@ ATTEMPT_FLAGS = {**KERNEL_FLAGS, "cache": False}
 
 @njit(**ATTEMPT_FLAGS)
 def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, warmup,
-                   direction, fc, fs, fc2, fs2, coef, p, comps, section, final, status, lyap, err):
+                   direction, fc, fs, fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err):
     """One refinement level for the K = section.shape[0] lanes loaded in ``u`` (10, L).
 
-    ``advance`` is the lane kernel of the power-law mode (``lanes.lane_kernel``), passed as a
+    ``advance`` is the lane kernel of the power-law mode (``lanes.lane_kernel_damped``), passed as a
     compiled function like the map of ``lyapunov.map_lyapunov`` (the contract's exception);
-    ``v`` (10, L) holds the companions; ``alive`` is True for the K real
+    ``v`` (10, L) holds the companions; ``coef`` (N_COEF,) the lanes' shared coefficients
+    and ``damp`` (L,) each lane's damping coefficient (its companion's too); ``alive`` is True for the K real
     lanes, False for padding. Fills the NaN-initialised outputs (section,
     final, lyap, err) and ``status``; returns the number of diverged lanes.
     """
     n_lanes = section.shape[0]
     lok = lyap_d0 > 0.0
     warm = min(warmup, transient) if lok else 0
-    advance(u, alive, transient - warm, n, fc, fs, coef, p)
+    advance(u, alive, transient - warm, n, fc, fs, coef, damp, p)
     for m in range(u.shape[1]):
         valive[m] = alive[m] and lok
         for i in range(10):
@@ -75,9 +76,9 @@ def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, 
     for m in range(n_lanes):
         lyap[m] = 0.0
     for r in range(warm + record):
-        advance(u, alive, 1, n, fc, fs, coef, p)
+        advance(u, alive, 1, n, fc, fs, coef, damp, p)
         if lok:
-            advance(v, valive, 1, n, fc, fs, coef, p)
+            advance(v, valive, 1, n, fc, fs, coef, damp, p)
         for m in range(n_lanes):
             if not alive[m]:
                 valive[m] = False
@@ -116,8 +117,8 @@ def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, 
         valive[m] = alive[m]
         for i in range(10):
             v[i, m] = u[i, m]
-    advance(u, alive, 1, n, fc, fs, coef, p)
-    advance(v, valive, 1, 2 * n, fc2, fs2, coef, p)
+    advance(u, alive, 1, n, fc, fs, coef, damp, p)
+    advance(v, valive, 1, 2 * n, fc2, fs2, coef, damp, p)
     for m in range(n_lanes):
         if status[m] != OK:
             continue
@@ -205,13 +206,17 @@ def forcing_arrays(b: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     return fc, fs
 
 
-def _run_level(u0s, n, transient, record, lyapunov, coef, p, mode, b):
-    """One refinement level for the starts ``u0s`` (K, 10): (section, final, status, lyap, err)."""
+def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b):
+    """One refinement level for the starts ``u0s`` (K, 10) sharing the coefficients ``coef``, lane k
+    with the damping coefficient ``damps[k]``: (section, final, status, lyap, err), each with K rows."""
     k = u0s.shape[0]
     width = -(-k // LANE_WIDTH) * LANE_WIDTH
     u = np.empty((N_STATE, width))
     u[:, :k] = u0s.T
     u[:, k:] = u0s[:1].T
+    damp = np.empty(width)
+    damp[:k] = damps
+    damp[k:] = damps[0]
     alive = np.zeros(width, dtype=np.bool_)
     alive[:k] = True
     section = np.full((k, record, N_STATE), np.nan)
@@ -221,9 +226,9 @@ def _run_level(u0s, n, transient, record, lyapunov, coef, p, mode, b):
     err = np.full(k, np.nan)
     fc, fs = forcing_arrays(b, n)
     fc2, fs2 = forcing_arrays(b, 2 * n)
-    attempt_kernel(lane_kernel(mode), u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
+    attempt_kernel(lane_kernel_damped(mode), u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
                    n, transient, record, LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS,
-                   LYAPUNOV_DIRECTION, fc, fs, fc2, fs2, coef, float(p), ERROR_COMPONENTS,
+                   LYAPUNOV_DIRECTION, fc, fs, fc2, fs2, coef, damp, float(p), ERROR_COMPONENTS,
                    section, final, status, lyap, err)
     return section, final, status, lyap, err
 
@@ -270,7 +275,8 @@ def ensemble(u0s, s: float, zeta0: float, p: float, params: ModelParams = ModelP
     steps = 0
     n = n0
     while todo.size and n <= n_max:
-        out = _run_level(u0s[todo], n, transient, record, lyapunov, coef, p, mode, params.b)
+        out = run_level(u0s[todo], coef, np.full(todo.size, coef[C_DAMP]), n, transient, record,
+                        lyapunov, p, mode, params.b)
         section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
         spr[todo] = n
         steps += _level_steps(todo.size, n, transient, record, lyapunov)

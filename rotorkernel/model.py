@@ -17,6 +17,11 @@ Kernel contract (holds for every numba function in :mod:`rotorkernel`)
   they never raise for a numerical failure.
 * No allocation inside a step loop. The state travels as a 10-tuple of floats
   so the compiler keeps it in registers.
+* One arithmetic (:func:`rhs_terms`, :func:`rk4_terms`) for the scalar kernels
+  and the lanes: no FMA contraction by the compiler, the fused multiply-adds
+  written out, sin/cos (and ``|v|**p`` for a general p) from
+  :mod:`rotorkernel.vecmath`, so a result has the same bits in every process and
+  whether it was computed alone or in lanes.
 
 Equations (dimensionless, prime = d/dtau, tau = omega t; see docs/model.md):
 
@@ -41,6 +46,7 @@ import numpy as np
 from numba import njit
 
 from .params import ModelParams
+from .vecmath import KERNEL_FLAGS, always_inline, fma, signed_power, sincos, sqrt_ieee
 
 PI = math.pi
 PI2 = math.pi * math.pi
@@ -83,9 +89,10 @@ def coefficients(model, s, zeta0, p, out):
     out[C_AS] = alpha / s
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always", fastmath={"contract"})
+@njit(**KERNEL_FLAGS)
 def power_law(v, p, mode):
-    """sgn(v) |v|^p, in closed form for the specialised exponents."""
+    """sgn(v) |v|^p, in closed form for the specialised exponents (else :func:`vecmath.signed_power`)."""
+    always_inline()
     if mode == POWER_THREE:
         return v * v * v
     if mode == POWER_TWO:
@@ -94,72 +101,95 @@ def power_law(v, p, mode):
         return v
     if mode == POWER_HALF:
         return math.copysign(math.sqrt(abs(v)), v)
-    return math.copysign(abs(v) ** p, v)
+    return signed_power(v, p)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always", fastmath={"contract"})
+@njit(**KERNEL_FLAGS)
+def rhs_terms(u, fx, fy, damp, k0, g0, pr, k2, d2, a_s, p, mode):
+    """du/dtau at state ``u`` (10-tuple), the coefficients of :func:`coefficients` given one by one.
+
+    The one arithmetic of the model, for the scalar kernels and the lanes
+    (:mod:`rotorkernel.lanes`) alike: IEEE operations, the fused multiply-adds
+    written out (:func:`vecmath.fma`), sin and cos from :func:`vecmath.sincos`,
+    so a trajectory has the same bits whichever shape computes it.
+    """
+    always_inline()
+    x0, vx0, y0, vy0, x2, vx2, y2, vy2, eps, phi = u
+    sp, cp = sincos(phi)
+    dx = x2 - x0
+    dy = y2 - y0
+    gx = fma(-eps, sp, dx)
+    gy = fma(eps, cp, dy)
+    ax0 = fma(g0, gx, fma(-k0, x0, -damp * power_law(vx0, p, mode)))
+    ay0 = fma(g0, gy, fma(-k0, y0, -damp * power_law(vy0, p, mode))) - pr
+    ax2 = fma(-k2, gx, fma(-d2, vx2, fx))
+    ay2 = fma(-k2, gy, fma(-d2, vy2, fy - pr))
+    e2 = eps * eps
+    q = fma(-eps, eps, 1.0)
+    sq = sqrt_ieee(q)
+    one2 = fma(2.0, e2, 1.0)
+    # one division for both equations: t = alpha / (s eps D)
+    t = a_s / (eps * fma(PI2, one2, -16.0 * e2))
+    vv = fma(dx, sp, fma(-dy, cp, -eps))
+    ww = fma(dx, cp, dy * sp)
+    deps = q * q * fma(PI * sq, vv, 4.0 * eps * ww) * (eps * t)
+    dphi = fma(q * fma(4.0 * eps * q, vv, PI * one2 * sq * ww), t, 0.5)
+    return (vx0, ax0, vy0, ay0, vx2, ax2, vy2, ay2, deps, dphi)
+
+
+@njit(**KERNEL_FLAGS)
 def rhs(u, fx, fy, c, p, mode):
     """du/dtau at state ``u`` (10-tuple) with forcing ``fx = b cos tau``, ``fy = b sin tau``.
 
     ``c`` is the coefficient array from :func:`coefficients`. Returns a 10-tuple.
     """
-    x0, vx0, y0, vy0, x2, vx2, y2, vy2, eps, phi = u
-    sp = math.sin(phi)
-    cp = math.cos(phi)
-    dx = x2 - x0
-    dy = y2 - y0
-    gx = dx - eps * sp
-    gy = dy + eps * cp
-    damp = c[C_DAMP]
-    k0 = c[C_K0]
-    g0 = c[C_G0]
-    pr = c[C_PR]
-    k2 = c[C_K2]
-    d2 = c[C_D2]
-    a_s = c[C_AS]
-    ax0 = -damp * power_law(vx0, p, mode) - k0 * x0 + g0 * gx
-    ay0 = -damp * power_law(vy0, p, mode) - k0 * y0 + g0 * gy - pr
-    ax2 = -d2 * vx2 - k2 * gx + fx
-    ay2 = -d2 * vy2 - k2 * gy + fy - pr
-    e2 = eps * eps
-    q = 1.0 - e2
-    sq = math.sqrt(q)
-    one2 = 1.0 + 2.0 * e2
-    # one division for both equations: t = alpha / (s eps D)
-    t = a_s / (eps * (PI2 * one2 - 16.0 * e2))
-    vv = dx * sp - dy * cp - eps
-    ww = dx * cp + dy * sp
-    deps = q * q * (PI * sq * vv + 4.0 * eps * ww) * (eps * t)
-    dphi = 0.5 + q * (4.0 * eps * q * vv + PI * one2 * sq * ww) * t
-    return (vx0, ax0, vy0, ay0, vx2, ax2, vy2, ay2, deps, dphi)
+    always_inline()
+    return rhs_terms(u, fx, fy, c[C_DAMP], c[C_K0], c[C_G0], c[C_PR], c[C_K2], c[C_D2], c[C_AS], p, mode)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always", fastmath={"contract"})
+@njit(**KERNEL_FLAGS)
 def _axpy(u, k, a):
+    always_inline()
     return (
-        u[0] + a * k[0], u[1] + a * k[1], u[2] + a * k[2], u[3] + a * k[3], u[4] + a * k[4],
-        u[5] + a * k[5], u[6] + a * k[6], u[7] + a * k[7], u[8] + a * k[8], u[9] + a * k[9],
+        fma(a, k[0], u[0]), fma(a, k[1], u[1]), fma(a, k[2], u[2]), fma(a, k[3], u[3]),
+        fma(a, k[4], u[4]), fma(a, k[5], u[5]), fma(a, k[6], u[6]), fma(a, k[7], u[7]),
+        fma(a, k[8], u[8]), fma(a, k[9], u[9]),
     )
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always", fastmath={"contract"})
+@njit(**KERNEL_FLAGS)
+def _combine(u, w, k1, k2, k3, k4):
+    """u + w (k1 + 2 (k2 + k3) + k4), component by component."""
+    always_inline()
+    return (
+        fma(w, fma(2.0, k2[0] + k3[0], k1[0]) + k4[0], u[0]),
+        fma(w, fma(2.0, k2[1] + k3[1], k1[1]) + k4[1], u[1]),
+        fma(w, fma(2.0, k2[2] + k3[2], k1[2]) + k4[2], u[2]),
+        fma(w, fma(2.0, k2[3] + k3[3], k1[3]) + k4[3], u[3]),
+        fma(w, fma(2.0, k2[4] + k3[4], k1[4]) + k4[4], u[4]),
+        fma(w, fma(2.0, k2[5] + k3[5], k1[5]) + k4[5], u[5]),
+        fma(w, fma(2.0, k2[6] + k3[6], k1[6]) + k4[6], u[6]),
+        fma(w, fma(2.0, k2[7] + k3[7], k1[7]) + k4[7], u[7]),
+        fma(w, fma(2.0, k2[8] + k3[8], k1[8]) + k4[8], u[8]),
+        fma(w, fma(2.0, k2[9] + k3[9], k1[9]) + k4[9], u[9]),
+    )
+
+
+@njit(**KERNEL_FLAGS)
+def rk4_terms(u, h, fx0, fy0, fxm, fym, fx1, fy1, damp, k0, g0, pr, k2, d2, a_s, p, mode):
+    """One classical RK4 step of size ``h`` (:func:`rhs_terms`); forcing at the start, middle and end."""
+    always_inline()
+    h2 = 0.5 * h
+    k1 = rhs_terms(u, fx0, fy0, damp, k0, g0, pr, k2, d2, a_s, p, mode)
+    k2_ = rhs_terms(_axpy(u, k1, h2), fxm, fym, damp, k0, g0, pr, k2, d2, a_s, p, mode)
+    k3 = rhs_terms(_axpy(u, k2_, h2), fxm, fym, damp, k0, g0, pr, k2, d2, a_s, p, mode)
+    k4 = rhs_terms(_axpy(u, k3, h), fx1, fy1, damp, k0, g0, pr, k2, d2, a_s, p, mode)
+    return _combine(u, h / 6.0, k1, k2_, k3, k4)
+
+
+@njit(**KERNEL_FLAGS)
 def rk4_step(u, h, fx0, fy0, fxm, fym, fx1, fy1, c, p, mode):
     """One classical RK4 step of size ``h``; forcing at the start, middle and end of the step."""
-    h2 = 0.5 * h
-    k1 = rhs(u, fx0, fy0, c, p, mode)
-    k2 = rhs(_axpy(u, k1, h2), fxm, fym, c, p, mode)
-    k3 = rhs(_axpy(u, k2, h2), fxm, fym, c, p, mode)
-    k4 = rhs(_axpy(u, k3, h), fx1, fy1, c, p, mode)
-    w = h / 6.0
-    return (
-        u[0] + w * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
-        u[1] + w * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
-        u[2] + w * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
-        u[3] + w * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3]),
-        u[4] + w * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4]),
-        u[5] + w * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5]),
-        u[6] + w * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6]),
-        u[7] + w * (k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7]),
-        u[8] + w * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8]),
-        u[9] + w * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9]),
-    )
+    always_inline()
+    return rk4_terms(u, h, fx0, fy0, fxm, fym, fx1, fy1, c[C_DAMP], c[C_K0], c[C_G0], c[C_PR],
+                     c[C_K2], c[C_D2], c[C_AS], p, mode)

@@ -36,16 +36,18 @@ import math
 
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
-#: Compile flags of every lane kernel (and of the functions here, inlined into
-#: them): ``error_model="numpy"`` drops the zero-division checks that stop LLVM
-#: vectorising. No ``contract`` (FMA fusion), unlike the scalar kernel in
-#: model.py: which multiply-adds LLVM fuses depends on the code around them, and
-#: that differed between a process that compiled the lane kernels and one that
-#: loaded them from numba's cache (Lyapunov exponents of one start 7 ulps apart
-#: on dask workers). Without it every operation rounds as written, whatever the
-#: compilation context.
+#: Compile flags of every kernel of the model's arithmetic, scalar and lanes
+#: (and of the functions here, inlined into them): ``error_model="numpy"`` drops
+#: the zero-division checks that stop LLVM vectorising. No ``contract`` (FMA
+#: fusion by LLVM): which multiply-adds LLVM fuses depends on the code around
+#: them, and that differed between a process that compiled the lane kernels and
+#: one that loaded them from numba's cache (Lyapunov exponents of one start 7
+#: ulps apart on dask workers). The fused multiply-adds are written out
+#: (:func:`fma`) instead, so every operation rounds as written, whatever the
+#: compilation context, the vector width or the process.
 KERNEL_FLAGS = dict(cache=True, nogil=True, error_model="numpy")
 
 # fdlibm e_rem_pio2.c: 2/pi and pi/2 as three 33-bit pieces with their tails.
@@ -176,33 +178,56 @@ def sqrt_ieee(typingctx, x):
     return types.float64(types.float64), codegen
 
 
+@intrinsic
+def fma(typingctx, a, b, c):
+    """a * b + c rounded once, as the ``llvm.fma`` intrinsic (an explicit fused multiply-add).
+
+    The kernels are compiled without FMA contraction, so LLVM fuses no
+    multiply-add on its own; the ones written with this function are always
+    fused, in scalar and in vector code, whatever the code around them and
+    whether the caller was compiled in this process or loaded from numba's
+    cache. On a CPU without FMA instructions LLVM calls libm's ``fma``: slower,
+    same bits.
+    """
+    if not (a == types.float64 and b == types.float64 and c == types.float64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        d = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(d, [d, d, d]), "llvm.fma.f64")
+        return builder.call(fn, args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
 @njit(**KERNEL_FLAGS)
 def sincos(x):
     """(sin x, cos x) for finite |x| < 2^20 pi/2 (about 1.6e6), branch-free."""
     always_inline()
-    fn = (x * INVPIO2 + ROUND_SHIFT) - ROUND_SHIFT
+    fn = fma(x, INVPIO2, ROUND_SHIFT) - ROUND_SHIFT
     n = int(fn) & 3
     # three-round Cody-Waite reduction: r = x - fn pi/2, y0 + y1 = r to 151 bits
-    r = x - fn * PIO2_1
+    # (fn * PIO2_k is exact: 33-bit pieces times an integer below 2^20)
+    r = fma(-fn, PIO2_1, x)
     t = r
     w = fn * PIO2_2
     r = t - w
-    w = fn * PIO2_2T - ((t - r) - w)
+    w = fma(fn, PIO2_2T, -((t - r) - w))
     t = r
     w = fn * PIO2_3
     r = t - w
-    w = fn * PIO2_3T - ((t - r) - w)
+    w = fma(fn, PIO2_3T, -((t - r) - w))
     y0 = r - w
     y1 = (r - y0) - w
     z = y0 * y0
     zz = z * z
-    rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6)
+    rs = fma(z * zz, fma(z, S6, S5), fma(z, fma(z, S4, S3), S2))
     v = z * y0
-    ks = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * S1)
-    rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6))
+    ks = y0 - fma(-v, S1, fma(z, fma(-v, rs, 0.5 * y1), -y1))
+    rc = fma(zz * zz, fma(z, fma(z, C6, C5), C4), z * fma(z, fma(z, C3, C2), C1))
     hz = 0.5 * z
     wc = 1.0 - hz
-    kc = wc + (((1.0 - wc) - hz) + (z * rc - y0 * y1))
+    kc = wc + (((1.0 - wc) - hz) + fma(z, rc, -(y0 * y1)))
     # quadrant n: sin = (ks, kc, -ks, -kc)[n], cos = (kc, -ks, -kc, ks)[n]
     odd = (n & 1) == 1
     sa = kc if odd else ks
@@ -226,11 +251,11 @@ def log_pos(a):
     s = f / (2.0 + f)
     z = s * s
     w = z * z
-    t1 = w * (LG2 + w * (LG4 + w * LG6))
-    t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)))
+    t1 = w * fma(w, fma(w, LG6, LG4), LG2)
+    t2 = z * fma(w, fma(w, fma(w, LG7, LG5), LG3), LG1)
     rr = t2 + t1
     hfsq = 0.5 * f * f
-    return dk * LN2_HI - ((hfsq - (s * (hfsq + rr) + dk * LN2_LO)) - f)
+    return fma(dk, LN2_HI, -((hfsq - fma(s, hfsq + rr, dk * LN2_LO)) - f))
 
 
 @njit(**KERNEL_FLAGS)
@@ -239,12 +264,12 @@ def exp_clamped(x):
     always_inline()
     x = EXP_MIN if x < EXP_MIN else x
     x = EXP_MAX if x > EXP_MAX else x
-    fk = (x * INVLN2 + ROUND_SHIFT) - ROUND_SHIFT
-    hi = x - fk * LN2_HI
+    fk = fma(x, INVLN2, ROUND_SHIFT) - ROUND_SHIFT
+    hi = fma(-fk, LN2_HI, x)
     lo = fk * LN2_LO
     r = hi - lo
     t = r * r
-    c = r - t * (P1 + t * (P2 + t * (P3 + t * (P4 + t * P5))))
+    c = fma(-t, fma(t, fma(t, fma(t, fma(t, P5, P4), P3), P2), P1), r)
     y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
     return bits_f64(f64_bits(y) + (int(fk) << 52))
 

@@ -155,6 +155,7 @@ def run_stages(study: Study, stages, conn: Connection, path: Path, ns_per_step: 
     stats = {}
     for k, stage in enumerate(stages):
         pending = pendings[k] if k == 0 else stage.pending(study, path)  # what it needs is stored now
+        stage = stage.for_workers(conn.workers) if hasattr(stage, "for_workers") else stage  # the sweep's batch
         with stage_display(stage, console, pending, conn, estimate) as display:
             stats[stage.summary] = run_stage(conn.client, path, study, stage, pending, display.advance,
                                              conn.requested)

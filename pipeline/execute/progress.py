@@ -49,12 +49,13 @@ class SweepProgress:
         self.progress.stop()
 
     def advance(self, result: SegmentResult) -> None:
-        """Record one finished segment."""
+        """Record one finished task: a segment, or a batch of segments (its ``segments``)."""
         self.points += result.n_points
-        self.done += 1
+        count = len(getattr(result, "segments", (result,)))
+        self.done += count
         now = time.perf_counter()
         rate = self.points / max(now - self.t0, 1e-9)
-        self.progress.update(self.task, advance=1, rate=f"{rate:.2f} s-points/s")
+        self.progress.update(self.task, advance=count, rate=f"{rate:.2f} s-points/s")
         if not self.live and (now - self.last_log >= LOG_EVERY_S or self.done == self.n_total):
             self.last_log = now
             computed = self.done - (self.n_total - self.n_pending)

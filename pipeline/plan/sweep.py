@@ -112,3 +112,32 @@ def plan(study: Study) -> Plan:
         for cell in cells(study)
     )
     return Plan(cells(study), segs, chains)
+
+
+@dataclass(frozen=True)
+class Batching:
+    """How many cells a sweep task advances together in SIMD lanes, and why."""
+
+    size: int
+    chains: int
+    reason: str
+
+
+def choose_batch(study: Study, workers: int, vector_width: int) -> Batching:
+    """The batch of a sweep task: cells of one p (one lane kernel), one SIMD lane each.
+
+    The largest batch that is at most the vector width (a wider batch costs a second
+    register's work), at most the number of zeta0 (the cells of one p), and at most
+    cells / workers, so that every worker still has a chain of its own (batch 1 when
+    there are as many workers as cells). Results do not depend on it.
+    """
+    per_p = len(study.zeta0)
+    n_cells = per_p * len(study.p)
+    workers = max(int(workers), 1)
+    by_workers = max(1, n_cells // workers)
+    size = max(1, min(int(vector_width), per_p, by_workers))
+    chains = len(study.p) * -(-per_p // size)
+    bound = min((int(vector_width), f"the vector width ({vector_width} doubles)"),
+                (per_p, f"the {per_p} zeta0 of one p"),
+                (by_workers, f"{n_cells} cells / {workers} workers"), key=lambda x: x[0])[1]
+    return Batching(size, chains, f"{size} cells of one p per task, bounded by {bound}: {chains} chains")

@@ -10,6 +10,7 @@ after a lost worker is harmless.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,13 +19,15 @@ import numpy as np
 
 from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
 from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
+from rotorkernel.lanes import vector_width
 
 from ..plan.scaling import plan_chain_costs, scaling_prediction
-from ..plan.sweep import SegmentTask, plan
+from ..plan.sweep import Batching, SegmentTask, choose_batch, plan
 from ..store.layout import SWEEP_SEGMENTS, open_store, write_segment
 from ..study.schema import Numerics
 from .base import After, Pending, PlanRows, Task
 from .chain import Continuation, SegmentResult, continuation_after, pending_chains
+from .sweep_batch import batch_tasks
 
 
 def sweep_points(model: ModelParams, numerics: Numerics, start: Continuation, s, zeta0: float, p: float,
@@ -107,14 +110,32 @@ class RunStats:
         return self.kernel_seconds / denom if denom > 0 else 0.0
 
 
+def study_batching(study, workers: int | None) -> Batching:
+    """The batch :func:`pipeline.plan.sweep.choose_batch` gives ``study`` on ``workers`` (None: the
+    study's own worker count, else this machine's cores) with this machine's vector width."""
+    n = workers or study.execution.workers or os.cpu_count() or 1
+    return choose_batch(study, n, vector_width())
+
+
 class SweepStage:
-    """The upward sweep of every cell, one chain of segment tasks per cell (every study has it)."""
+    """The upward sweep of every cell: chains of segment tasks, each task a batch of cells of one p
+    advanced in SIMD lanes (one cell per task when the batch is 1) (every study has it).
+
+    ``workers``: the worker count the batch is chosen for (:func:`study_batching`).
+    """
 
     name = "sweep"
     needs: tuple[str, ...] = ()
     summary = "stats"
     display = "bar"
     segments = (SWEEP_SEGMENTS,)
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers
+
+    def for_workers(self, workers: int) -> SweepStage:
+        """This stage with its batch chosen for ``workers`` (what ``rotorpipe run`` connected to)."""
+        return SweepStage(workers)
 
     def applies(self, study) -> bool:
         return True
@@ -125,7 +146,11 @@ class SweepStage:
         return Pending(chains, sum(len(tasks) for tasks, _ in chains), len(the_plan.tasks))
 
     def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
-        return chain_tasks(store, pending.work)
+        """One chain per batch of cells (:func:`study_batching`); per cell with batch 1 or no study."""
+        batch = 1 if study is None else study_batching(study, self.workers).size
+        if batch == 1:
+            return chain_tasks(store, pending.work)
+        return batch_tasks(store, pending.work, batch)
 
     def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
         """The pending chains on ``workers``, and never less than the longest chain alone."""
@@ -153,6 +178,7 @@ class SweepStage:
                 ("s-points per cell", f"{len(study.s)} ({study.s[0]:g} ... {study.s[-1]:g})"),
                 ("segments per cell", f"{len(the_plan.segments)} of <= {study.segment_points} points"),
                 ("tasks", str(len(the_plan.tasks))),
+                ("batch", study_batching(study, workers).reason),
                 ("RK4 steps", f"{the_plan.total_steps:.4g} ({n.steps_per_point} per point "
                               f"at {n.steps_per_rev} steps per revolution)"))
         timing = (("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of segments)"),

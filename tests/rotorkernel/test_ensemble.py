@@ -1,4 +1,4 @@
-"""rotorkernel.ensemble: lanes against the scalar sweep, determinism, refinement, vecmath accuracy."""
+"""rotorkernel.ensemble: lanes against the scalar sweep (bit for bit), determinism, refinement, vecmath accuracy."""
 
 from __future__ import annotations
 
@@ -13,8 +13,6 @@ from rotorkernel.ensemble import ERROR_COMPONENTS
 from rotorkernel.vecmath import EXP_MIN, KERNEL_FLAGS, signed_power, sincos
 
 S, ZETA0 = 2.0, 0.05
-#: Relative agreement (max norm) with the scalar sweep after 2 revolutions (issue 11).
-SWEEP_RTOL = 1e-12
 #: Largest allowed distance of the lane sincos from libm, in ulp of libm's value (issue 11).
 SINCOS_ULP = 2.0
 
@@ -82,7 +80,7 @@ def test_signed_power_matches_pow_to_the_rounding_of_p_log_v():
 
 
 @pytest.mark.parametrize("p", [0.5, 1.0, 2.0, 3.0, 1.7])
-def test_lanes_agree_with_sweep_after_two_revolutions(p):
+def test_lanes_equal_sweep_bit_for_bit(p):
     u0s = _starts(p, 5, seed=int(p * 10))
     u0s[2, 9] += 2000.0  # a large attitude angle exercises the range reduction
     res = ensemble(u0s, S, ZETA0, p, transient_revs=1, record_revs=1, lyapunov=False,
@@ -90,9 +88,9 @@ def test_lanes_agree_with_sweep_after_two_revolutions(p):
     assert np.all(res.status == OK)
     for i, u0 in enumerate(u0s):
         ref = sweep(u0, [S], ZETA0, p, transient_revs=1, record_revs=1, lyapunov=False)
-        scale = np.max(np.abs(ref.final_state[0]))
-        assert np.max(np.abs(res.final_state[i] - ref.final_state[0])) <= SWEEP_RTOL * scale
-        assert np.max(np.abs(res.section[i, 0] - ref.section[0, 0])) <= SWEEP_RTOL * scale
+        # one arithmetic (model.rk4_terms) in both shapes: the same bits, not just close
+        np.testing.assert_array_equal(res.final_state[i], ref.final_state[0])
+        np.testing.assert_array_equal(res.section[i, 0], ref.section[0, 0])
 
 
 def _diverging_start(u):
@@ -118,12 +116,13 @@ def test_lane_results_do_not_depend_on_batch(p):
             np.testing.assert_array_equal(getattr(part, field), getattr(full, field)[idx], err_msg=field)
 
 
-def test_lyapunov_and_record_agree_with_sweep():
+def test_lyapunov_and_record_equal_sweep_bit_for_bit():
     u0 = _starts(3.0, 1, seed=5)
     res = ensemble(u0, S, ZETA0, 3.0, transient_revs=40, record_revs=20, max_steps_per_rev=600)
     ref = sweep(u0[0], [S], ZETA0, 3.0, transient_revs=40, record_revs=20)
-    assert abs(res.lyapunov[0] - ref.lyapunov[0]) < 1e-4
-    assert np.max(np.abs(res.section[0] - ref.section[0])) < 1e-9
+    assert res.lyapunov[0] == ref.lyapunov[0]
+    np.testing.assert_array_equal(res.section[0], ref.section[0])
+    assert res.error[0] == ref.error_estimate[0]
 
 
 def test_error_estimate_is_one_revolution_at_n_against_2n():

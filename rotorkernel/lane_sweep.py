@@ -1,0 +1,117 @@
+"""The sweep of :func:`rotorkernel.integrate.sweep` for several cells at once, in SIMD lanes.
+
+:func:`sweep_lanes` sweeps K cells that share a damping exponent p (so one
+lane kernel, :mod:`rotorkernel.lanes`) over one s-grid, each cell a lane with
+its own zeta0, its own start and its own continuation in s. At every s all
+lanes run the first refinement level together (:func:`rotorkernel.ensemble.run_level`:
+transient, Lyapunov companion, record and the error check); the lanes whose
+attempt does not pass redo the point at the next level as a smaller batch of
+their own, the others wait for the next s. The rule is
+:mod:`rotorkernel.refine`'s, lane by lane: the first passing level is kept; if
+none passes, the last attempt (DIVERGED if it diverged). After a diverged point
+a lane goes on from that point's start state (``after_divergence="continue"``,
+status CONTINUED) or from its restart state (RESTARTED), as the scalar sweep does.
+
+Since the lanes and the scalar kernel share one arithmetic
+(:func:`rotorkernel.model.rk4_terms`, no contraction, explicit FMAs), each
+cell's result is bitwise the scalar sweep's, whatever the batch, the lane's
+position or its neighbours (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .ensemble import run_level
+from .integrate import SweepResult, _check_numerics, _check_refinement, _check_state, _s_values
+from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
+from .params import N_STATE, ModelParams
+from .refine import TOLERANCE, step_levels
+from .status import CONTINUED, DIVERGED, NOT_RUN, OK, RESTARTED, Status
+
+__all__ = ["sweep_lanes"]
+
+
+def _point(starts, coef, damps, n0, levels, transient, record, lyapunov, p, mode, b, tolerance):
+    """Refinement of one s-point for every lane: (section, final, status, lyap, err, steps_per_rev)."""
+    k = starts.shape[0]
+    section = np.full((k, record, N_STATE), np.nan)
+    final = np.full((k, N_STATE), np.nan)
+    status = np.full(k, DIVERGED, dtype=np.int8)
+    lyap = np.full(k, np.nan)
+    err = np.full(k, np.nan)
+    used = np.zeros(k, dtype=np.int32)
+    todo = np.arange(k)
+    n = n0
+    for level in range(levels):
+        out = run_level(starts[todo], coef, damps[todo], n, transient, record, lyapunov, p, mode, b)
+        section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
+        used[todo] = n
+        passed = (out[2] == OK) & (out[4] <= tolerance)
+        todo = todo[~passed]
+        if not todo.size:
+            break
+        n *= 2
+    return section, final, status, lyap, err, used
+
+
+def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelParams(), *,
+                steps_per_rev: int = 600, transient_revs: int = 1000, record_revs: int = 100,
+                lyapunov: bool = True, restart_states=None, restarted=None,
+                specialise: bool = True, max_steps_per_rev: int | None = None,
+                tolerance: float = TOLERANCE, after_divergence: str = "initial") -> tuple[SweepResult, ...]:
+    """Sweep ``s_values`` upward for the K cells (``u0s[k]``, ``zeta0s[k]``), one SIMD lane each.
+
+    Parameters are those of :func:`rotorkernel.integrate.sweep`, one per cell where they
+    differ: ``u0s`` (K, 10), ``zeta0s`` (K,), ``restart_states`` (K, 10) (default ``u0s``),
+    ``restarted`` (K,) bool (default all False). Returns one :class:`SweepResult` per cell,
+    bitwise the one ``sweep`` gives for that cell alone.
+    """
+    u0s = np.atleast_2d(np.asarray(u0s, dtype=np.float64))
+    starts = np.array([_check_state(f"u0s[{k}]", u) for k, u in enumerate(u0s)])
+    k_cells = starts.shape[0]
+    restart = starts.copy() if restart_states is None else np.array(
+        [_check_state(f"restart_states[{k}]", u) for k, u in enumerate(np.atleast_2d(restart_states))])
+    flags = np.zeros(k_cells, dtype=bool) if restarted is None else np.array(restarted, dtype=bool).reshape(-1)
+    zetas = np.asarray(zeta0s, dtype=np.float64).reshape(-1)
+    if not (zetas.size == k_cells == restart.shape[0] == flags.size):
+        raise ValueError(f"u0s has {k_cells} rows, zeta0s {zetas.size}, restart_states {restart.shape[0]}, "
+                         f"restarted {flags.size}: give one per cell")
+    s_arr = _s_values(s_values)
+    for z in zetas:
+        _check_numerics(float(z), p, steps_per_rev, "record_revs", record_revs, 1)
+    _check_numerics(float(zetas[0]), p, steps_per_rev, "transient_revs", transient_revs, 0)
+    _check_refinement(tolerance, after_divergence)
+    n0 = int(steps_per_rev)
+    levels = step_levels(n0, n0 if max_steps_per_rev is None else max_steps_per_rev)
+    n_s, record = s_arr.size, int(record_revs)
+    section = np.full((k_cells, n_s, record, N_STATE), np.nan)
+    final = np.full((k_cells, n_s, N_STATE), np.nan)
+    start = np.full((k_cells, n_s, N_STATE), np.nan)
+    status = np.full((k_cells, n_s), NOT_RUN, dtype=np.int8)
+    lyap = np.full((k_cells, n_s), np.nan)
+    used = np.zeros((k_cells, n_s), dtype=np.int32)
+    err = np.full((k_cells, n_s), np.nan)
+    model, mode = model_array(params), power_mode(p, specialise)
+    after = CONTINUED if after_divergence == "continue" else RESTARTED
+    coefs = np.empty((k_cells, N_COEF))
+    for i, s in enumerate(s_arr):
+        for k in range(k_cells):  # only the damping depends on zeta0
+            coefficients(model, float(s), float(zetas[k]), float(p), coefs[k])
+        start[:, i] = starts
+        sec, fin, st, lam, e, n_used = _point(starts, coefs[0], coefs[:, C_DAMP].copy(), n0, levels, int(transient_revs), record,
+                                              lyapunov, float(p), mode, float(params.b), float(tolerance))
+        used[:, i], err[:, i] = n_used, e
+        ok = st == OK
+        status[:, i] = np.where(ok, np.where(flags, after, OK), DIVERGED)
+        section[ok, i], final[ok, i], lyap[ok, i] = sec[ok], fin[ok], lam[ok]
+        starts = np.where(ok[:, None], fin, starts if after_divergence == "continue" else restart)
+        flags = ~ok
+    steps = n_s * (int(transient_revs) + record) * n0
+    out = []
+    for k in range(k_cells):
+        converged = (status[k] != DIVERGED) & (err[k] <= tolerance)
+        code = DIVERGED if np.any(status[k] == DIVERGED) else OK
+        out.append(SweepResult(s_arr.copy(), section[k], final[k], start[k], status[k], lyap[k], steps, used[k],
+                               err[k], used[k] > n0, converged, float(tolerance), Status(code)))
+    return tuple(out)
