@@ -136,10 +136,10 @@ def first_call_seconds(cache_dir: str) -> float:
 
 
 _ASM = (
-    "import re, numpy as np; from rotorkernel.lanes import lane_kernel; "
+    "import re, numpy as np; from rotorkernel.lanes import lane_kernel_damped; "
     "from rotorkernel.model import power_mode; import sys; p = float(sys.argv[1]); "
-    "k = lane_kernel(power_mode(p)); u = np.full((10, 8), 0.5); a = np.ones(8, np.bool_); "
-    "k(u, a, 1, 4, np.zeros(9), np.zeros(9), np.full(8, 0.1), p); "
+    "k = lane_kernel_damped(power_mode(p)); u = np.full((10, 8), 0.5); a = np.ones(8, np.bool_); "
+    "k(u, a, 1, 4, np.zeros(9), np.zeros(9), np.full(8, 0.1), np.full(8, 0.1), p); "
     "asm = list(k.inspect_asm().values())[0]; "
     "print(sum(bool(re.search(r'zmm', l)) for l in asm.splitlines()), "
     "sum(bool(re.search(r'ymm', l)) for l in asm.splitlines()), "

@@ -55,6 +55,21 @@ def _point(starts, coef, damps, n0, levels, transient, record, lyapunov, p, mode
     return section, final, status, lyap, err, used
 
 
+def _cells(u0s, zeta0s, restart_states, restarted):
+    """The checked per-cell inputs: (starts, zeta0s, restart states, restarted flags)."""
+    u0s = np.atleast_2d(np.asarray(u0s, dtype=np.float64))
+    starts = np.array([_check_state(f"u0s[{k}]", u) for k, u in enumerate(u0s)])
+    k_cells = starts.shape[0]
+    restart = starts.copy() if restart_states is None else np.array(
+        [_check_state(f"restart_states[{k}]", u) for k, u in enumerate(np.atleast_2d(restart_states))])
+    flags = np.zeros(k_cells, dtype=bool) if restarted is None else np.array(restarted, dtype=bool).reshape(-1)
+    zetas = np.asarray(zeta0s, dtype=np.float64).reshape(-1)
+    if not (zetas.size == k_cells == restart.shape[0] == flags.size):
+        raise ValueError(f"u0s has {k_cells} rows, zeta0s {zetas.size}, restart_states {restart.shape[0]}, "
+                         f"restarted {flags.size}: give one per cell")
+    return starts, zetas, restart, flags
+
+
 def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelParams(), *,
                 steps_per_rev: int = 600, transient_revs: int = 1000, record_revs: int = 100,
                 lyapunov: bool = True, restart_states=None, restarted=None,
@@ -67,16 +82,8 @@ def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelPara
     ``restarted`` (K,) bool (default all False). Returns one :class:`SweepResult` per cell,
     bitwise the one ``sweep`` gives for that cell alone.
     """
-    u0s = np.atleast_2d(np.asarray(u0s, dtype=np.float64))
-    starts = np.array([_check_state(f"u0s[{k}]", u) for k, u in enumerate(u0s)])
+    starts, zetas, restart, flags = _cells(u0s, zeta0s, restart_states, restarted)
     k_cells = starts.shape[0]
-    restart = starts.copy() if restart_states is None else np.array(
-        [_check_state(f"restart_states[{k}]", u) for k, u in enumerate(np.atleast_2d(restart_states))])
-    flags = np.zeros(k_cells, dtype=bool) if restarted is None else np.array(restarted, dtype=bool).reshape(-1)
-    zetas = np.asarray(zeta0s, dtype=np.float64).reshape(-1)
-    if not (zetas.size == k_cells == restart.shape[0] == flags.size):
-        raise ValueError(f"u0s has {k_cells} rows, zeta0s {zetas.size}, restart_states {restart.shape[0]}, "
-                         f"restarted {flags.size}: give one per cell")
     s_arr = _s_values(s_values)
     for z in zetas:
         _check_numerics(float(z), p, steps_per_rev, "record_revs", record_revs, 1)
@@ -112,6 +119,6 @@ def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelPara
     for k in range(k_cells):
         converged = (status[k] != DIVERGED) & (err[k] <= tolerance)
         code = DIVERGED if np.any(status[k] == DIVERGED) else OK
-        out.append(SweepResult(s_arr.copy(), section[k], final[k], start[k], status[k], lyap[k], steps, used[k],
-                               err[k], used[k] > n0, converged, float(tolerance), Status(code)))
+        out.append(SweepResult(s_arr.copy(), section[k], final[k], start[k], status[k], lyap[k], steps,
+                               used[k], err[k], used[k] > n0, converged, float(tolerance), Status(code)))
     return tuple(out)

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from rotorkernel import DIVERGED, sweep
+from rotorkernel.lane_sweep import sweep_lanes
 
 from ..errors import UserError
 from ..execute.cluster import Connection, connect
@@ -73,13 +74,17 @@ def remove_empty(dirs: list[Path]) -> None:
 
 
 def calibrate_ns_per_step(study: Study) -> float:
-    """Time the kernel (compiling it first, in this process) on a short run; ns per RK4 step."""
+    """Time the scalar kernel (compiling it and the lane kernels first, in this process) on a short
+    run; ns per RK4 step."""
     n = study.numerics.steps_per_rev
     u0 = np.array(study.initial_state)
     s = study.s[len(study.s) // 2]
     times = []
     for p in study.p:
         sweep(u0, [s], study.zeta0[0], p, study.model.params, steps_per_rev=n, transient_revs=1, record_revs=1)
+        # the lane kernel of this p too (batched sweep tasks), so the workers load it from the cache
+        sweep_lanes(u0[None, :], [s], [study.zeta0[0]], p, study.model.params, steps_per_rev=n,
+                    transient_revs=1, record_revs=1)
         t0 = time.perf_counter()
         sweep(u0, [s], study.zeta0[0], p, study.model.params, steps_per_rev=n, transient_revs=CALIBRATION_REVS,
               record_revs=1, lyapunov=False)

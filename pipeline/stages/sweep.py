@@ -173,12 +173,13 @@ class SweepStage:
         the_plan = plan(study)
         costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(study, task.steps, ns_per_step, 1))
         scale = scaling_prediction(costs, workers)
+        batching = study_batching(study, workers)
         n = study.numerics
         work = (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(study.zeta0)} x {len(study.p)}"),
                 ("s-points per cell", f"{len(study.s)} ({study.s[0]:g} ... {study.s[-1]:g})"),
                 ("segments per cell", f"{len(the_plan.segments)} of <= {study.segment_points} points"),
                 ("tasks", str(len(the_plan.tasks))),
-                ("batch", study_batching(study, workers).reason),
+                ("batch", f"{batching.reason} of {len(the_plan.segments)} tasks each (SIMD lanes)"),
                 ("RK4 steps", f"{the_plan.total_steps:.4g} ({n.steps_per_point} per point "
                               f"at {n.steps_per_rev} steps per revolution)"))
         timing = (("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of segments)"),

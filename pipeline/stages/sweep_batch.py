@@ -91,7 +91,8 @@ def group_chains(chains, batch: int):
 def describe_batch(tasks: tuple[SegmentTask, ...]) -> str:
     """A batch task in words: its name, cells and s-range."""
     zetas = ", ".join(f"{t.cell.zeta0:g}" for t in tasks)
-    return f"{batch_name(tasks)} (zeta0 = {zetas}, p = {tasks[0].cell.p:g}, s = {tasks[0].s[0]:g} to {tasks[0].s[-1]:g})"
+    first = tasks[0]
+    return f"{batch_name(tasks)} (zeta0 = {zetas}, p = {first.cell.p:g}, s = {first.s[0]:g} to {first.s[-1]:g})"
 
 
 def batch_tasks(store, chains, batch: int) -> list[Task]:
