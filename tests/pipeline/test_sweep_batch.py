@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from conftest import RESULT_ARRAYS, TINY_REFINED, assert_same_arrays, read_arrays, study_data
+from pipeline.execute.cluster import connect
+from pipeline.execute.stages import run_stage
 from pipeline.plan.sweep import choose_batch, plan
 from pipeline.stages.base import After
 from pipeline.stages.sweep import SweepStage, chain_tasks
@@ -58,15 +60,17 @@ def _store(study, root: Path):
 
 
 def test_batched_tasks_write_the_bits_of_per_cell_tasks(tmp_path):
-    study = study_from_data(BATCHED)
+    study, seen = study_from_data(BATCHED), []
     stage = SweepStage(workers=1)
     alone = _store(study, tmp_path / "alone")
     _run_in_process(chain_tasks(alone, stage.pending(study, alone).work))
     together = _store(study, tmp_path / "together")
-    tasks = stage.tasks(study, together, stage.pending(study, together))
-    assert len(tasks) == len(plan(study).segments)  # one chain: every task holds the three cells
-    results = _run_in_process(tasks)
-    assert all(isinstance(r, BatchResult) and len(r.segments) == 3 for r in results)
+    pending = stage.pending(study, together)
+    assert len(stage.tasks(study, together, pending)) == len(plan(study).segments)  # one chain of 3 cells
+    with connect(study, workers=1) as conn:  # a real dask worker: results handed along the chain
+        stats = run_stage(conn.client, together, study, stage.for_workers(conn.workers), pending, seen.append)
+    assert all(isinstance(r, BatchResult) and len(r.segments) == 3 for r in seen)
+    assert stats.steps == sum(r.steps for r in seen) == 3 * len(study.s) * study.numerics.steps_per_point
     want, got = read_arrays(alone), read_arrays(together)
     assert np.any(want["status"] == DIVERGED) and np.any(want["steps_per_rev"] > 200)  # a real check
     assert_same_arrays({k: got[k] for k in RESULT_ARRAYS}, {k: want[k] for k in RESULT_ARRAYS}, "batched: ")
