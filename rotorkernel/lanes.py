@@ -106,7 +106,7 @@ def lane_kernel_damped(mode: int):
     The other coefficients are shared: read once per call, they stay out of the
     lane loop; per-lane arrays of all of them would put seven more arrays the
     loop reads beside ``u`` it writes, and LLVM then gives up vectorising (the
-    runtime alias checks exceed its limit; measured: 106 against 24 ns per
+    runtime alias checks exceed its limit; measured: 106 against 19 ns per
     trajectory-step).
 
     Compiled (or loaded from numba's cache) on first use for
@@ -142,8 +142,13 @@ _WIDTHS = (("avx512f", 8), ("avx", 4), ("sse2", 2))
 
 
 def vector_width() -> int:
-    """Doubles per SIMD register of this CPU: 8 with AVX-512, 4 with AVX/AVX2, 2 with SSE2, else 1."""
+    """Doubles per SIMD register of the code numba generates here: 8 with AVX-512, 4 with AVX/AVX2,
+    2 with SSE2, else 1 (the CPU's features, or those ``NUMBA_CPU_FEATURES`` names)."""
     from llvmlite import binding
+    from numba.core import config
 
-    features = binding.get_host_cpu_features()
-    return next((w for name, w in _WIDTHS if features.get(name, False)), 1)
+    if config.CPU_FEATURES is not None:
+        named = {f[1:]: f[0] == "+" for f in str(config.CPU_FEATURES).split(",") if f[:1] in "+-" and f[1:]}
+    else:
+        named = dict(binding.get_host_cpu_features())
+    return next((w for name, w in _WIDTHS if named.get(name, False)), 1)
