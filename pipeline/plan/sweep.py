@@ -140,4 +140,5 @@ def choose_batch(study: Study, workers: int, vector_width: int) -> Batching:
     bound = min((int(vector_width), f"the vector width ({vector_width} doubles)"),
                 (per_p, f"the {per_p} zeta0 of one p"),
                 (by_workers, f"{n_cells} cells / {workers} workers"), key=lambda x: x[0])[1]
-    return Batching(size, chains, f"{size} cells of one p per task, bounded by {bound}: {chains} chains")
+    what = f"{size} cells of one p per task (SIMD lanes)" if size > 1 else "1 cell per task (the scalar kernel)"
+    return Batching(size, chains, f"{what}, bounded by {bound}: {chains} chains")

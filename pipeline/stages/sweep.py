@@ -21,13 +21,13 @@ from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
 from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
 from rotorkernel.lanes import vector_width
 
-from ..plan.scaling import plan_chain_costs, scaling_prediction
+from ..plan.scaling import scaling_prediction
 from ..plan.sweep import Batching, SegmentTask, choose_batch, plan
 from ..store.layout import SWEEP_SEGMENTS, open_store, write_segment
 from ..study.schema import Numerics
 from .base import After, Pending, PlanRows, Task
 from .chain import Continuation, SegmentResult, continuation_after, pending_chains
-from .sweep_batch import batch_tasks
+from .sweep_batch import batch_tasks, group_chains
 
 
 def sweep_points(model: ModelParams, numerics: Numerics, start: Continuation, s, zeta0: float, p: float,
@@ -66,6 +66,26 @@ def estimated_seconds(study, steps: int, ns_per_step: float, workers: int) -> fl
     companion = (n.record_revs + min(LYAPUNOV_WARMUP_REVS, n.transient_revs)) if n.lyapunov else 0
     factor = 1.0 + companion / (n.transient_revs + n.record_revs)
     return steps * factor * ns_per_step * 1e-9 / max(workers, 1)
+
+
+#: A sweep task of a batch of cells in SIMD lanes (at most a register's width) costs about this
+#: many times one cell's task on the scalar kernel: a register of 8 lanes takes 8 x 19 ns per step
+#: against the scalar kernel's 125 ns with AVX-512, 4 x 30 against 118 ns with AVX2 code
+#: (docs/numerics.md, "Speed"); the estimate ignores refinement, as for the scalar kernel.
+LANE_TASK_COST = 1.2
+
+
+def chain_costs(study, chains, ns_per_step: float, batch: int) -> tuple[tuple[float, ...], ...]:
+    """Estimated seconds of every task of the per-cell ``chains`` (tuples of segment tasks) when
+    ``batch`` cells of one p share a task (:func:`pipeline.stages.sweep_batch.group_chains`)."""
+    def one(task):
+        return estimated_seconds(study, task.steps, ns_per_step, 1)
+
+    if batch == 1:
+        return tuple(tuple(one(t) for t in chain) for chain in chains)
+    groups = group_chains([(chain, None) for chain in chains], batch)
+    return tuple(tuple(LANE_TASK_COST * max(one(t) for t in tasks) for tasks in zip(*cell_tasks))
+                 for cell_tasks, _ in groups)
 
 
 def describe_segment(task: SegmentTask) -> str:
@@ -153,12 +173,10 @@ class SweepStage:
         return batch_tasks(store, pending.work, batch)
 
     def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
-        """The pending chains on ``workers``, and never less than the longest chain alone."""
-        chains = pending.work
-        steps = sum(t.steps for tasks, _ in chains for t in tasks)
-        longest = max((estimated_seconds(study, sum(t.steps for t in tasks), ns_per_step, 1)
-                       for tasks, _ in chains), default=0.0)
-        return max(estimated_seconds(study, steps, ns_per_step, workers), longest)
+        """The pending chains, batched, on ``workers``, and never less than the longest chain alone."""
+        batch = study_batching(study, self.workers or workers).size
+        costs = chain_costs(study, [tasks for tasks, _ in pending.work], ns_per_step, batch)
+        return max(sum(map(sum, costs)) / max(workers, 1), max(map(sum, costs), default=0.0))
 
     def stats(self, results: list[SegmentResult], wall_seconds: float, workers: int,
               requested: int) -> RunStats | None:
@@ -171,18 +189,19 @@ class SweepStage:
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
         """Cells, segments, tasks and steps; the critical path, useful workers and list-scheduled wall time."""
         the_plan = plan(study)
-        costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(study, task.steps, ns_per_step, 1))
-        scale = scaling_prediction(costs, workers)
+        per_cell = scaling_prediction(chain_costs(study, the_plan.chains, ns_per_step, 1), workers)
         batching = study_batching(study, workers)
+        scale = scaling_prediction(chain_costs(study, the_plan.chains, ns_per_step, batching.size), workers)
         n = study.numerics
         work = (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(study.zeta0)} x {len(study.p)}"),
                 ("s-points per cell", f"{len(study.s)} ({study.s[0]:g} ... {study.s[-1]:g})"),
                 ("segments per cell", f"{len(the_plan.segments)} of <= {study.segment_points} points"),
                 ("tasks", str(len(the_plan.tasks))),
-                ("batch", f"{batching.reason} of {len(the_plan.segments)} tasks each (SIMD lanes)"),
+                ("batch", f"{batching.reason} of {len(the_plan.segments)} tasks each"),
                 ("RK4 steps", f"{the_plan.total_steps:.4g} ({n.steps_per_point} per point "
                               f"at {n.steps_per_rev} steps per revolution)"))
-        timing = (("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of segments)"),
-                  ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
+        timing = (("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of tasks)"),
+                  ("largest useful worker count",
+                   f"{per_cell.useful_workers} ({per_cell.chains} independent chains, one cell each)"),
                   ("sweep wall time", f"{scale.wall_seconds:.1f} s on {workers} workers (list-scheduled chains)"))
         return PlanRows(work, timing, scale.wall_seconds)

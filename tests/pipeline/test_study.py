@@ -54,14 +54,16 @@ def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
     assert res.returncode == 0, describe(res)
     text = flat(res.stdout)
     for expected in ("20 = 5 x 4", "120 (0.05 ... 6)", "12 of <= 10 points", "tasks │ 240", "1.584e+09",
-                     "ns per step", "on 4 workers", "largest useful worker count │ 20 (20 independent chains)",
+                     "ns per step", "on 4 workers",
+                     "largest useful worker count │ 20 (20 independent chains, one cell each)",
+                     "batch │ 5 cells of one p per task (SIMD lanes), bounded by the 5 zeta0 of one p: 4 chains",
                      "refinement │ adds work, not in the estimate", "(up to 76800)"):
         assert expected in text, text
     assert list(tmp_path.iterdir()) == []
-    # 20 equal chains on 4 workers: 5 chains each, so the sweep takes 5 critical paths
+    # batch 5 (the 5 zeta0 of each p): 4 equal chains on 4 workers, so the sweep takes one critical path
     critical = float(re.search(r"critical path │ ([0-9.]+) s", text).group(1))
     wall = float(re.search(r"sweep wall time │ ([0-9.]+) s on 4 workers", text).group(1))
-    assert wall == pytest.approx(5 * critical, rel=0.02, abs=1.0), text
+    assert wall == pytest.approx(critical, rel=0.02, abs=1.0), text
     total = float(re.search(r"predicted wall time │ about ([0-9.]+) s: start-up", text).group(1))
     assert total > wall and "report" in text.split("predicted wall time", 1)[1], text
 

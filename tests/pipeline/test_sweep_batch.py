@@ -35,7 +35,8 @@ def test_plan_chooses_the_batch_from_the_vector_width_and_the_workers(workers, w
     paper = load_study(JOBS / "paper.yaml")
     b = choose_batch(paper, workers, width)
     assert (b.size, b.chains) == (size, chains)
-    assert bound in b.reason and f"{size} cells of one p per task" in b.reason
+    assert bound in b.reason and f"{chains} chains" in b.reason
+    assert (f"{size} cells of one p per task (SIMD lanes)" if size > 1 else "1 cell per task") in b.reason
 
 
 def test_plan_rows_report_the_batch():
