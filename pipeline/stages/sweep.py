@@ -10,6 +10,7 @@ after a lost worker is harmless.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,13 +19,15 @@ import numpy as np
 
 from rotorkernel import DIVERGED, ModelParams, SweepResult, sweep
 from rotorkernel.integrate import LYAPUNOV_WARMUP_REVS
+from rotorkernel.lanes import vector_width
 
-from ..plan.scaling import plan_chain_costs, scaling_prediction
-from ..plan.sweep import SegmentTask, plan
+from ..plan.scaling import scaling_prediction
+from ..plan.sweep import Batching, SegmentTask, choose_batch, plan
 from ..store.layout import SWEEP_SEGMENTS, open_store, write_segment
 from ..study.schema import Numerics
 from .base import After, Pending, PlanRows, Task
 from .chain import Continuation, SegmentResult, continuation_after, pending_chains
+from .sweep_batch import batch_tasks, group_chains
 
 
 def sweep_points(model: ModelParams, numerics: Numerics, start: Continuation, s, zeta0: float, p: float,
@@ -63,6 +66,26 @@ def estimated_seconds(study, steps: int, ns_per_step: float, workers: int) -> fl
     companion = (n.record_revs + min(LYAPUNOV_WARMUP_REVS, n.transient_revs)) if n.lyapunov else 0
     factor = 1.0 + companion / (n.transient_revs + n.record_revs)
     return steps * factor * ns_per_step * 1e-9 / max(workers, 1)
+
+
+#: A sweep task of a batch of cells in SIMD lanes (at most a register's width) costs about this
+#: many times one cell's task on the scalar kernel: a register of 8 lanes takes 8 x 19 ns per step
+#: against the scalar kernel's 125 ns with AVX-512, 4 x 30 against 118 ns with AVX2 code
+#: (docs/numerics.md, "Speed"); the estimate ignores refinement, as for the scalar kernel.
+LANE_TASK_COST = 1.2
+
+
+def chain_costs(study, chains, ns_per_step: float, batch: int) -> tuple[tuple[float, ...], ...]:
+    """Estimated seconds of every task of the per-cell ``chains`` (tuples of segment tasks) when
+    ``batch`` cells of one p share a task (:func:`pipeline.stages.sweep_batch.group_chains`)."""
+    def one(task):
+        return estimated_seconds(study, task.steps, ns_per_step, 1)
+
+    if batch == 1:
+        return tuple(tuple(one(t) for t in chain) for chain in chains)
+    groups = group_chains([(chain, None) for chain in chains], batch)
+    return tuple(tuple(LANE_TASK_COST * max(one(t) for t in tasks) for tasks in zip(*cell_tasks))
+                 for cell_tasks, _ in groups)
 
 
 def describe_segment(task: SegmentTask) -> str:
@@ -107,14 +130,32 @@ class RunStats:
         return self.kernel_seconds / denom if denom > 0 else 0.0
 
 
+def study_batching(study, workers: int | None) -> Batching:
+    """The batch :func:`pipeline.plan.sweep.choose_batch` gives ``study`` on ``workers`` (None: the
+    study's own worker count, else this machine's cores) with this machine's vector width."""
+    n = workers or study.execution.workers or os.cpu_count() or 1
+    return choose_batch(study, n, vector_width())
+
+
 class SweepStage:
-    """The upward sweep of every cell, one chain of segment tasks per cell (every study has it)."""
+    """The upward sweep of every cell: chains of segment tasks, each task a batch of cells of one p
+    advanced in SIMD lanes (one cell per task when the batch is 1) (every study has it).
+
+    ``workers``: the worker count the batch is chosen for (:func:`study_batching`).
+    """
 
     name = "sweep"
     needs: tuple[str, ...] = ()
     summary = "stats"
     display = "bar"
     segments = (SWEEP_SEGMENTS,)
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers
+
+    def for_workers(self, workers: int) -> SweepStage:
+        """This stage with its batch chosen for ``workers`` (what ``rotorpipe run`` connected to)."""
+        return SweepStage(workers)
 
     def applies(self, study) -> bool:
         return True
@@ -125,15 +166,17 @@ class SweepStage:
         return Pending(chains, sum(len(tasks) for tasks, _ in chains), len(the_plan.tasks))
 
     def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
-        return chain_tasks(store, pending.work)
+        """One chain per batch of cells (:func:`study_batching`); per cell with batch 1 or no study."""
+        batch = 1 if study is None else study_batching(study, self.workers).size
+        if batch == 1:
+            return chain_tasks(store, pending.work)
+        return batch_tasks(store, pending.work, batch)
 
     def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
-        """The pending chains on ``workers``, and never less than the longest chain alone."""
-        chains = pending.work
-        steps = sum(t.steps for tasks, _ in chains for t in tasks)
-        longest = max((estimated_seconds(study, sum(t.steps for t in tasks), ns_per_step, 1)
-                       for tasks, _ in chains), default=0.0)
-        return max(estimated_seconds(study, steps, ns_per_step, workers), longest)
+        """The pending chains, batched, on ``workers``, and never less than the longest chain alone."""
+        batch = study_batching(study, self.workers or workers).size
+        costs = chain_costs(study, [tasks for tasks, _ in pending.work], ns_per_step, batch)
+        return max(sum(map(sum, costs)) / max(workers, 1), max(map(sum, costs), default=0.0))
 
     def stats(self, results: list[SegmentResult], wall_seconds: float, workers: int,
               requested: int) -> RunStats | None:
@@ -146,16 +189,19 @@ class SweepStage:
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
         """Cells, segments, tasks and steps; the critical path, useful workers and list-scheduled wall time."""
         the_plan = plan(study)
-        costs = plan_chain_costs(the_plan, lambda task: estimated_seconds(study, task.steps, ns_per_step, 1))
-        scale = scaling_prediction(costs, workers)
+        per_cell = scaling_prediction(chain_costs(study, the_plan.chains, ns_per_step, 1), workers)
+        batching = study_batching(study, workers)
+        scale = scaling_prediction(chain_costs(study, the_plan.chains, ns_per_step, batching.size), workers)
         n = study.numerics
         work = (("cells (zeta0 x p)", f"{len(the_plan.cells)} = {len(study.zeta0)} x {len(study.p)}"),
                 ("s-points per cell", f"{len(study.s)} ({study.s[0]:g} ... {study.s[-1]:g})"),
                 ("segments per cell", f"{len(the_plan.segments)} of <= {study.segment_points} points"),
                 ("tasks", str(len(the_plan.tasks))),
+                ("batch", f"{batching.reason} of {len(the_plan.segments)} tasks each"),
                 ("RK4 steps", f"{the_plan.total_steps:.4g} ({n.steps_per_point} per point "
                               f"at {n.steps_per_rev} steps per revolution)"))
-        timing = (("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of segments)"),
-                  ("largest useful worker count", f"{scale.useful_workers} ({scale.chains} independent chains)"),
+        timing = (("critical path", f"{scale.critical_path_seconds:.1f} s (the longest chain of tasks)"),
+                  ("largest useful worker count",
+                   f"{per_cell.useful_workers} ({per_cell.chains} independent chains, one cell each)"),
                   ("sweep wall time", f"{scale.wall_seconds:.1f} s on {workers} workers (list-scheduled chains)"))
         return PlanRows(work, timing, scale.wall_seconds)
