@@ -27,6 +27,7 @@ from .orbits import multiplier_tolerance_for, outside_wall, periodic_orbit
 from .params import ModelParams, static_state
 from .refine import MAX_STEPS_PER_REV, TOLERANCE
 from .shooting import RotorMap, to_solver, to_state
+from .status import DIVERGED
 
 #: Largest step count a stretch of a branch is refined to for a failing check (3 doublings of the
 #: published 600; a stalled stretch may go to the sweep's 76800, rotorkernel.stretches). Above it,
@@ -162,14 +163,25 @@ def doubled_branch(parent: OrbitBranch, index: int, params: ModelParams, *, sett
 
 def first_orbit(zeta0: float, p: float, params: ModelParams, s_grid: np.ndarray, steps_per_rev: int):
     """The first s of ``s_grid`` where the study's sweep (from the static state, continued upward)
-    has reached a converged period-1 orbit: (s, Orbit), or None."""
-    start = sweep(static_state(), s_grid, zeta0, p, params, steps_per_rev=steps_per_rev,
-                  transient_revs=START_TRANSIENT_REVS, record_revs=1, lyapunov=False,
-                  max_steps_per_rev=MAX_STEPS_PER_REV, after_divergence="continue")
-    for i, s in enumerate(s_grid):
-        if start.status[i] == 1:  # DIVERGED: no state to start from
+    has reached a converged period-1 orbit: (s, Orbit), or None.
+
+    The sweep is integrated one point at a time, and only up to that s: a chain of one-point
+    segments, each continued from the last by the sweep's own rule (from the final state, or after
+    a divergence from that point's start state, flagged), is bitwise the sweep of the whole grid
+    (the sweep's segments are chained by the same rule), and the points beyond the first orbit were never used.
+    """
+    u, restarted = static_state(), False
+    for s in s_grid:
+        start = sweep(u, [float(s)], zeta0, p, params, steps_per_rev=steps_per_rev,
+                      transient_revs=START_TRANSIENT_REVS, record_revs=1, lyapunov=False,
+                      restart_state=static_state(), restarted=restarted,
+                      max_steps_per_rev=MAX_STEPS_PER_REV, after_divergence="continue")
+        restarted = bool(start.status[0] == DIVERGED)
+        if restarted:  # no state to start from: the next point goes on from this one's start state
+            u = start.start_state[0]
             continue
-        orbit = periodic_orbit(start.final_state[i], float(s), zeta0, p, params, steps_per_rev=steps_per_rev)
+        u = start.final_state[0]
+        orbit = periodic_orbit(u, float(s), zeta0, p, params, steps_per_rev=steps_per_rev)
         if orbit.converged:
             return float(s), orbit
     return None

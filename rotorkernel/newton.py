@@ -36,6 +36,10 @@ CHORD_CONTRACTION = 0.5
 #: distance (far above a solve's 1e-10, far below the distinct points of a
 #: genuine period-k orbit).
 LOWER_PERIOD_DISTANCE = 1e-6
+#: Residual reduction expected of the first chord step of :func:`solve_with_chord` (a branch point
+#: checked at twice its steps, the chord matrix its Jacobian at its own steps): measured 1e-3 to
+#: 1e-6 at (zeta0 0.05, p 2), the residual 1e-9 to 2e-8 before it and 1e-11 to 1e-14 after.
+CHORD_FIRST_RATE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -146,6 +150,46 @@ def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: flo
         iterations += 1
 
 
+def solve_with_chord(evaluate, x0, s: float, jacobian: np.ndarray, *, period: int = 1, tolerance: float = 1e-10,
+                     admissible=_always) -> NewtonResult:
+    """:func:`solve_fixed_point` from ``x0``, chord iterations with ``jacobian`` first.
+
+    ``jacobian``: the Jacobian of a nearby map at a nearby point (the same orbit at half the step
+    count, where a branch point is checked at twice its steps). Each chord iteration is one map
+    evaluation without Jacobian, except where the residual is predicted to meet ``tolerance``
+    (CHORD_FIRST_RATE, then the rate measured between the last two): that evaluation comes with
+    the Jacobian, which is then the one at the root (the centre lane of a Jacobian is bitwise the
+    evaluation without it, so the iterates do not depend on the prediction). The root and its
+    Jacobian are what the trust-region Newton returns, to the same tolerance; it runs from ``x0``
+    when a chord step fails to contract the residual by CHORD_CONTRACTION or leaves the admissible
+    region.
+    """
+    x = np.array(x0, dtype=np.float64)
+    a = np.asarray(jacobian) - np.eye(x.size)
+    last, predicted = math.inf, math.inf
+    for _ in range(CHORD_ITERATIONS):
+        with_jacobian = predicted <= tolerance
+        out = evaluate(x, s, period, with_jacobian) if admissible(x) else None
+        if out is None:
+            break
+        g = out[0] - x
+        res = float(np.max(np.abs(g)))
+        if res <= tolerance:
+            full = out if with_jacobian else evaluate(x, s, period, True)
+            if full is None:
+                break
+            return NewtonResult(x, full[1], res, 1, True, "converged")
+        if res > CHORD_CONTRACTION * last:
+            break
+        predicted = res * (CHORD_FIRST_RATE if last == math.inf else res / last)
+        last = res
+        try:
+            x = x - np.linalg.solve(a, g)
+        except np.linalg.LinAlgError:
+            break
+    return solve_fixed_point(evaluate, x0, s, period=period, tolerance=tolerance, admissible=admissible)
+
+
 def s_derivative(evaluate, x: np.ndarray, s: float, period: int) -> np.ndarray | None:
     """dG/ds of G = f^period(x) - x by a central difference in s (None where undefined)."""
     up = evaluate(x, s + DS_DIFF, period, False)
@@ -176,24 +220,29 @@ class Corrected:
 
 
 def _chord(evaluate, y_pred: np.ndarray, direction: np.ndarray, bordered: np.ndarray, *, period: int,
-           tolerance: float, max_step: float, admissible) -> np.ndarray | None:
-    """Chord iterations on the corrector's system with the fixed matrix [``bordered``; direction]: the
-    converged y, or None when a step fails to contract the residual by CHORD_CONTRACTION."""
+           tolerance: float, max_step: float, admissible):
+    """Chord iterations on the corrector's system with the fixed matrix [``bordered``; direction]:
+    (the converged y, the map's evaluation there with its Jacobian if it was evaluated so), or None
+    when a step fails to contract the residual by CHORD_CONTRACTION.
+
+    An iteration whose residual the last two predict to meet ``tolerance`` evaluates the Jacobian
+    too (:func:`solve_with_chord`: the iterates do not depend on it)."""
     h = np.vstack([bordered, direction[None, :]])
     y = np.array(y_pred, dtype=np.float64)
-    n, last = y.size - 1, math.inf
+    n, last, predicted = y.size - 1, math.inf, math.inf
     for _ in range(CHORD_ITERATIONS):
         x = y[:n]
-        out = evaluate(x, float(y[n]), period, False) if admissible(x) else None
+        with_jacobian = predicted <= tolerance
+        out = evaluate(x, float(y[n]), period, with_jacobian) if admissible(x) else None
         if out is None:
             return None
         g = out[0] - x
         res = float(np.max(np.abs(g)))
         if res <= tolerance:
-            return y
+            return y, (out if with_jacobian else None)
         if res > CHORD_CONTRACTION * last:
             return None
-        last = res
+        predicted, last = (res * res / last if last < math.inf else math.inf), res
         try:
             d = -np.linalg.solve(h, np.concatenate([g, [direction @ (y - y_pred)]]))
         except np.linalg.LinAlgError:
@@ -216,9 +265,9 @@ def correct(evaluate, y_pred: np.ndarray, direction: np.ndarray, *, period: int,
     from ``y_pred`` if they do not converge.
     """
     if chord is not None:
-        y_c = _chord(evaluate, y_pred, direction, chord, period=period, tolerance=tolerance, max_step=max_step,
-                     admissible=admissible)
-        done = None if y_c is None else _solved(evaluate, y_c, period, tolerance, 1, admissible)
+        found = _chord(evaluate, y_pred, direction, chord, period=period, tolerance=tolerance, max_step=max_step,
+                       admissible=admissible)
+        done = None if found is None else _solved(evaluate, found[0], period, tolerance, 1, admissible, found[1])
         if done is not None:
             return done
     y = np.array(y_pred, dtype=np.float64)
@@ -245,11 +294,14 @@ def correct(evaluate, y_pred: np.ndarray, direction: np.ndarray, *, period: int,
     return _solved(evaluate, y, period, tolerance, max_iterations, admissible)
 
 
-def _solved(evaluate, y: np.ndarray, period: int, tolerance: float, iterations: int, admissible) -> Corrected | None:
-    """``y`` as a corrected point (Jacobian and dG/ds evaluated there), None unless it meets the tolerance."""
+def _solved(evaluate, y: np.ndarray, period: int, tolerance: float, iterations: int, admissible,
+            out=None) -> Corrected | None:
+    """``y`` as a corrected point (Jacobian and dG/ds evaluated there), None unless it meets the tolerance.
+    ``out``: the map's evaluation at ``y`` with its Jacobian, if already done."""
     n = y.size - 1
     x, s = y[:n], float(y[n])
-    out = evaluate(x, s, period, True) if admissible(x) else None
+    if out is None:
+        out = evaluate(x, s, period, True) if admissible(x) else None
     if out is None or np.max(np.abs(out[0] - x)) > tolerance:
         return None
     g_s = s_derivative(evaluate, x, s, period)

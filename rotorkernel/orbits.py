@@ -67,7 +67,8 @@ class Orbit:
     multipliers : (10,) complex Floquet multipliers (eigenvalues of DP^k), largest modulus first.
     converged : Newton converged and the step count passed (n against 2n).
     residual : max-norm of P^k(z) - z at the returned point (solver coordinates).
-    iterations : Jacobian evaluations of the Newton solve at the kept level.
+    iterations : Jacobian evaluations of the Newton solve that gave the kept level's root (above the
+        first level: the solve at 2n of the level below, which that level reuses).
     steps_per_rev : RK4 steps per revolution of the kept level.
     status : "converged", "steps-unconverged" (no level passed the n/2n check), "lower-period",
         "no-root" (Newton failed at every level), or "wall" (the root found lies
@@ -176,15 +177,18 @@ def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParam
     levels = step_levels(n, max_steps_per_rev)
     z = to_solver(u)
     rotor = RotorMap(float(zeta0), float(p), params, n)
-    last = None
-    for _ in range(levels):
-        coarse = solve_fixed_point(rotor.evaluate, z, s, period=period, tolerance=tolerance, admissible=outside_wall)
+    last, coarse = None, solve_fixed_point(rotor.evaluate, z, s, period=period, tolerance=tolerance,
+                                           admissible=outside_wall)
+    for level in range(levels):
+        fine_rotor = rotor.with_steps(2 * rotor.steps_per_rev)
         if not coarse.converged:
             last = last or _failed(coarse, period, rotor.steps_per_rev)
-            rotor = rotor.with_steps(2 * rotor.steps_per_rev)
+            if level + 1 < levels:
+                rotor, coarse = fine_rotor, solve_fixed_point(fine_rotor.evaluate, z, s, period=period,
+                                                              tolerance=tolerance, admissible=outside_wall)
             continue
-        fine = solve_fixed_point(rotor.with_steps(2 * rotor.steps_per_rev).evaluate, coarse.x, s, period=period,
-                                 tolerance=tolerance, admissible=outside_wall)
+        fine = solve_fixed_point(fine_rotor.evaluate, coarse.x, s, period=period, tolerance=tolerance,
+                                 admissible=outside_wall)
         mu = sorted_multipliers(coarse.jacobian)
         err_x = state_distance(coarse.x, fine.x) if fine.converged else math.inf
         err_mu = multiplier_distance(mu, sorted_multipliers(fine.jacobian)) if fine.converged else math.inf
@@ -196,8 +200,9 @@ def periodic_orbit(u_guess, s: float, zeta0: float, p: float, params: ModelParam
                      err_x, err_mu, lower)
         if passed:
             return last
-        z = fine.x if fine.converged else coarse.x
-        rotor = rotor.with_steps(2 * rotor.steps_per_rev)
+        # the next level's solve is the one just done at 2n: from fine.x it would return fine itself,
+        # and where fine failed it is the same solve from coarse.x
+        z, rotor, coarse = (fine.x if fine.converged else coarse.x), fine_rotor, fine
     return last
 
 

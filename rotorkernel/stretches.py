@@ -22,7 +22,7 @@ import numpy as np
 from .bifurcations import BIFURCATION_TYPES, test_value
 from .branch_data import Branch, BranchPoint, ContinuationSettings, make_point
 from .continuation import follow
-from .newton import least_period, s_derivative, solve_fixed_point
+from .newton import least_period, s_derivative, solve_fixed_point, solve_with_chord
 from .orbits import MULTIPLIER_TOLERANCE, ORBIT_TOLERANCE, multiplier_distance, outside_wall, sorted_multipliers, state_distance
 from .refine import MAX_STEPS_PER_REV
 from .shooting import RotorMap
@@ -63,19 +63,32 @@ def decisions(mu: np.ndarray) -> tuple:
 
 
 def check_point(rotor: RotorMap, z: np.ndarray, s: float, period: int, mu: np.ndarray,
-                step_tolerance: float) -> tuple[bool, float]:
+                step_tolerance: float, jacobian: np.ndarray | None = None) -> tuple[bool, float]:
     """(same decisions, multiplier distance): the branch point z (solver coordinates) solved again at
     twice rotor's steps. Same decisions: the fine solve converged within ``step_tolerance`` (x0, y0,
     x2, y2, eps) and gives the same :func:`decisions`; the distance is
-    :func:`rotorkernel.orbits.multiplier_distance` (inf unless the decisions are the same)."""
-    fine = solve_fixed_point(rotor.with_steps(2 * rotor.steps_per_rev).evaluate, z, s, period=period,
-                             tolerance=ORBIT_TOLERANCE, admissible=outside_wall)
+    :func:`rotorkernel.orbits.multiplier_distance` (inf unless the decisions are the same).
+    ``jacobian``: the point's Jacobian at rotor's steps, the chord matrix of the fine solve
+    (:func:`rotorkernel.newton.solve_with_chord`); None: the trust-region Newton alone."""
+    fine_map = rotor.with_steps(2 * rotor.steps_per_rev).evaluate
+    if jacobian is None:
+        fine = solve_fixed_point(fine_map, z, s, period=period, tolerance=ORBIT_TOLERANCE, admissible=outside_wall)
+    else:
+        fine = solve_with_chord(fine_map, z, s, jacobian, period=period, tolerance=ORBIT_TOLERANCE,
+                                admissible=outside_wall)
     if not fine.converged or state_distance(z, fine.x) > step_tolerance:
         return False, math.inf
     mu_fine = sorted_multipliers(fine.jacobian)
     if decisions(mu) != decisions(mu_fine):
         return False, math.inf
     return True, multiplier_distance(mu, mu_fine)
+
+
+def _jacobian(pt: BranchPoint) -> np.ndarray | None:
+    """The map's Jacobian at ``pt`` (from its bordered matrix [J - I, dG/ds]), None without one."""
+    if pt.bordered is None:
+        return None
+    return pt.bordered[:, :-1] + np.eye(pt.bordered.shape[0])
 
 
 def _verdicts(branch: Branch, checks: list, multiplier_tolerance: float) -> tuple[list[bool], int | None]:
@@ -144,8 +157,8 @@ def refine_stretches(rotor: RotorMap, branch: Branch, *, settings: ContinuationS
     stall_cap = max(cap, STALL_MAX_STEPS_PER_REV)
     got, cur, level, passed, origin = _Pieces(), branch, max(level, base), 0, branch.points[0]
     while True:
-        checks = [check_point(rotor.with_steps(level), pt.state, pt.s, cur.period, pt.multipliers, step_tolerance)
-                  for pt in cur.points]
+        checks = [check_point(rotor.with_steps(level), pt.state, pt.s, cur.period, pt.multipliers, step_tolerance,
+                              _jacobian(pt)) for pt in cur.points]
         passed_pts, k = _verdicts(cur, checks, multiplier_tolerance)
         k = k if 2 * level <= cap else None
         if k is not None and cur.stop == "lower-period" and k >= len(cur.points) - LOCAL_POINTS:
