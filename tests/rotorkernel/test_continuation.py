@@ -141,3 +141,35 @@ def test_noisy_crossings_merge_to_net_crossings():
     far = [bif(FOLD, 0.9, 20), bif(FOLD, 0.95, 21)]
     merged = merge_clusters(noisy_fold + touch + pd + far, S_TOL)
     assert [(b.type, b.s) for b in merged] == [(FOLD, 0.5004), (PERIOD_DOUBLING, 0.7003), (FOLD, 0.9), (FOLD, 0.95)]
+
+
+def _counting(f):
+    """``f`` with a count of its evaluations with and without the Jacobian."""
+    calls = {True: 0, False: 0}
+
+    def evaluate(x, s, period, jacobian):
+        calls[bool(jacobian)] += 1
+        return f(x, s, period, jacobian)
+
+    return evaluate, calls
+
+
+def test_chord_solve_from_a_nearby_jacobian_finds_the_newton_root_with_one_jacobian():
+    """The delayed logistic map at r = 1.8, chord matrix its Jacobian at r = 1.81 and a point 1e-3 off:
+    the root Newton finds (to the tolerance), the Jacobian there, evaluated once; a useless chord
+    matrix falls back to exactly the trust-region Newton's result."""
+    from rotorkernel.newton import solve_with_chord
+
+    f = iterated(delayed_logistic)
+    root = np.array([1.0 - 1.0 / 1.8] * 2)
+    near = f(root + 1e-3, 1.81, 1, True)[1]
+    evaluate, calls = _counting(f)
+    res = solve_with_chord(evaluate, root + 1e-3, 1.8, near)
+    assert res.converged and res.iterations == 1 and calls[True] == 1
+    assert np.max(np.abs(res.x - root)) <= 1e-10
+    np.testing.assert_array_equal(res.jacobian, f(res.x, 1.8, 1, True)[1])
+    newton = solve_fixed_point(f, root + 0.05, 1.8)
+    fallback = solve_with_chord(f, root + 0.05, 1.8, -10.0 * np.eye(2))
+    assert fallback.converged and newton.iterations > 1  # the chord's root would count 1
+    np.testing.assert_array_equal(fallback.x, newton.x)
+    assert fallback.iterations == newton.iterations

@@ -92,3 +92,30 @@ def test_the_doubling_is_located_at_three(refined):
     assert all(0 <= b.index < len(branch.points) - 1 for b in branch.bifurcations)
     lo, hi = branch.points[pds[0].index].s, branch.points[pds[0].index + 1].s
     assert lo <= pds[0].s <= hi
+
+
+def _point(rotor: StepMap, s: float):
+    """(z, s, period, multipliers, Jacobian) of the fixed point at ``s``, solved at rotor's steps."""
+    from rotorkernel.newton import solve_fixed_point
+    from rotorkernel.orbits import sorted_multipliers
+
+    x0 = np.full(N_STATE, 0.1)
+    x0[0] = 1.0 - 1.0 / s
+    sol = solve_fixed_point(rotor.evaluate, x0, s, tolerance=1e-12)
+    return sol.x, s, 1, sorted_multipliers(sol.jacobian), sol.jacobian
+
+
+def test_the_chord_check_gives_the_trust_region_checks_verdicts():
+    """check_point with the point's own Jacobian as chord matrix: the same verdicts and multiplier
+    distances as the trust-region solve at 2n, on both sides of the failing stretch near 2.7."""
+    from rotorkernel.stretches import check_point
+
+    rotor = StepMap(600)
+    verdicts = []
+    for s in (2.55, 2.68, 2.7, 2.9, 3.1):
+        z, s, period, mu, jac = _point(rotor, s)
+        plain = check_point(rotor, z, s, period, mu, TOLERANCE)
+        chord = check_point(rotor, z, s, period, mu, TOLERANCE, jac)
+        assert plain[0] == chord[0] and plain[1] == pytest.approx(chord[1], abs=1e-9)
+        verdicts.append(chord[0])
+    assert verdicts == [True, False, False, True, True]
