@@ -150,6 +150,16 @@ def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: flo
         iterations += 1
 
 
+def _evaluate(evaluate, x, s: float, period: int, jacobian: bool):
+    """(``evaluate(x, s, period, jacobian)``, whether it has the Jacobian): without it where only the
+    Jacobian is undefined (a perturbed trajectory left the domain), as an evaluation without it would be."""
+    if jacobian:
+        out = evaluate(x, s, period, True)
+        if out is not None:
+            return out, True
+    return evaluate(x, s, period, False), False
+
+
 def solve_with_chord(evaluate, x0, s: float, jacobian: np.ndarray, *, period: int = 1, tolerance: float = 1e-10,
                      admissible=_always) -> NewtonResult:
     """:func:`solve_fixed_point` from ``x0``, chord iterations with ``jacobian`` first.
@@ -168,8 +178,8 @@ def solve_with_chord(evaluate, x0, s: float, jacobian: np.ndarray, *, period: in
     a = np.asarray(jacobian) - np.eye(x.size)
     last, predicted = math.inf, math.inf
     for _ in range(CHORD_ITERATIONS):
-        with_jacobian = predicted <= tolerance
-        out = evaluate(x, s, period, with_jacobian) if admissible(x) else None
+        out, with_jacobian = (_evaluate(evaluate, x, s, period, predicted <= tolerance) if admissible(x)
+                              else (None, False))
         if out is None:
             break
         g = out[0] - x
@@ -232,8 +242,8 @@ def _chord(evaluate, y_pred: np.ndarray, direction: np.ndarray, bordered: np.nda
     n, last, predicted = y.size - 1, math.inf, math.inf
     for _ in range(CHORD_ITERATIONS):
         x = y[:n]
-        with_jacobian = predicted <= tolerance
-        out = evaluate(x, float(y[n]), period, with_jacobian) if admissible(x) else None
+        out, with_jacobian = (_evaluate(evaluate, x, float(y[n]), period, predicted <= tolerance) if admissible(x)
+                              else (None, False))
         if out is None:
             return None
         g = out[0] - x
