@@ -6,9 +6,9 @@
 Needs a finished census store (``rotorpipe run`` of the study). Draws ``--per-cell`` points of
 every cell at random (seeded) and computes each point's census twice in this one process, as an
 ensemble task does (:func:`pipeline.stages.census_tasks.point_census`): once as the pipeline does it (the
-ensemble starts, then the 8000-revolution continuations of the groups, in SIMD lanes), once with
-the scalar kernel (one :func:`rotorkernel.sweep` per start and per continuation). Same starts, same
-upward and downward records, same grouping. Prints and writes ``census_lanes.json`` and ``.txt``
+ensemble starts in SIMD lanes), once with the scalar kernel for the starts (one
+:func:`rotorkernel.sweep` per start). The identification (orbit solves, continuations of tori and
+chaotic sets) is the same in both. Same starts, same upward and downward records. Prints and writes ``census_lanes.json`` and ``.txt``
 under ``--out``: CPU seconds per point in each mode, their ratio (total and median), whether both
 modes find the same attractors (count, labels and periods), and the whole census stage without
 lanes estimated as the stored ensemble seconds of the run times the sample's ratio.
@@ -27,7 +27,7 @@ import zarr
 from pipeline.store.census import census_group
 from pipeline.stages.census_tasks import census_context, point_census, point_inputs
 from pipeline.study.study import load_study
-from rotorkernel import ModelParams, sweep
+from rotorkernel import sweep
 from rotorkernel.ensemble import EnsembleResult
 
 
@@ -49,22 +49,13 @@ def scalar_members(ctx, starts, s, zeta0, p):
                           steps=sum(int(r.steps) for r in runs))
 
 
-def scalar_extension(final_states, s, zeta0, p, params: ModelParams, *, steps_per_rev: int, extend_revs: int):
-    """:func:`rotorkernel.attractors.ensemble_extension` with one scalar sweep per record."""
-    def extension(indices):
-        return np.stack([sweep(np.asarray(final_states[i]), [s], zeta0, p, params, steps_per_rev=steps_per_rev,
-                               transient_revs=0, record_revs=extend_revs, lyapunov=False,
-                               max_steps_per_rev=steps_per_rev).section[0] for i in indices])
-    return extension
-
-
 def timed_census(ctx, records, starts, s, zeta0, p, scalar: bool):
     """(CPU seconds, [(label code, period)] of the attractors) of one point in one mode."""
-    paths = dict(members=scalar_members, extension=scalar_extension) if scalar else {}
+    paths = dict(members=scalar_members) if scalar else {}
     cpu = time.process_time()
     found, _, _ = point_census(ctx, records, starts, s, zeta0, p, **paths)
     cpu = time.process_time() - cpu
-    return cpu, sorted((a.code, a.period) for a in found.attractors)
+    return cpu, sorted((a.kind, a.code, a.period) for a in found.attractors)
 
 
 def main() -> None:

@@ -19,15 +19,17 @@ import numpy as np
 import zarr
 
 from rotorkernel import DIVERGED
-from rotorkernel.classify import DEFAULT_SETTINGS, ClassifySettings, classify_section
+from rotorkernel.classify import DEFAULT_SETTINGS, ClassifySettings, Label, classify_section
+from rotorkernel.identify import KIND_ORBIT
 
 from .figures import census as cf
-from ..store.census import GROUP
+from ..store.census import GROUP, REACHED_BITS
 from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
 from .figures.style import param_title
+from .census_reach import reach_json, reach_markdown, reach_rows
 from .layers import LAYERS, cell_evidence, layer_masks
 from .orbit_evidence import OrbitInputs, point_evidence
-from .multistability import SIZE_RATIO, multistability_json, multistability_markdown, multistability_rows
+from .multistability import count_columns, multistability_json, multistability_markdown, multistability_rows
 from .table import Table1, grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown, window_text
 
 
@@ -47,6 +49,35 @@ class CensusData:
     refined: np.ndarray
     n_diverged: np.ndarray | None = None
     attractor_size: np.ndarray | None = None
+    attractor_kind: np.ndarray | None = None
+    attractor_orbit_period: np.ndarray | None = None
+    attractor_reached: np.ndarray | None = None
+    attractor_starts: np.ndarray | None = None
+
+    @property
+    def identified_label(self) -> np.ndarray | None:
+        """Per attractor slot the label the comparison reads (:func:`identified_codes`)."""
+        if self.attractor_label is None:
+            return None
+        return identified_codes(self.attractor_kind, self.attractor_label)
+
+    def reached_code(self, source: str) -> np.ndarray | None:
+        """(nz, np, ns) the identified label of the attractor ``source`` reached (-1 where none)."""
+        if self.attractor_reached is None:
+            return None
+        hit = (self.attractor_reached & REACHED_BITS[source]) > 0
+        codes = np.where(hit, self.identified_label, -1)
+        return codes.max(axis=-1, initial=-1).astype(np.int8)
+
+
+def identified_codes(kind: np.ndarray, label: np.ndarray) -> np.ndarray:
+    """Label codes as the identification has them: PERIODIC exactly where the attractor is a
+    stable periodic orbit; a period-k record without one (a torus around an unstable orbit, a
+    transient) reads NONPERIODIC; other labels as recorded; -1 in unused slots."""
+    periodic = kind == KIND_ORBIT
+    out = np.where(label == Label.PERIODIC, np.int8(Label.NONPERIODIC), label).astype(np.int8)
+    out = np.where(periodic, np.int8(Label.PERIODIC), out)
+    return np.where(kind >= 0, out, np.int8(-1)).astype(np.int8)
 
 
 def _down_codes(g, settings: ClassifySettings) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
@@ -77,12 +108,14 @@ def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_
         return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
     return CensusData(up_code, up_section, k, w, down_code, down_section, n,
                       np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined,
-                      np.asarray(g["n_diverged"][...]), np.asarray(g["attractor_size"][...]))
+                      np.asarray(g["n_diverged"][...]), np.asarray(g["attractor_size"][...]),
+                      np.asarray(g["attractor_kind"][...]), np.asarray(g["attractor_orbit_period"][...]),
+                      np.asarray(g["attractor_reached"][...]), np.asarray(g["attractor_starts"][...]))
 
 
 def layer_tables(study, data: CensusData) -> list[tuple[str, Table1, np.ndarray]]:
     """(layer, its Table 1, its periodic mask) for every layer the data allow."""
-    masks = layer_masks(data.up_code, data.band_k, data.down_code, data.attractor_label)
+    masks = layer_masks(data.up_code, data.band_k, data.down_code, data.identified_label)
     s, z, p = np.array(study.s), np.array(study.zeta0), np.array(study.p)
     return [(name, table1(s, z, p, masks[name], study.s_window), masks[name]) for name in LAYERS if name in masks]
 
@@ -135,10 +168,13 @@ def comparison(study, tables, data: CensusData, published: PublishedTable, orbit
             ev = None
             if ref is not None:
                 share = None if data.attractor_share is None else data.attractor_share[iz, ip]
+                labels, down = data.identified_label, data.reached_code("down")
+                if down is None:
+                    down = data.down_code
                 ev = cell_evidence(s, inside, interval_mask(s, ref, published.s_window), data.up_code[iz, ip],
                                    data.band_k[iz, ip], data.band_width[iz, ip],
-                                   None if data.down_code is None else data.down_code[iz, ip],
-                                   None if data.attractor_label is None else data.attractor_label[iz, ip],
+                                   None if down is None else down[iz, ip],
+                                   None if labels is None else labels[iz, ip],
                                    share, data.refined[iz, ip])
             orb = None if ref is None else _orbit_evidence(orbits, iz, ip, s, inside, data)
             rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev, orb))
@@ -167,8 +203,12 @@ def write_layers_and_comparison(out: Path, study, data: CensusData, published: P
     rows = None
     if published is not None:
         rows = comparison(study, tables, data, published, orbits)
-        paths += [_write(out / "compare.md", compare_markdown(rows, published, np.array(study.s))),
-                  _write(out / "compare.json", compare_json(rows, published) + "\n")]
+        md, doc = compare_markdown(rows, published, np.array(study.s)), compare_json(rows, published)
+        if data.attractor_kind is not None:
+            reach = reach_rows(study, data, published)
+            md += reach_markdown(reach, grid_decimals(study.s))
+            doc = json.dumps(json.loads(doc) | {"census_reach": reach_json(reach)}, indent=2, sort_keys=True)
+        paths += [_write(out / "compare.md", md), _write(out / "compare.json", doc + "\n")]
     multi = None
     if data.n_attractors is not None:
         multi = multistability_rows(study, data, data.n_diverged)
@@ -212,17 +252,19 @@ def multistability_section(rows) -> str:
     """HTML: the multistability counts per cell (empty without attractors)."""
     if rows is None:
         return ""
-    head = "".join(f"<th>{h}</th>" for h in ("zeta0", "p", "points", "several attractors", "of different kinds",
-                                             "of different sizes", "most at a point", "up &ne; down",
-                                             "diverged starts"))
-    body = "".join(f"<tr><td>{r.zeta0:g}</td><td>{r.p:g}</td><td>{r.points}</td><td>{r.several}</td>"
-                   f"<td>{r.different_kinds}</td><td>{r.different_sizes}</td><td>{r.max_attractors}</td>"
+    cols = count_columns(rows)
+    head = "".join(f"<th>{h}</th>" for h in ("zeta0", "p", "points", *(f"{c} attractors" for c in cols),
+                                             "kinds where 2 or more", "most at a point", "with transients",
+                                             "up &ne; down", "diverged starts"))
+    body = "".join(f"<tr><td>{r.zeta0:g}</td><td>{r.p:g}</td><td>{r.points}</td>"
+                   + "".join(f"<td>{r.by_count.get(str(c), 0)}</td>" for c in cols)
+                   + f"<td>{html.escape('; '.join(f'{k}: {v}' for k, v in r.by_kinds.items()))}</td>"
+                   f"<td>{r.max_attractors}</td><td>{r.with_transients}</td>"
                    f"<td>{'&ndash;' if r.up_down_differ is None else r.up_down_differ}</td>"
                    f"<td>{r.diverged_starts}</td></tr>" for r in rows)
-    return ("<h2>Multistability per cell</h2>\n<p>Points with more than one attractor "
-            "(<a href=\"multistability.md\">multistability.md</a>, <a href=\"multistability.json\">json</a>); "
-            "&ldquo;several&rdquo; is an upper bound (groups of one label may be arcs of one slow torus), "
-            f"&ldquo;of different sizes&rdquo; (more than {SIZE_RATIO:g}x apart) a lower bound.</p>\n"
+    return ("<h2>Multistability per cell</h2>\n<p>Points per number of attractors (stable periodic orbits, tori, "
+            "chaotic sets; transients counted apart) "
+            "(<a href=\"multistability.md\">multistability.md</a>, <a href=\"multistability.json\">json</a>).</p>\n"
             f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>\n")
 
 

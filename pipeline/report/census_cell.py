@@ -7,9 +7,11 @@ from pathlib import Path
 import numpy as np
 import zarr
 
+from rotorkernel import NOT_RUN
 from rotorkernel.attractors import SOURCES
 from rotorkernel.bands import BandSettings, band_label, k_band
 from rotorkernel.classify import Classification, label_text, section_features
+from rotorkernel.identify import KIND_ORBIT, kind_name, wilson_interval
 
 from .figures import census as cf
 from ..store.census import GROUP, REACHED_BITS
@@ -25,6 +27,29 @@ def _label(code: int, period: int, section: np.ndarray, size: float, lyap: float
     return band_label(band) if band is not None else label_text(code, period)
 
 
+def _multipliers(g, iz: int, ip: int, i_s: int, k: int) -> list[list[float]] | None:
+    """The orbit's multipliers as [re, im] pairs, largest modulus first (None unless a periodic orbit)."""
+    mu = np.asarray(g["attractor_multipliers"][iz, ip, i_s, k])
+    return [[float(re), float(im)] for re, im in mu] if np.all(np.isfinite(mu)) else None
+
+
+def _attractor(g, iz: int, ip: int, i_s: int, k: int, n_ensemble: int, bands: BandSettings) -> dict:
+    """One attractor's entry of ``cell --json`` (docs/commands.md)."""
+    at = (iz, ip, i_s, k)
+    kind, code, record_period = int(g["attractor_kind"][at]), int(g["attractor_label"][at]), \
+        int(g["attractor_period"][at])
+    period = int(g["attractor_orbit_period"][at])
+    lyap, size = float(g["attractor_lyapunov"][at]), float(g["attractor_size"][at])
+    starts = int(g["attractor_starts"][at])
+    section = np.asarray(g["attractor_section"][at])
+    lo, hi = wilson_interval(starts, n_ensemble)
+    return {"kind": kind_name(kind, period), "label": _label(code, record_period, section, size, lyap, bands),
+            "period": period, "size": size, "share": starts / n_ensemble if n_ensemble > 0 else None,
+            "share_interval": [lo, hi] if n_ensemble > 0 else None,
+            "reached_by": _reached(int(g["attractor_reached"][at])),
+            "multipliers": _multipliers(g, iz, ip, i_s, k) if kind == KIND_ORBIT else None}
+
+
 def point_attractors(group: zarr.Group, iz: int, ip: int, i_s: int, bands: BandSettings) -> list[dict] | None:
     """The attractors stored for one point (None if the store has no census there)."""
     if GROUP not in group:
@@ -33,17 +58,8 @@ def point_attractors(group: zarr.Group, iz: int, ip: int, i_s: int, bands: BandS
     n = int(g["n_attractors"][iz, ip, i_s])
     if n < 0:
         return None
-    out = []
-    for k in range(n):
-        code, period = int(g["attractor_label"][iz, ip, i_s, k]), int(g["attractor_period"][iz, ip, i_s, k])
-        lyap, size = float(g["attractor_lyapunov"][iz, ip, i_s, k]), float(g["attractor_size"][iz, ip, i_s, k])
-        share = float(g["attractor_share"][iz, ip, i_s, k])
-        section = np.asarray(g["attractor_section"][iz, ip, i_s, k])
-        out.append({"label": _label(code, period, section, size, lyap, bands), "period": period,
-                    "share": share if np.isfinite(share) else None,
-                    "reached_by": _reached(int(g["attractor_reached"][iz, ip, i_s, k])),
-                    "lyapunov": lyap if np.isfinite(lyap) else None, "size": size})
-    return out
+    n_ensemble = int(np.sum(np.asarray(g["member_status"][iz, ip, i_s]) != NOT_RUN))
+    return [_attractor(g, iz, ip, i_s, k, n_ensemble, bands) for k in range(n)]
 
 
 def plot_attractors(group: zarr.Group, iz: int, ip: int, i_s: int, point: tuple[float, float, float],

@@ -4,7 +4,9 @@ Layers (each a periodic mask over ``(zeta0, p, s)``):
 
 - ``upward, strict``: today's Table 1, the upward sweep's label is periodic (strict 0.1 % rule);
 - ``coast-down, strict``: the downward sweep's label is periodic;
-- ``any start, strict``: at least one attractor found at the point (any start) is periodic;
+- ``any start, stable orbit``: at least one attractor found at the point (any start) is a stable
+  periodic orbit (the census's identification, :mod:`rotorkernel.identify`: ``attractor_label`` as
+  :func:`pipeline.report.census.identified_codes` gives it);
 - ``upward, periodic or k-band``: the upward record is periodic or a k-band quasi-periodic torus
   (what a bifurcation diagram of the upward sweep shows as k dots).
 """
@@ -19,7 +21,7 @@ from .compare import CellEvidence
 
 STRICT = "upward, strict"
 DOWN = "coast-down, strict"
-ANY = "any start, strict"
+ANY = "any start, stable orbit"
 BAND = "upward, periodic or k-band"
 #: Layer names in the order tables are written.
 LAYERS = (STRICT, DOWN, ANY, BAND)

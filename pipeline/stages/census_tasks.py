@@ -14,7 +14,7 @@ import numpy as np
 import zarr
 
 from rotorkernel import DIVERGED, NOT_RUN, ModelParams, ensemble
-from rotorkernel.attractors import PointAttractors, ensemble_extension, group_attractors
+from rotorkernel.identify import PointIdentified, PointModel, identify_attractors
 from rotorkernel.classify import ClassifySettings, classify_section
 from rotorkernel.starts import ensemble_starts
 
@@ -104,13 +104,20 @@ def _members(ctx: CensusContext, starts: np.ndarray, s: float, zeta0: float, p: 
                     max_steps_per_rev=n.max_steps_per_rev or n.steps_per_rev, tolerance=n.tolerance)
 
 
-def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float, *,
-                 members=_members, extension=ensemble_extension):
-    """Integrate ``starts`` at one point and group them with ``records`` [(source, section, final, status, lyap)].
+def point_model(ctx: CensusContext, s: float, zeta0: float, p: float) -> PointModel:
+    """Where the orbit solves and continuations of one point run: the study's first step count (and
+    its refinement cap for the orbits' n/2n check), continuations up to ``extend_revs``."""
+    n = ctx.numerics
+    return PointModel(float(s), float(zeta0), float(p), ctx.model, n.steps_per_rev,
+                      n.max_steps_per_rev or n.steps_per_rev, ctx.census.extend_revs)
 
-    ``members`` integrates the starts and ``extension`` makes the continuations of the grouping
-    (both in SIMD lanes by default; a benchmark passes scalar ones with the same signatures).
-    Returns (PointAttractors, member statuses, index of the first member record).
+
+def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float, *, members=_members):
+    """Integrate ``starts`` at one point and identify its attractors with ``records``
+    [(source, section, final, status, lyap)] (:func:`rotorkernel.identify.identify_attractors`).
+
+    ``members`` integrates the starts (in SIMD lanes by default; a benchmark passes a scalar one
+    with the same signature). Returns (PointIdentified, member statuses, index of the first member record).
     """
     sources, sections, finals, labels = [], [], [], []
     for source, section, final, status, lyap in records:
@@ -128,9 +135,8 @@ def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p:
         finals.append(r.final_state[m])
         labels.append(classify_section(r.section[m], r.lyapunov[m], ctx.classify, diverged=r.status[m] == DIVERGED))
     member_status = np.asarray(r.status, dtype=np.int8)
-    ext = extension(finals, s, zeta0, p, ctx.model, steps_per_rev=ctx.numerics.steps_per_rev,
-                    extend_revs=ctx.census.extend_revs)
-    found: PointAttractors = group_attractors(np.stack(sections), labels, sources, extension=ext)
+    found: PointIdentified = identify_attractors(np.stack(sections), np.stack(finals), labels, sources,
+                                                 point_model(ctx, s, zeta0, p))
     return found, member_status, first
 
 

@@ -9,11 +9,18 @@ plan's segments, as in the main group):
 - ``member_attractor[zeta0, p, s, member]``: which attractor (slot) each ensemble start reached,
   -1 if it diverged, -2 where not computed; ``member_status`` (rotorkernel.status);
 - ``n_attractors[zeta0, p, s]`` (-1 where not computed) and ``n_diverged`` (starts that diverged);
-- per attractor slot ``[zeta0, p, s, attractor]``: ``attractor_label`` and ``attractor_period``
-  (rotorkernel.classify codes, -1 in unused slots), ``attractor_lyapunov``, ``attractor_size``
-  (clearances), ``attractor_share`` (fraction of the ensemble's starts), ``attractor_reached``
-  (bit mask: 1 up, 2 down, 4 ensemble) and ``attractor_section[..., revolution, var]`` (the
-  section of its representative);
+- per attractor slot ``[zeta0, p, s, attractor]``: ``attractor_kind`` (rotorkernel.identify
+  kind codes: 0 periodic orbit, 1 torus, 2 chaotic, 3 transient; -1 in unused slots),
+  ``attractor_label`` and ``attractor_period`` (the representative record's rotorkernel.classify
+  code and period), ``attractor_orbit_period`` (the least period of its orbit; the band count of a
+  torus around an unstable period-k orbit; else 0), ``attractor_lyapunov``, ``attractor_size`` (clearances),
+  ``attractor_starts`` (ensemble starts that reached it) and ``attractor_share`` (their fraction of
+  the ensemble), ``attractor_reached`` (bit mask: 1 up, 2 down, 4 ensemble),
+  ``attractor_continued`` (revolutions its group was continued to decide merges),
+  ``attractor_orbit[..., var]`` (a point of its periodic orbit) and
+  ``attractor_multipliers[..., multiplier, part]`` (the orbit's Floquet multipliers, largest
+  modulus first, real and imaginary part; NaN unless a periodic orbit), and
+  ``attractor_section[..., revolution, var]`` (the section of its representative);
 - ``ensemble_done[zeta0, p, segment]`` and ``ensemble_seconds``.
 
 Every chunk of a segment is written, fill-valued or not (as in the main group), so a chunk
@@ -31,7 +38,8 @@ import numpy as np
 import zarr
 
 from rotorkernel import N_STATE, NOT_RUN
-from rotorkernel.attractors import SOURCES, PointAttractors
+from rotorkernel.attractors import SOURCES
+from rotorkernel.identify import PointIdentified
 
 from ..study.census import Census
 from ..plan.census import DownTask, EnsembleTask
@@ -105,13 +113,23 @@ def create_census(root: zarr.Group, study, census: Census, n_segments: int) -> N
     _array(g, "n_diverged", pts, (1, 1, sp), np.int16, -1, dims, "starts that diverged")
     slot = (1, 1, sp, a)
     for name, dtype, fill, meaning in (
-            ("attractor_label", np.int8, -1, "label code of the attractor"),
-            ("attractor_period", np.int16, -1, "period of the attractor (0 if not periodic)"),
+            ("attractor_kind", np.int8, -1, "kind: 0 periodic orbit, 1 torus, 2 chaotic, 3 transient"),
+            ("attractor_label", np.int8, -1, "label code of the attractor's representative record"),
+            ("attractor_period", np.int16, -1, "period of its representative record (0 if not periodic)"),
+            ("attractor_orbit_period", np.int16, -1, "least period of its orbit, bands of a torus around an "
+                                                     "unstable orbit, else 0"),
+            ("attractor_starts", np.int16, -1, "ensemble starts that reached it"),
+            ("attractor_continued", np.int32, -1, "revolutions its group was continued to decide merges"),
             ("attractor_lyapunov", np.float64, np.nan, "largest Lyapunov exponent (1/revolution)"),
             ("attractor_size", np.float64, np.nan, "attractor size (clearances)"),
             ("attractor_share", np.float64, np.nan, "fraction of the ensemble's starts that reached it"),
             ("attractor_reached", np.uint8, 0, "bit mask of the sources that reached it: 1 up, 2 down, 4 ensemble")):
         _array(g, name, (*pts, a), slot, dtype, fill, dims + ["attractor"], meaning)
+    _array(g, "attractor_orbit", (*pts, a, N_STATE), (1, 1, sp, a, N_STATE), np.float64, np.nan,
+           dims + ["attractor", "var"], "a point of the attractor's periodic orbit (NaN unless one)")
+    _array(g, "attractor_multipliers", (*pts, a, N_STATE, 2), (1, 1, sp, a, N_STATE, 2), np.float64, np.nan,
+           dims + ["attractor", "multiplier", "part"], "Floquet multipliers of its orbit, largest modulus first "
+                                                       "(real, imaginary; NaN unless a periodic orbit)")
     _array(g, "attractor_section", (*pts, a, rr, N_STATE), (1, 1, sp, 1, rr, N_STATE), np.float64, np.nan,
            dims + ["attractor", "revolution", "var"], "section of the attractor's representative")
 
@@ -143,21 +161,32 @@ def write_down_segment(path: Path | str, task: DownTask, result) -> None:
     g["down_done"][iz, ip, task.segment.index] = 1
 
 
-def _slot_arrays(found: PointAttractors, slots: int, member_sources: int, record_revs: int) -> dict:
-    out = {"attractor_label": np.full(slots, -1, np.int8), "attractor_period": np.full(slots, -1, np.int16),
+def _slot_arrays(found: PointIdentified, slots: int, record_revs: int) -> dict:
+    out = {"attractor_kind": np.full(slots, -1, np.int8), "attractor_label": np.full(slots, -1, np.int8),
+           "attractor_period": np.full(slots, -1, np.int16),
+           "attractor_orbit_period": np.full(slots, -1, np.int16), "attractor_starts": np.full(slots, -1, np.int16),
+           "attractor_continued": np.full(slots, -1, np.int32),
            "attractor_lyapunov": np.full(slots, np.nan), "attractor_size": np.full(slots, np.nan),
            "attractor_share": np.full(slots, np.nan), "attractor_reached": np.zeros(slots, np.uint8),
+           "attractor_orbit": np.full((slots, N_STATE), np.nan),
+           "attractor_multipliers": np.full((slots, N_STATE, 2), np.nan),
            "attractor_section": np.full((slots, record_revs, N_STATE), np.nan)}
     for k, att in enumerate(found.attractors):
-        out["attractor_label"][k], out["attractor_period"][k] = att.code, att.period
+        out["attractor_kind"][k], out["attractor_label"][k], out["attractor_period"][k] = att.kind, att.code, \
+            att.record_period
+        out["attractor_orbit_period"][k] = att.period
+        out["attractor_starts"][k], out["attractor_continued"][k] = att.starts, att.continued_revs
         out["attractor_lyapunov"][k], out["attractor_size"][k] = att.lyapunov, att.size
-        out["attractor_share"][k] = att.share(found.n_ensemble)
+        out["attractor_share"][k] = att.starts / found.n_ensemble if found.n_ensemble > 0 else np.nan
         out["attractor_reached"][k] = sum(REACHED_BITS[s] for s in att.reached_by)
+        out["attractor_orbit"][k] = att.orbit
+        out["attractor_multipliers"][k, :, 0], out["attractor_multipliers"][k, :, 1] = att.multipliers.real, \
+            att.multipliers.imag
         out["attractor_section"][k] = att.section
     return out
 
 
-def member_slots(found: PointAttractors, first_member: int, n_members: int) -> np.ndarray:
+def member_slots(found: PointIdentified, first_member: int, n_members: int) -> np.ndarray:
     """Slot of each ensemble member (records ``first_member`` .. in the grouped list), -1 if diverged."""
     slot = np.full(n_members, MEMBER_DIVERGED, np.int16)
     for k, att in enumerate(found.attractors):
@@ -170,14 +199,14 @@ def member_slots(found: PointAttractors, first_member: int, n_members: int) -> n
 def write_ensemble_segment(path: Path | str, task: EnsembleTask, census: Census, points, seconds: float) -> None:
     """Write the census of each point of one segment, then its done flag.
 
-    ``points``: per point of the segment (ascending s), ``(PointAttractors, member_status,
+    ``points``: per point of the segment (ascending s), ``(PointIdentified, member_status,
     first_member)`` where ``first_member`` is the index of the first ensemble record.
     """
     g = _Writer(path)
     iz, ip, a, b = task.cell.iz, task.cell.ip, task.segment.start, task.segment.stop
     rr = g["attractor_section"].shape[-2]
     slots = n_slots(census)
-    rows = [_slot_arrays(found, slots, census.ensemble_size, rr) for found, _, _ in points]
+    rows = [_slot_arrays(found, slots, rr) for found, _, _ in points]
     for name in rows[0]:
         g[name][iz, ip, a:b] = np.stack([r[name] for r in rows])
     g["n_attractors"][iz, ip, a:b] = [found.count for found, _, _ in points]

@@ -36,7 +36,8 @@ DATA = study_data(name="census-tiny", model={}, grid={"zeta0": [0.05], "p": [2, 
 CENSUS_ARRAYS = ("down_section", "down_final_state", "down_start_state", "down_status", "down_lyapunov",
                  "member_attractor", "member_status", "n_attractors", "n_diverged", "attractor_label",
                  "attractor_period", "attractor_lyapunov", "attractor_size", "attractor_share",
-                 "attractor_reached", "attractor_section")
+                 "attractor_reached", "attractor_section", "attractor_kind", "attractor_orbit_period", "attractor_starts",
+                 "attractor_continued", "attractor_orbit", "attractor_multipliers")
 
 
 def serial_census(tmp, segment_points: int) -> tuple:
@@ -100,7 +101,13 @@ def test_every_start_is_accounted_for(runs):
     np.testing.assert_array_equal(c["attractor_section"][..., 0, :, :],
                                   np.asarray(open_store(path)["section"][...]))
     used = np.arange(reached.shape[-1]) < n[..., None]
-    assert np.all((c["attractor_label"] >= 0) == used)
+    assert np.all((c["attractor_label"] >= 0) == used) and np.all((c["attractor_kind"] >= 0) == used)
+    # shares are the starts over the ensemble; a periodic orbit carries its multipliers, nothing else does
+    np.testing.assert_array_equal(np.where(used, c["attractor_starts"] / CENSUS.ensemble_size, np.nan),
+                                  c["attractor_share"])
+    orbit = c["attractor_kind"] == 0
+    assert np.all(np.isfinite(c["attractor_multipliers"]).all(axis=(-1, -2)) == orbit)
+    assert np.all(np.hypot(*np.moveaxis(c["attractor_multipliers"][orbit], -1, 0)).max(axis=-1) < 1.0)
 
 
 def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
@@ -151,9 +158,13 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     cmp = json.loads((tmp_path / "compare.json").read_text())
     assert [(r["zeta0"], r["p"]) for r in cmp["cells"]] == [(0.05, 2.0), (0.05, 3.0)]
     assert [a["layer"] for a in cmp["cells"][0]["layers"]] == list(LAYERS)
-    # the any-start layer contains the strict and the coast-down layers
-    any_mask = np.any(c["attractor_label"] == 1, axis=-1)
-    assert np.all(any_mask >= (labels.code == 1)) and np.all(any_mask >= (data.down_code == 1))
+    # the any-start layer is where some start reaches a stable periodic orbit
+    from pipeline.report.census import layer_tables
+    masks = {name: mask for name, _, mask in layer_tables(study, data)}
+    np.testing.assert_array_equal(masks["any start, stable orbit"], np.any(c["attractor_kind"] == 0, axis=-1))
+    assert "census_reach" in cmp and "Published periodic ranges against the census" in \
+        (tmp_path / "compare.md").read_text()
+    assert all(r["points"] == r["upward"] + r["coexisting"] + r["unreached"] for r in cmp["census_reach"])
     figs = list(census_figures(study, data))
     # the bifurcation cell (p = 3) first, then the other cell, then the map
     assert [c.split(";")[-1] for _, c in figs[:2]] == [" zeta0 = 0.05, p = 3.", " zeta0 = 0.05, p = 2."]
@@ -173,7 +184,11 @@ def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
             assert len(got) == c["n_attractors"][0, ip, i]
             assert got[0]["reached_by"][0] == "up"
             assert sum(a["share"] for a in got) == pytest.approx(1 - np.mean(c["member_attractor"][0, ip, i] < 0))
-            assert set(got[0]) == {"label", "period", "share", "reached_by", "lyapunov", "size"}
+            assert set(got[0]) == {"kind", "label", "period", "size", "share", "share_interval", "reached_by",
+                                   "multipliers"}
+            for a in got:
+                lo, hi = a["share_interval"]
+                assert lo <= a["share"] <= hi and (a["multipliers"] is None) == (not a["kind"].startswith("period-"))
     files = plot_attractors(root, 0, 1, 1, (0.05, 3.0, 3.0), point_attractors(root, 0, 1, 1, BandSettings()),
                             tmp_path / "att")
     assert [f.name for f in files] == ["att.png", "att.svg"]

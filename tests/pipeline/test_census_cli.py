@@ -56,7 +56,8 @@ def test_run_writes_the_census_and_its_report(census_run):
         assert name in manifest["artefacts"], name
     multi = json.loads((out / "multistability.json").read_text())["cells"]
     n = np.asarray(g[GROUP]["n_attractors"][...])
-    assert [c["several"] for c in multi] == [int(np.sum(n[0, j] > 1)) for j in range(n.shape[1])]
+    assert [c["points"] for c in multi] == [int(np.sum(n[0, j] >= 0)) for j in range(n.shape[1])]
+    assert [sum(c["by_count"].values()) for c in multi] == [c["points"] for c in multi]
     layers = json.loads((out / "table1_layers.json").read_text())
     assert [t["layer"] for t in layers["tables"]][0] == "upward, strict"
     page = (out / "index.html").read_text()
@@ -73,7 +74,8 @@ def test_cell_json_lists_the_attractors(census_run):
     (point,) = json.loads(proc.stdout)
     assert point["bitwise"] is True
     atts = point["attractors"]
-    assert atts and {"label", "period", "share", "reached_by", "lyapunov", "size"} <= set(atts[0])
+    assert atts and set(atts[0]) == {"kind", "label", "period", "size", "share", "share_interval", "reached_by",
+                                     "multipliers"}
     assert "up" in atts[0]["reached_by"]
     assert sorted(p.name for p in (root / "plots").glob("*_attractors.*")) == [
         "cell_z0.05_p2_s3_attractors.png", "cell_z0.05_p2_s3_attractors.svg"]

@@ -1,0 +1,431 @@
+"""Attractors of one point identified by their orbits: Newton for periodic groups, continuations for the rest.
+
+The direct grouping of :func:`rotorkernel.attractors.group_attractors` counts what is left of
+unfinished transients as attractors: records that the strict rule calls period-k may still be
+converging slowly onto one weakly attracting orbit, or be arcs of a slowly rotating k-band torus.
+This module decides those cases with the orbit itself:
+
+1. Every period-k group goes to :func:`rotorkernel.orbits.periodic_orbit` from the final state of
+   its representative (a point on the section, tau = 2 pi n), and so does every quasi-periodic
+   group whose record returns after some k <= 8 revolutions to within :data:`NEWTON_BAND` of its
+   size (a slow spiral onto a weakly attracting k-cycle looks quasi-periodic over 100
+   revolutions). A group whose solve converges to an orbit of least period k with every
+   multiplier inside the unit circle is that *periodic attractor*; groups that converge to one
+   orbit are one attractor (:func:`same_orbit`).
+2. A period-k group whose orbit is unstable is not a periodic attractor: it circles the unstable
+   orbit, a *torus* with k bands. One whose solve does not converge (no root, the wall, a root of
+   lower period) is a *transient*, and so is any group whose k-cycle solve ends at the bearing
+   wall or that lies there itself (:func:`at_wall`): it creeps towards the wall. Other non-periodic groups are tori (quasi-periodic), chaotic sets
+   (chaotic) or transients (undetermined, nonperiodic), as the classifier labelled them.
+3. Tori and chaotic sets are continued where two or more of them remain (transients are not:
+   they are no attractor): all in SIMD lanes, :data:`CHUNK_REVS` revolutions at a time, up to
+   ``extend_revs``. After each chunk a group joins an earlier one when its latest chunk lies within
+   ``atol + gap_factor x scale`` of everything the other's continuation has visited (the rule
+   of :func:`rotorkernel.attractors.visited_by`). The continuation stops once the merge decision
+   is stable: when no two unmerged groups of one record period have latest chunks whose bounding
+   boxes overlap (they are in different regions and none is moving into another's), or when one
+   group is left.
+
+Orbit identity (:data:`ORBIT_MATCH`): two solves of one orbit return the same point of the cycle
+to the Newton residual (1e-10) divided by the distance of the multipliers from 1 when they run at
+the same step count, and to the step error of each (the n/2n check, at most
+:data:`rotorkernel.refine.TOLERANCE` = 1e-4 each) when they run at different ones. Two groups are one
+orbit when one cycle's points lie within twice that tolerance of the other's, in solver coordinates
+(phi taken modulo 2 pi, :mod:`rotorkernel.shooting`). Distinct orbits closer than that cannot be
+told apart by the step count either.
+
+Everything is deterministic and per point: lanes are bitwise independent of their batch
+(:mod:`rotorkernel.ensemble`), Newton runs one orbit at a time, and the decisions are taken in the
+order of the groups' first members.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .attractors import DISTANCE_CHUNK, DEFAULT_GROUPING, SOURCES, GroupingSettings, group_attractors, orbit_scale
+from .bands import band_widths
+from .classify import Label, section_features
+from .ensemble import ensemble
+from .orbits import WALL_EPS, periodic_orbit
+from .params import IEPS, N_STATE, ModelParams
+from .refine import TOLERANCE
+from .shooting import RotorMap, to_solver
+
+#: Kind codes of an identified attractor (stored as int8).
+KIND_ORBIT, KIND_TORUS, KIND_CHAOTIC, KIND_TRANSIENT = 0, 1, 2, 3
+#: Kind texts other than the periodic orbit's ``period-k``.
+KIND_NAMES = {KIND_TORUS: "torus", KIND_CHAOTIC: "chaotic", KIND_TRANSIENT: "transient"}
+#: Largest distance (solver coordinates, max norm) between the cycles of two solves of one orbit:
+#: twice the step error each may carry (module docstring).
+ORBIT_MATCH = 2.0 * TOLERANCE
+#: Revolutions of one continuation chunk; 1000: the slow 2-band torus at zeta0 = 0.05, p = 2,
+#: s = 3.0 changes the size of its 100-revolution windows over ~1000-2000 revolutions
+#: (docs/census.md), so a chunk shorter than that cannot show two of its arcs meeting.
+CHUNK_REVS = 1000
+#: Debugging hook: a list collects (revolutions, partition) after every chunk (None: off).
+TRACE = None
+#: z of the two-sided 95 % normal interval (Phi^-1(0.975)).
+Z95 = 1.959963984540054
+
+
+def kind_name(kind: int, period: int) -> str:
+    """The kind's text: ``period-k`` for a periodic orbit, else ``torus``, ``chaotic`` or ``transient``."""
+    if kind == KIND_ORBIT:
+        return f"period-{int(period)}"
+    return KIND_NAMES[int(kind)]
+
+
+def kind_of_label(code: int) -> int:
+    """The kind a classifier label gives a non-periodic record (quasi-periodic: torus, chaotic, else transient)."""
+    if code == Label.QUASI_PERIODIC:
+        return KIND_TORUS
+    if code == Label.CHAOTIC:
+        return KIND_CHAOTIC
+    return KIND_TRANSIENT
+
+
+def wilson_interval(hits: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a share ``hits / n`` (95 % by default; (nan, nan) for n = 0)."""
+    if n <= 0:
+        return math.nan, math.nan
+    q = hits / n
+    denom = 1.0 + z * z / n
+    centre = (q + z * z / (2 * n)) / denom
+    half = z * math.sqrt(q * (1.0 - q) / n + z * z / (4 * n * n)) / denom
+    # at 0 and n hits the bound is exactly 0 or 1 (centre = half), whatever the rounding says
+    return (0.0 if hits == 0 else centre - half), (1.0 if hits == n else centre + half)
+
+
+@dataclass(frozen=True)
+class Identified:
+    """One attractor of a point with its evidence.
+
+    Attributes
+    ----------
+    kind : KIND_* code.
+    period : least period of the orbit (kind ORBIT); for a torus around an unstable period-k
+        orbit its band count k; else 0.
+    code, record_period, lyapunov, size, section : the representative record's label code and
+        period, Lyapunov exponent, size and section.
+    members, sources : indices (into the caller's starts) and their :data:`SOURCES`.
+    orbit : (10,) a point of the periodic orbit (NaN unless kind ORBIT).
+    multipliers : (10,) complex Floquet multipliers of that orbit (NaN unless kind ORBIT).
+    continued_revs : revolutions the group was continued to decide merges (0: none needed).
+    """
+
+    kind: int
+    period: int
+    code: int
+    record_period: int
+    lyapunov: float
+    size: float
+    members: tuple[int, ...]
+    sources: tuple[str, ...]
+    section: np.ndarray
+    orbit: np.ndarray
+    multipliers: np.ndarray
+    continued_revs: int
+
+    @property
+    def reached_by(self) -> tuple[str, ...]:
+        return tuple(s for s in SOURCES if s in self.sources)
+
+    @property
+    def starts(self) -> int:
+        """Ensemble starts that reached it."""
+        return self.sources.count("ensemble")
+
+    @property
+    def kind_text(self) -> str:
+        return kind_name(self.kind, self.period)
+
+
+@dataclass(frozen=True)
+class PointIdentified:
+    """The identified attractors of one point and the starts that diverged."""
+
+    attractors: tuple[Identified, ...]
+    diverged: tuple[int, ...]
+    n_ensemble: int
+
+    @property
+    def count(self) -> int:
+        return len(self.attractors)
+
+
+@dataclass(frozen=True)
+class PointModel:
+    """The model point and numerics the orbits and continuations run at."""
+
+    s: float
+    zeta0: float
+    p: float
+    params: ModelParams
+    steps_per_rev: int
+    max_steps_per_rev: int
+    extend_revs: int
+
+
+def orbit_cycle(point: PointModel, state: np.ndarray, period: int) -> np.ndarray:
+    """The ``period`` points (solver coordinates) of the cycle through ``state``."""
+    rotor = RotorMap(point.zeta0, point.p, point.params, point.steps_per_rev)
+    z = to_solver(state)
+    out = [z]
+    for _ in range(period - 1):
+        nxt = rotor.evaluate(out[-1], point.s, 1, False)
+        out.append(np.full(N_STATE, np.nan) if nxt is None else nxt[0])
+    return np.stack(out)
+
+
+def same_orbit(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two cycles (k, 10) are one orbit: every point of each within ORBIT_MATCH of the other."""
+    if a.shape != b.shape or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return False
+    d = np.max(np.abs(a[:, None, :] - b[None, :, :]), axis=2)
+    return bool(max(d.min(axis=1).max(), d.min(axis=0).max()) <= ORBIT_MATCH)
+
+
+def _orbit(point: PointModel, state: np.ndarray, period: int):
+    """:func:`rotorkernel.orbits.periodic_orbit` at the first step count with its n/2n check; a root
+    that fails the check is solved again with refinement up to ``max_steps_per_rev``."""
+    args = (state, point.s, point.zeta0, point.p, point.params)
+    orbit = periodic_orbit(*args, period=period, steps_per_rev=point.steps_per_rev,
+                           max_steps_per_rev=point.steps_per_rev)
+    if orbit.status == "steps-unconverged" and point.max_steps_per_rev > point.steps_per_rev:
+        orbit = periodic_orbit(*args, period=period, steps_per_rev=point.steps_per_rev,
+                               max_steps_per_rev=point.max_steps_per_rev)
+    return orbit
+
+
+def _solve(point: PointModel, state: np.ndarray, period: int):
+    """(kind, period, orbit state, multipliers, solver status) of a period-``period`` group from its
+    final ``state``.
+
+    The solve runs at the first step count with its n/2n check (one level); only a root that fails
+    that check is refined further (up to ``max_steps_per_rev``), so a solve that finds no root or
+    ends at the wall is not repeated at every level. A root of least period d < k is solved again
+    as the d-cycle it is.
+    """
+    nan = np.full(N_STATE, np.nan)
+    if not np.all(np.isfinite(state)) or not 0.0 < state[IEPS] < 1.0:
+        return KIND_TRANSIENT, 0, nan, nan + 0j, "no-root"
+    orbit = _orbit(point, state, period)
+    if orbit.status == "lower-period" and orbit.minimal_period < period:
+        # a spiral onto a d-cycle can pass the strict rule as period k (a multiple of d)
+        period = orbit.minimal_period
+        orbit = _orbit(point, orbit.state, period)
+    if orbit.status not in ("converged", "steps-unconverged") or orbit.minimal_period != period:
+        return KIND_TRANSIENT, 0, nan, nan + 0j, orbit.status
+    if not orbit.stable:
+        return KIND_TORUS, period, nan, nan + 0j, orbit.status
+    return KIND_ORBIT, period, orbit.state, orbit.multipliers, orbit.status
+
+
+def _kind_first(kinds: list[int]) -> int:
+    """The kind of a merged group: its first member's that is not a transient, else transient."""
+    return next((k for k in kinds if k != KIND_TRANSIENT), KIND_TRANSIENT)
+
+
+def _bbox_overlap(a: np.ndarray, b: np.ndarray, margin: float) -> bool:
+    """Whether the bounding boxes of ``a`` and ``b``, widened by ``margin``, overlap."""
+    return bool(np.all(np.maximum(a.min(axis=0), b.min(axis=0)) <= np.minimum(a.max(axis=0), b.max(axis=0)) + margin))
+
+
+def _bbox_within(a: np.ndarray, b: np.ndarray, margin: float) -> bool:
+    """Whether the bounding box of ``a`` lies within that of ``b`` widened by ``margin`` (a cheap
+    necessary condition of :func:`rotorkernel.attractors.visited_by`)."""
+    return bool(np.all(a.min(axis=0) >= b.min(axis=0) - margin) and np.all(a.max(axis=0) <= b.max(axis=0) + margin))
+
+
+def _within(points: np.ndarray, orbit: np.ndarray, limit: float) -> bool:
+    """Whether every one of ``points`` lies within ``limit`` (max norm) of ``orbit``
+    (:func:`rotorkernel.attractors.visited_by` with its limit given)."""
+    for chunk in range(0, points.shape[0], DISTANCE_CHUNK):
+        block = points[chunk:chunk + DISTANCE_CHUNK]
+        if np.max(np.abs(block[:, None, :] - orbit[None, :, :]), axis=2).min(axis=1).max() > limit:
+            return False
+    return True
+
+
+def _partition(latest, visited, margins, periods) -> list[list[int]]:
+    """Groups of continued orbits: ``i`` joins the first earlier group one of whose members' whole
+    continuation ``visited`` its ``latest`` chunk lies on, within that member's ``margins``
+    (same record period only)."""
+    out: list[list[int]] = []
+    for i in range(len(latest)):
+        target = None
+        for m, group in enumerate(out):
+            if any(periods[h] == periods[i] and latest[i] is not None and visited[h] is not None
+                   and _bbox_within(latest[i], visited[h], margins[h]) and _within(latest[i], visited[h], margins[h])
+                   for h in group):
+                target = m
+                break
+        if target is None:
+            out.append([i])
+        else:
+            out[target].append(i)
+    return out
+
+
+def _undecided(partition, latest, margins, periods) -> bool:
+    """Whether two groups of ``partition`` with the same record period could still merge: the
+    bounding boxes of their latest chunks overlap (widened by the larger merge margin). Groups
+    in disjoint regions, or of different periods, are decided apart."""
+    live = [[i for i in part if latest[i] is not None] for part in partition]
+    return any(periods[i] == periods[j] and _bbox_overlap(latest[i], latest[j], max(margins[i], margins[j]))
+               for a in range(len(live)) for b in range(a + 1, len(live)) for i in live[a] for j in live[b])
+
+
+def continue_groups(point: PointModel, starts: np.ndarray, periods: list[int],
+                    settings: GroupingSettings = DEFAULT_GROUPING) -> tuple[list[list[int]], int]:
+    """Continue the groups starting at ``starts`` (G, 10) in lanes, CHUNK_REVS at a time, while two
+    unmerged groups could still merge (:func:`_undecided`), up to ``extend_revs``.
+    Returns (partition of 0..G-1, revolutions run)."""
+    g = starts.shape[0]
+    state = np.array(starts, dtype=np.float64)
+    visited: list[np.ndarray | None] = [None] * g
+    partition, revs, undecided = [[i] for i in range(g)], 0, True
+    margins = [math.inf] * g
+    while revs < point.extend_revs and len(partition) > 1 and undecided:
+        chunk = min(CHUNK_REVS, point.extend_revs - revs)
+        live = [i for i in range(g) if np.all(np.isfinite(state[i])) and 0.0 < state[i, IEPS] < 1.0]
+        latest: list[np.ndarray | None] = [None] * g
+        if live:
+            r = ensemble(state[live], point.s, point.zeta0, point.p, point.params,
+                         steps_per_rev=point.steps_per_rev, transient_revs=0, record_revs=chunk,
+                         lyapunov=False, max_steps_per_rev=point.steps_per_rev)
+            for j, i in enumerate(live):
+                state[i] = r.final_state[j]
+                if np.all(np.isfinite(r.section[j])):
+                    latest[i] = section_features(r.section[j])
+                    visited[i] = latest[i] if visited[i] is None else np.concatenate([visited[i], latest[i]])
+        revs += chunk
+        # a non-periodic orbit's scale is measured on its first SCALE_POINTS points: computed once
+        margins = [margins[i] if k == 0 and math.isfinite(margins[i]) else
+                   math.inf if v is None else settings.atol + settings.gap_factor * orbit_scale(v, k)
+                   for i, (v, k) in enumerate(zip(visited, periods))]
+        partition = _partition(latest, visited, margins, periods)
+        undecided = _undecided(partition, latest, margins, periods)
+        if TRACE is not None:
+            TRACE.append((revs, [list(x) for x in partition]))
+    return partition, revs
+
+
+#: Margin below WALL_EPS within which a solve's end counts as the wall (rotorkernel.orbits._failed).
+WALL_MARGIN = 1e-3
+#: Band width (relative to the size, :func:`rotorkernel.bands.band_widths`) below which a
+#: quasi-periodic record is also solved for a period-k orbit: a record that returns after k
+#: revolutions to within a tenth of its size may be a slow spiral onto a weakly attracting k-cycle
+#: (zeta0 = 0.01, p = 3, s = 4.35, docs/census.md). 0.1 is 5x the k-band fraction (0.02) and half
+#: the best k-step return of a generic torus of the paper study (about a fifth of its size).
+NEWTON_BAND = 0.1
+
+
+def at_wall(state: np.ndarray) -> bool:
+    """Whether a state lies where the orbit solver does not go: within 1e-3 of WALL_EPS or beyond
+    (the status "wall" of :func:`rotorkernel.orbits.periodic_orbit`). There the map is the identity in
+    eps to within a multiplier of 1 +- 4e-4 (measured at zeta0 = 0.05, p = 2, s = 3.0 and zeta0 = 0.01,
+    p = 3, s = 4.35, docs/census.md): the journal creeps along the wall, and a record there is a
+    transient that the census does not resolve, whatever its label."""
+    return bool(np.isfinite(state[IEPS]) and state[IEPS] > WALL_EPS - WALL_MARGIN)
+
+
+def band_period(att) -> int:
+    """The period a non-periodic group is solved for: the least k <= 8 whose band width of a
+    quasi-periodic record is <= NEWTON_BAND (0 if none); 1 for a record the classifier left
+    undetermined or nonperiodic (still creeping: it may be spiralling onto a fixed point, whose
+    1-step return is not small); 0 for a chaotic one."""
+    if att.code in (Label.UNDETERMINED, Label.NONPERIODIC):
+        return 1
+    if att.code != Label.QUASI_PERIODIC:
+        return 0
+    w = band_widths(section_features(att.section))
+    inside = np.flatnonzero(w <= NEWTON_BAND)
+    return int(inside[0]) + 1 if inside.size else 0
+
+
+@dataclass
+class _Group:
+    """A group being identified: its direct groups' members, kind, period, orbit and multipliers."""
+
+    members: list[int]
+    kinds: list[int]
+    period: int
+    orbit: np.ndarray
+    multipliers: np.ndarray
+    cycle: np.ndarray | None
+    continued: int = 0
+
+
+def _solved_groups(direct, finals: np.ndarray, point: PointModel) -> list[_Group]:
+    """One _Group per direct group, periodic ones solved and merged by orbit."""
+    out: list[_Group] = []
+    for att in direct.attractors:
+        k = att.period if att.period > 0 else band_period(att)
+        nan, final = np.full(N_STATE, np.nan), finals[att.members[0]]
+        kind, period, state, mu = kind_of_label(att.code), 0, nan, nan + 0j
+        status = ""
+        if k > 0:
+            kind, period, state, mu, status = _solve(point, final, k)
+            if att.period == 0 and kind != KIND_ORBIT:  # no stable k-cycle: the record's own label
+                kind, period = kind_of_label(att.code), 0
+        if kind != KIND_ORBIT and (status == "wall" or at_wall(final)):
+            kind, period = KIND_TRANSIENT, 0
+        cycle = orbit_cycle(point, state, period) if kind == KIND_ORBIT else None
+        twin = next((g for g in out if cycle is not None and g.cycle is not None and g.period == period
+                     and same_orbit(g.cycle, cycle)), None)
+        if twin is None:
+            out.append(_Group(list(att.members), [kind], period, state, mu, cycle))
+        else:
+            twin.members = sorted(twin.members + list(att.members))
+            twin.kinds.append(kind)
+    return out
+
+
+def _merge_continued(groups: list[_Group], direct, finals, classifications, point, settings) -> list[_Group]:
+    """The groups that are no periodic attractor, continued and merged (:func:`continue_groups`)."""
+    rest = [i for i, g in enumerate(groups) if g.cycle is None and _kind_first(g.kinds) != KIND_TRANSIENT]
+    if len(rest) < 2:
+        return groups
+    starts = np.stack([finals[groups[i].members[0]] for i in rest])
+    periods = [int(classifications[groups[i].members[0]].period) for i in rest]
+    partition, revs = continue_groups(point, starts, periods, settings)
+    merged = [g for i, g in enumerate(groups) if i not in rest]
+    for part in partition:
+        parts = [groups[rest[j]] for j in part]
+        head = parts[0]
+        members = sorted(m for g in parts for m in g.members)
+        kinds = [k for g in parts for k in g.kinds]
+        merged.append(_Group(members, kinds, head.period, head.orbit, head.multipliers, None, revs))
+    return sorted(merged, key=lambda g: g.members[0])
+
+
+def identify_attractors(sections, finals, classifications, sources, point: PointModel,
+                        settings: GroupingSettings = DEFAULT_GROUPING) -> PointIdentified:
+    """The attractors of one point, identified by their orbits (module docstring).
+
+    Parameters
+    ----------
+    sections : (n, R, 10) recorded section of each start; finals : (n, 10) their final states.
+    classifications, sources : as for :func:`rotorkernel.attractors.group_attractors`.
+    point : the model point and the numerics of the orbit solves and continuations.
+    """
+    sections = np.asarray(sections, dtype=np.float64)
+    finals = np.asarray(finals, dtype=np.float64)
+    direct = group_attractors(sections, classifications, sources, settings)
+    groups = _merge_continued(_solved_groups(direct, finals, point), direct, finals, classifications, point, settings)
+    found = []
+    for g in groups:
+        rep = g.members[0]
+        c = classifications[rep]
+        kind = KIND_ORBIT if g.cycle is not None else _kind_first(g.kinds)
+        found.append(Identified(kind, g.period if kind in (KIND_ORBIT, KIND_TORUS) else 0, int(c.code), int(c.period),
+                                float(c.lyapunov), float(c.spread), tuple(g.members),
+                                tuple(sources[m] for m in g.members), sections[rep].copy(),
+                                np.array(g.orbit, dtype=np.float64), np.array(g.multipliers, dtype=np.complex128),
+                                int(g.continued)))
+    return PointIdentified(tuple(found), direct.diverged, direct.n_ensemble)
