@@ -294,8 +294,14 @@ def group_attractors(sections, classifications, sources, settings: GroupingSetti
     live = [i for i in range(n) if classifications[i].code not in (Label.DIVERGED, Label.NOT_RUN)
             and np.all(np.isfinite(sections[i]))]
     feats = [section_features(sections[i]) for i in live]
-    groups = _components(len(live), lambda a, b: same_attractor(
-        feats[a], feats[b], classifications[live[a]], classifications[live[b]], settings))
+    cls = [classifications[i] for i in live]
+    gaps = [0.0 if c.period > 0 else sampling_gap(z) for z, c in zip(feats, cls)]  # once per record
+
+    def linked(a: int, b: int) -> bool:
+        return cls[a].period == cls[b].period and \
+            hausdorff(feats[a], feats[b]) <= _tolerance(cls[a], cls[b], gaps[a], gaps[b], settings)
+
+    groups = _components(len(live), linked)
     if extension is not None:
         groups = _merge_extended(groups, classifications, live, extension, settings)
     found = []
