@@ -45,15 +45,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from .attractors import DISTANCE_CHUNK, DEFAULT_GROUPING, SOURCES, GroupingSettings, group_attractors, orbit_scale
+from .attractors import DEFAULT_GROUPING, SCALE_POINTS, SOURCES, GroupingSettings, group_attractors
 from .bands import band_widths
 from .classify import Label, section_features
 from .ensemble import ensemble
-from .orbits import WALL_EPS, periodic_orbit
+from .newton import solve_fixed_point
+from .orbits import ORBIT_TOLERANCE, WALL_EPS, outside_wall, periodic_orbit
 from .params import IEPS, N_STATE, ModelParams
 from .refine import TOLERANCE
-from .shooting import RotorMap, to_solver
+from .shooting import RotorMap, journal_eps, to_solver, to_state
 
 #: Kind codes of an identified attractor (stored as int8).
 KIND_ORBIT, KIND_TORUS, KIND_CHAOTIC, KIND_TRANSIENT = 0, 1, 2, 3
@@ -190,9 +192,16 @@ def same_orbit(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def _orbit(point: PointModel, state: np.ndarray, period: int):
-    """:func:`rotorkernel.orbits.periodic_orbit` at the first step count with its n/2n check; a root
-    that fails the check is solved again with refinement up to ``max_steps_per_rev``."""
-    args = (state, point.s, point.zeta0, point.p, point.params)
+    """:func:`rotorkernel.orbits.periodic_orbit` from ``state``, or the status of a quick solve that
+    found no root. A Newton solve of at most :data:`QUICK_ITERATIONS` at the first step count comes
+    first; only a root it finds goes to the full solve (n/2n check; a root that fails the check
+    is solved again with refinement up to ``max_steps_per_rev``)."""
+    rotor = RotorMap(point.zeta0, point.p, point.params, point.steps_per_rev)
+    quick = solve_fixed_point(rotor.evaluate, to_solver(state), point.s, period=period, tolerance=ORBIT_TOLERANCE,
+                              max_iterations=QUICK_ITERATIONS, admissible=outside_wall)
+    if not quick.converged:
+        return "wall" if journal_eps(quick.x) > WALL_EPS - WALL_MARGIN else "no-root"
+    args = (to_state(quick.x), point.s, point.zeta0, point.p, point.params)
     orbit = periodic_orbit(*args, period=period, steps_per_rev=point.steps_per_rev,
                            max_steps_per_rev=point.steps_per_rev)
     if orbit.status == "steps-unconverged" and point.max_steps_per_rev > point.steps_per_rev:
@@ -214,10 +223,12 @@ def _solve(point: PointModel, state: np.ndarray, period: int):
     if not np.all(np.isfinite(state)) or not 0.0 < state[IEPS] < 1.0:
         return KIND_TRANSIENT, 0, nan, nan + 0j, "no-root"
     orbit = _orbit(point, state, period)
-    if orbit.status == "lower-period" and orbit.minimal_period < period:
+    if not isinstance(orbit, str) and orbit.status == "lower-period" and orbit.minimal_period < period:
         # a spiral onto a d-cycle can pass the strict rule as period k (a multiple of d)
         period = orbit.minimal_period
         orbit = _orbit(point, orbit.state, period)
+    if isinstance(orbit, str):
+        return KIND_TRANSIENT, 0, nan, nan + 0j, orbit
     if orbit.status not in ("converged", "steps-unconverged") or orbit.minimal_period != period:
         return KIND_TRANSIENT, 0, nan, nan + 0j, orbit.status
     if not orbit.stable:
@@ -241,14 +252,60 @@ def _bbox_within(a: np.ndarray, b: np.ndarray, margin: float) -> bool:
     return bool(np.all(a.min(axis=0) >= b.min(axis=0) - margin) and np.all(a.max(axis=0) <= b.max(axis=0) + margin))
 
 
+@njit(cache=True)
+def within_kernel(points, orbit, limit):
+    """1 if every row of ``points`` (n, m) lies within ``limit`` (max norm) of some row of ``orbit``, else 0.
+
+    Stops at the first point with no row of ``orbit`` near it, and scans ``orbit`` for a point only
+    until a near row is found.
+    """
+    for i in range(points.shape[0]):
+        found = False
+        for j in range(orbit.shape[0]):
+            d = 0.0
+            for c in range(points.shape[1]):
+                d = max(d, abs(points[i, c] - orbit[j, c]))
+                if d > limit:
+                    break
+            if d <= limit:
+                found = True
+                break
+        if not found:
+            return 0
+    return 1
+
+
+@njit(cache=True)
+def gap_kernel(a):
+    """Largest distance (max norm) from a row of ``a`` (n, m) to its nearest other row (0 for n < 2)."""
+    worst = 0.0
+    for i in range(a.shape[0]):
+        best = np.inf
+        for j in range(a.shape[0]):
+            if j == i:
+                continue
+            d = 0.0
+            for c in range(a.shape[1]):
+                d = max(d, abs(a[i, c] - a[j, c]))
+                if d >= best:
+                    break
+            best = min(best, d)
+        if a.shape[0] > 1:
+            worst = max(worst, best)
+    return worst
+
+
 def _within(points: np.ndarray, orbit: np.ndarray, limit: float) -> bool:
     """Whether every one of ``points`` lies within ``limit`` (max norm) of ``orbit``
     (:func:`rotorkernel.attractors.visited_by` with its limit given)."""
-    for chunk in range(0, points.shape[0], DISTANCE_CHUNK):
-        block = points[chunk:chunk + DISTANCE_CHUNK]
-        if np.max(np.abs(block[:, None, :] - orbit[None, :, :]), axis=2).min(axis=1).max() > limit:
-            return False
-    return True
+    return bool(within_kernel(np.ascontiguousarray(points), np.ascontiguousarray(orbit), float(limit)))
+
+
+def continuation_scale(orbit: np.ndarray, k: int) -> float:
+    """:func:`rotorkernel.attractors.orbit_scale` with the nearest-neighbour gap in a kernel."""
+    if k > 0:
+        return float(np.max(np.abs(orbit[k:] - orbit[:-k])))
+    return float(gap_kernel(np.ascontiguousarray(orbit[:SCALE_POINTS])))
 
 
 def _partition(latest, visited, margins, periods) -> list[list[int]]:
@@ -306,7 +363,7 @@ def continue_groups(point: PointModel, starts: np.ndarray, periods: list[int],
         revs += chunk
         # a non-periodic orbit's scale is measured on its first SCALE_POINTS points: computed once
         margins = [margins[i] if k == 0 and math.isfinite(margins[i]) else
-                   math.inf if v is None else settings.atol + settings.gap_factor * orbit_scale(v, k)
+                   math.inf if v is None else settings.atol + settings.gap_factor * continuation_scale(v, k)
                    for i, (v, k) in enumerate(zip(visited, periods))]
         partition = _partition(latest, visited, margins, periods)
         undecided = _undecided(partition, latest, margins, periods)
@@ -315,6 +372,12 @@ def continue_groups(point: PointModel, starts: np.ndarray, periods: list[int],
     return partition, revs
 
 
+#: Newton iterations of the quick solve before the full one (:func:`_orbit`). From a record within
+#: 5 % of its cycle the solve converges in 2 or 3 iterations where the orbit is hyperbolic (the test
+#: points, tests/rotorkernel/test_identify.py); at the wall motions it stalls after the solver's 40
+#: iterations (1.6 s each at zeta0 = 0.05, p = 2, s = 3.0), and a multiplier within 1e-3 of 1 slows
+#: it to linear convergence. 12 leaves a factor 4 over the hyperbolic case.
+QUICK_ITERATIONS = 12
 #: Margin below WALL_EPS within which a solve's end counts as the wall (rotorkernel.orbits._failed).
 WALL_MARGIN = 1e-3
 #: Band width (relative to the size, :func:`rotorkernel.bands.band_widths`) below which a
