@@ -18,7 +18,7 @@ This module decides those cases with the orbit itself:
    wall or that lies there itself (:func:`at_wall`): it creeps towards the wall. Other non-periodic groups are tori (quasi-periodic), chaotic sets
    (chaotic) or transients (undetermined, nonperiodic), as the classifier labelled them.
 3. Tori and chaotic sets are continued where two or more of them remain (transients are not:
-   they are no attractor): all in SIMD lanes, :data:`CHUNK_REVS` revolutions at a time, up to
+   they are no attractor): all in SIMD lanes, :data:`rotorkernel.continued.CHUNK_REVS` revolutions at a time, up to
    ``extend_revs``. After each chunk a group joins an earlier one when its latest chunk lies within
    ``atol + gap_factor x scale`` of everything the other's continuation has visited (the rule
    of :func:`rotorkernel.attractors.visited_by`). The continuation stops once the merge decision
@@ -41,67 +41,24 @@ order of the groups' first members.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from .attractors import DEFAULT_GROUPING, SCALE_POINTS, SOURCES, GroupingSettings, group_attractors
+from .attractors import DEFAULT_GROUPING, SOURCES, GroupingSettings, group_attractors
 from .bands import band_widths
+from .continued import PointModel, continue_groups
 from .classify import Label, section_features
-from .ensemble import ensemble
+from .kinds import KIND_ORBIT, KIND_TORUS, KIND_TRANSIENT, kind_name, kind_of_label
 from .newton import solve_fixed_point
 from .orbits import ORBIT_TOLERANCE, WALL_EPS, outside_wall, periodic_orbit
-from .params import IEPS, N_STATE, ModelParams
+from .params import IEPS, N_STATE
 from .refine import TOLERANCE
 from .shooting import RotorMap, journal_eps, to_solver, to_state
 
-#: Kind codes of an identified attractor (stored as int8).
-KIND_ORBIT, KIND_TORUS, KIND_CHAOTIC, KIND_TRANSIENT = 0, 1, 2, 3
-#: Kind texts other than the periodic orbit's ``period-k``.
-KIND_NAMES = {KIND_TORUS: "torus", KIND_CHAOTIC: "chaotic", KIND_TRANSIENT: "transient"}
 #: Largest distance (solver coordinates, max norm) between the cycles of two solves of one orbit:
 #: twice the step error each may carry (module docstring).
 ORBIT_MATCH = 2.0 * TOLERANCE
-#: Revolutions of one continuation chunk; 1000: the slow 2-band torus at zeta0 = 0.05, p = 2,
-#: s = 3.0 changes the size of its 100-revolution windows over ~1000-2000 revolutions
-#: (docs/census.md), so a chunk shorter than that cannot show two of its arcs meeting.
-CHUNK_REVS = 1000
-#: Debugging hook: a list collects (revolutions, partition) after every chunk (None: off).
-TRACE = None
-#: z of the two-sided 95 % normal interval (Phi^-1(0.975)).
-Z95 = 1.959963984540054
-
-
-def kind_name(kind: int, period: int) -> str:
-    """The kind's text: ``period-k`` for a periodic orbit, else ``torus``, ``chaotic`` or ``transient``."""
-    if kind == KIND_ORBIT:
-        return f"period-{int(period)}"
-    return KIND_NAMES[int(kind)]
-
-
-def kind_of_label(code: int) -> int:
-    """The kind a classifier label gives a non-periodic record (quasi-periodic: torus, chaotic, else transient)."""
-    if code == Label.QUASI_PERIODIC:
-        return KIND_TORUS
-    if code == Label.CHAOTIC:
-        return KIND_CHAOTIC
-    return KIND_TRANSIENT
-
-
-def wilson_interval(hits: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a share ``hits / n`` (95 % by default; (nan, nan) for n = 0)."""
-    if n <= 0:
-        return math.nan, math.nan
-    q = hits / n
-    denom = 1.0 + z * z / n
-    centre = (q + z * z / (2 * n)) / denom
-    half = z * math.sqrt(q * (1.0 - q) / n + z * z / (4 * n * n)) / denom
-    # at 0 and n hits the bound is exactly 0 or 1 (centre = half), whatever the rounding says
-    return (0.0 if hits == 0 else centre - half), (1.0 if hits == n else centre + half)
-
-
 @dataclass(frozen=True)
 class Identified:
     """One attractor of a point with its evidence.
@@ -157,19 +114,6 @@ class PointIdentified:
     @property
     def count(self) -> int:
         return len(self.attractors)
-
-
-@dataclass(frozen=True)
-class PointModel:
-    """The model point and numerics the orbits and continuations run at."""
-
-    s: float
-    zeta0: float
-    p: float
-    params: ModelParams
-    steps_per_rev: int
-    max_steps_per_rev: int
-    extend_revs: int
 
 
 def orbit_cycle(point: PointModel, state: np.ndarray, period: int) -> np.ndarray:
@@ -239,137 +183,6 @@ def _solve(point: PointModel, state: np.ndarray, period: int):
 def _kind_first(kinds: list[int]) -> int:
     """The kind of a merged group: its first member's that is not a transient, else transient."""
     return next((k for k in kinds if k != KIND_TRANSIENT), KIND_TRANSIENT)
-
-
-def _bbox_overlap(a: np.ndarray, b: np.ndarray, margin: float) -> bool:
-    """Whether the bounding boxes of ``a`` and ``b``, widened by ``margin``, overlap."""
-    return bool(np.all(np.maximum(a.min(axis=0), b.min(axis=0)) <= np.minimum(a.max(axis=0), b.max(axis=0)) + margin))
-
-
-def _bbox_within(a: np.ndarray, b: np.ndarray, margin: float) -> bool:
-    """Whether the bounding box of ``a`` lies within that of ``b`` widened by ``margin`` (a cheap
-    necessary condition of :func:`rotorkernel.attractors.visited_by`)."""
-    return bool(np.all(a.min(axis=0) >= b.min(axis=0) - margin) and np.all(a.max(axis=0) <= b.max(axis=0) + margin))
-
-
-@njit(cache=True)
-def within_kernel(points, orbit, limit):
-    """1 if every row of ``points`` (n, m) lies within ``limit`` (max norm) of some row of ``orbit``, else 0.
-
-    Stops at the first point with no row of ``orbit`` near it, and scans ``orbit`` for a point only
-    until a near row is found.
-    """
-    for i in range(points.shape[0]):
-        found = False
-        for j in range(orbit.shape[0]):
-            d = 0.0
-            for c in range(points.shape[1]):
-                d = max(d, abs(points[i, c] - orbit[j, c]))
-                if d > limit:
-                    break
-            if d <= limit:
-                found = True
-                break
-        if not found:
-            return 0
-    return 1
-
-
-@njit(cache=True)
-def gap_kernel(a):
-    """Largest distance (max norm) from a row of ``a`` (n, m) to its nearest other row (0 for n < 2)."""
-    worst = 0.0
-    for i in range(a.shape[0]):
-        best = np.inf
-        for j in range(a.shape[0]):
-            if j == i:
-                continue
-            d = 0.0
-            for c in range(a.shape[1]):
-                d = max(d, abs(a[i, c] - a[j, c]))
-                if d >= best:
-                    break
-            best = min(best, d)
-        if a.shape[0] > 1:
-            worst = max(worst, best)
-    return worst
-
-
-def _within(points: np.ndarray, orbit: np.ndarray, limit: float) -> bool:
-    """Whether every one of ``points`` lies within ``limit`` (max norm) of ``orbit``
-    (:func:`rotorkernel.attractors.visited_by` with its limit given)."""
-    return bool(within_kernel(np.ascontiguousarray(points), np.ascontiguousarray(orbit), float(limit)))
-
-
-def continuation_scale(orbit: np.ndarray, k: int) -> float:
-    """:func:`rotorkernel.attractors.orbit_scale` with the nearest-neighbour gap in a kernel."""
-    if k > 0:
-        return float(np.max(np.abs(orbit[k:] - orbit[:-k])))
-    return float(gap_kernel(np.ascontiguousarray(orbit[:SCALE_POINTS])))
-
-
-def _partition(latest, visited, margins, periods) -> list[list[int]]:
-    """Groups of continued orbits: ``i`` joins the first earlier group one of whose members' whole
-    continuation ``visited`` its ``latest`` chunk lies on, within that member's ``margins``
-    (same record period only)."""
-    out: list[list[int]] = []
-    for i in range(len(latest)):
-        target = None
-        for m, group in enumerate(out):
-            if any(periods[h] == periods[i] and latest[i] is not None and visited[h] is not None
-                   and _bbox_within(latest[i], visited[h], margins[h]) and _within(latest[i], visited[h], margins[h])
-                   for h in group):
-                target = m
-                break
-        if target is None:
-            out.append([i])
-        else:
-            out[target].append(i)
-    return out
-
-
-def _undecided(partition, latest, margins, periods) -> bool:
-    """Whether two groups of ``partition`` with the same record period could still merge: the
-    bounding boxes of their latest chunks overlap (widened by the larger merge margin). Groups
-    in disjoint regions, or of different periods, are decided apart."""
-    live = [[i for i in part if latest[i] is not None] for part in partition]
-    return any(periods[i] == periods[j] and _bbox_overlap(latest[i], latest[j], max(margins[i], margins[j]))
-               for a in range(len(live)) for b in range(a + 1, len(live)) for i in live[a] for j in live[b])
-
-
-def continue_groups(point: PointModel, starts: np.ndarray, periods: list[int],
-                    settings: GroupingSettings = DEFAULT_GROUPING) -> tuple[list[list[int]], int]:
-    """Continue the groups starting at ``starts`` (G, 10) in lanes, CHUNK_REVS at a time, while two
-    unmerged groups could still merge (:func:`_undecided`), up to ``extend_revs``.
-    Returns (partition of 0..G-1, revolutions run)."""
-    g = starts.shape[0]
-    state = np.array(starts, dtype=np.float64)
-    visited: list[np.ndarray | None] = [None] * g
-    partition, revs, undecided = [[i] for i in range(g)], 0, True
-    margins = [math.inf] * g
-    while revs < point.extend_revs and len(partition) > 1 and undecided:
-        chunk = min(CHUNK_REVS, point.extend_revs - revs)
-        live = [i for i in range(g) if np.all(np.isfinite(state[i])) and 0.0 < state[i, IEPS] < 1.0]
-        latest: list[np.ndarray | None] = [None] * g
-        if live:
-            r = ensemble(state[live], point.s, point.zeta0, point.p, point.params,
-                         steps_per_rev=point.steps_per_rev, transient_revs=0, record_revs=chunk,
-                         lyapunov=False, max_steps_per_rev=point.steps_per_rev)
-            for j, i in enumerate(live):
-                state[i] = r.final_state[j]
-                if np.all(np.isfinite(r.section[j])):
-                    latest[i] = section_features(r.section[j])
-                    visited[i] = latest[i] if visited[i] is None else np.concatenate([visited[i], latest[i]])
-        revs += chunk
-        # a non-periodic orbit's scale is measured on its first SCALE_POINTS points: computed once
-        margins = [margins[i] if k == 0 and math.isfinite(margins[i]) else
-                   math.inf if v is None else settings.atol + settings.gap_factor * continuation_scale(v, k)
-                   for i, (v, k) in enumerate(zip(visited, periods))]
-        partition = _partition(latest, visited, margins, periods)
-        undecided = _undecided(partition, latest, margins, periods)
-        if TRACE is not None:
-            TRACE.append((revs, [list(x) for x in partition]))
-    return partition, revs
 
 
 #: Newton iterations of the quick solve before the full one (:func:`_orbit`). From a record within

@@ -20,7 +20,7 @@ import zarr
 
 from rotorkernel import DIVERGED
 from rotorkernel.classify import DEFAULT_SETTINGS, ClassifySettings, Label, classify_section
-from rotorkernel.identify import KIND_ORBIT
+from rotorkernel.kinds import KIND_ORBIT
 
 from .figures import census as cf
 from ..store.census import GROUP, REACHED_BITS

@@ -11,7 +11,7 @@ from rotorkernel import NOT_RUN
 from rotorkernel.attractors import SOURCES
 from rotorkernel.bands import BandSettings, band_label, k_band
 from rotorkernel.classify import Classification, label_text, section_features
-from rotorkernel.identify import KIND_ORBIT, kind_name, wilson_interval
+from rotorkernel.kinds import KIND_ORBIT, kind_name, wilson_interval
 
 from .figures import census as cf
 from ..store.census import GROUP, REACHED_BITS

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rotorkernel.identify import KIND_ORBIT
+from rotorkernel.kinds import KIND_ORBIT
 
 from ..store.census import REACHED_BITS
 from .compare import format_intervals, interval_mask

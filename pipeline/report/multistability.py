@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rotorkernel.identify import KIND_TRANSIENT, kind_name
+from rotorkernel.kinds import KIND_TRANSIENT, kind_name
 
 
 @dataclass(frozen=True)

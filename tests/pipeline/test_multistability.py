@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pipeline.report.multistability import cell_counts, multistability_json, multistability_markdown
-from rotorkernel.identify import KIND_CHAOTIC, KIND_ORBIT, KIND_TORUS, KIND_TRANSIENT
+from rotorkernel.kinds import KIND_CHAOTIC, KIND_ORBIT, KIND_TORUS, KIND_TRANSIENT
 
 PER, QP, CH = 1, 2, 3  # label codes (rotorkernel.classify.Label)
 O, T, C, X = KIND_ORBIT, KIND_TORUS, KIND_CHAOTIC, KIND_TRANSIENT

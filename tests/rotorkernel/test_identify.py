@@ -8,6 +8,7 @@ import pytest
 import rotorkernel as rk
 from rotorkernel import classify as C
 from rotorkernel import identify as I
+from rotorkernel import kinds as K
 from rotorkernel.attractors import group_attractors
 from rotorkernel.params import IPHI
 from rotorkernel.shooting import to_solver
@@ -42,8 +43,8 @@ def test_a_stable_orbit_beside_a_torus_gives_exactly_two_attractors(pair):
     *_, model, got = pair
     assert sorted(a.kind_text for a in got.attractors) == ["period-1", "torus"]
     real = got.attractors
-    orbit = next(a for a in real if a.kind == I.KIND_ORBIT)
-    torus = next(a for a in real if a.kind == I.KIND_TORUS)
+    orbit = next(a for a in real if a.kind == K.KIND_ORBIT)
+    torus = next(a for a in real if a.kind == K.KIND_TORUS)
     assert orbit.starts >= 1 and torus.starts >= 1 and torus.size > 3 * orbit.size
     mu = np.abs(orbit.multipliers)
     assert 0.99 < mu[0] < 1.0 and np.all(np.diff(mu) <= 0) and np.all(np.isnan(torus.multipliers))
@@ -90,7 +91,7 @@ WILSON = [((81, 263), (0.2553, 0.3662)), ((15, 148), (0.0624, 0.1605)), ((0, 20)
 
 @pytest.mark.parametrize("hits_n, expected", WILSON)
 def test_wilson_interval_against_known_values(hits_n, expected):
-    lo, hi = I.wilson_interval(*hits_n)
+    lo, hi = K.wilson_interval(*hits_n)
     assert (round(lo, 4), round(hi, 4)) == expected
 
 
@@ -102,4 +103,4 @@ def test_orbit_identity_takes_phi_modulo_two_pi_and_the_cycle_in_any_phase():
     a = to_solver(np.stack([u, w]))
     assert I.same_orbit(a, to_solver(np.stack([w, v])))          # other phase, phi + 2 pi
     assert not I.same_orbit(a, a + 3 * I.ORBIT_MATCH)
-    assert I.kind_name(I.KIND_ORBIT, 2) == "period-2" and I.kind_name(I.KIND_TRANSIENT, 0) == "transient"
+    assert K.kind_name(K.KIND_ORBIT, 2) == "period-2" and K.kind_name(K.KIND_TRANSIENT, 0) == "transient"
