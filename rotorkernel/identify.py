@@ -15,11 +15,12 @@ This module decides those cases with the orbit itself:
 2. A period-k group whose orbit is unstable is not a periodic attractor: it circles the unstable
    orbit, a *torus* with k bands. One whose solve does not converge (no root, the wall, a root of
    lower period) is a *transient*, and so is any group whose k-cycle solve ends at the bearing
-   wall or that lies there itself (:func:`at_wall`): it creeps towards the wall. Other non-periodic groups are tori (quasi-periodic), chaotic sets
-   (chaotic) or transients (undetermined, nonperiodic), as the classifier labelled them.
+   wall or that lies there itself (:func:`at_wall`): it creeps towards the wall. Other
+   non-periodic groups are tori (quasi-periodic), chaotic sets (chaotic) or transients
+   (undetermined, nonperiodic), as the classifier labelled them.
 3. Tori and chaotic sets are continued where two or more of them remain (transients are not:
-   they are no attractor): all in SIMD lanes, :data:`rotorkernel.continued.CHUNK_REVS` revolutions at a time, up to
-   ``extend_revs``. After each chunk a group joins an earlier one when its latest chunk lies within
+   they are no attractor): all in SIMD lanes, :data:`rotorkernel.continued.CHUNK_REVS`
+   revolutions at a time, up to ``extend_revs``. After each chunk a group joins an earlier one when its latest chunk lies within
    ``atol + gap_factor x scale`` of everything the other's continuation has visited (the rule
    of :func:`rotorkernel.attractors.visited_by`). The continuation stops once the merge decision
    is stable: when no two unmerged groups of one record period have latest chunks whose bounding

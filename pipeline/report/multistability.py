@@ -52,7 +52,8 @@ class CellMultistability:
 
 
 def point_kinds(n: int, kinds: np.ndarray, periods: np.ndarray) -> list[str]:
-    """The kind texts of the first ``n`` slots of one point (``periods``: the orbits' least periods), transients left out."""
+    """The kind texts of the first ``n`` slots of one point (``periods``: the orbits' least
+    periods), transients left out."""
     return [kind_name(int(kinds[k]), int(periods[k])) for k in range(max(n, 0)) if int(kinds[k]) != KIND_TRANSIENT]
 
 
@@ -62,7 +63,8 @@ def _kind_sort(text: str) -> tuple[int, int, str]:
 
 def cell_counts(zeta0: float, p: float, n_attractors: np.ndarray, kinds: np.ndarray, periods: np.ndarray,
                 n_diverged: np.ndarray, up_code: np.ndarray, down_code: np.ndarray | None) -> CellMultistability:
-    """Counts of one cell from its arrays along s (``kinds`` and the orbits' ``periods`` (ns, slots), -1 in unused slots)."""
+    """Counts of one cell from its arrays along s (``kinds`` and the orbits' ``periods`` (ns, slots),
+    -1 in unused slots)."""
     done = n_attractors >= 0
     by_count: dict[str, int] = {}
     by_kinds: dict[str, int] = {}
@@ -80,9 +82,10 @@ def cell_counts(zeta0: float, p: float, n_attractors: np.ndarray, kinds: np.ndar
     if down_code is not None:
         both = done & (down_code >= 0) & (up_code >= 0)
         differ = int(np.sum(both & (down_code != up_code)))
-    return CellMultistability(float(zeta0), float(p), int(done.sum()), dict(sorted(by_count.items(), key=lambda kv: int(kv[0]))),
-                              dict(sorted(by_kinds.items(), key=lambda kv: (-kv[1], kv[0]))), most, transients,
-                              differ, int(np.sum(np.where(done, n_diverged, 0))))
+    counts = dict(sorted(by_count.items(), key=lambda kv: int(kv[0])))
+    kinds_at = dict(sorted(by_kinds.items(), key=lambda kv: (-kv[1], kv[0])))
+    return CellMultistability(float(zeta0), float(p), int(done.sum()), counts, kinds_at, most, transients, differ,
+                              int(np.sum(np.where(done, n_diverged, 0))))
 
 
 def multistability_rows(study, data, n_diverged: np.ndarray) -> list[CellMultistability]:

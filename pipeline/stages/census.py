@@ -119,13 +119,14 @@ class CensusStage:
 
 
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
-        """Its tasks and RK4 steps, and its wall time perfectly scaled (orbit extensions not counted)."""
+        """Its tasks and RK4 steps, and its wall time perfectly scaled (orbit solves and continuations not counted)."""
         steps = census_steps(study, study.census)
         seconds = estimated_seconds(study, steps, ns_per_step, workers)
         work = (("census tasks", str(census_plan(study, study.census).n_tasks)),
                 ("census RK4 steps", f"{steps:.4g} (down sweep and {study.census.ensemble_size} "
-                                     "starts per point; orbit extensions not counted)"),
-                ("census wall time", f"{seconds:.0f} s on {workers} workers (perfect scaling; extensions not counted)"))
+                                     "starts per point; orbit solves and continuations not counted)"),
+                ("census wall time", f"{seconds:.0f} s on {workers} workers (perfect scaling; orbit solves and "
+                                     "continuations not counted)"))
         return PlanRows(work, (), seconds)
 
 
