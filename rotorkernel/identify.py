@@ -20,8 +20,8 @@ This module decides those cases with the orbit itself:
    (undetermined, nonperiodic), as the classifier labelled them.
 3. Tori and chaotic sets are continued where two or more of them remain (transients are not:
    they are no attractor): all in SIMD lanes, :data:`rotorkernel.continued.CHUNK_REVS`
-   revolutions at a time, up to ``extend_revs``. After each chunk a group joins an earlier one when its latest chunk lies within
-   ``atol + gap_factor x scale`` of everything the other's continuation has visited (the rule
+   revolutions at a time, up to ``extend_revs``. After each chunk a group joins an earlier one
+   when its latest chunk lies within ``atol + gap_factor x scale`` of everything the other's continuation has visited (the rule
    of :func:`rotorkernel.attractors.visited_by`). The continuation stops once the merge decision
    is stable: when no two unmerged groups of one record period have latest chunks whose bounding
    boxes overlap (they are in different regions and none is moving into another's), or when one
