@@ -23,6 +23,7 @@ from rotorkernel.classify import DEFAULT_SETTINGS, ClassifySettings, Label, clas
 from rotorkernel.kinds import KIND_ORBIT
 
 from .figures import census as cf
+from ..errors import StoreError
 from ..store.census import GROUP, REACHED_BITS
 from .compare import PublishedTable, compare_cell, compare_json, compare_markdown, interval_mask, layer_summary
 from .figures.style import param_title
@@ -104,6 +105,9 @@ def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_
     g = group[GROUP]
     down_code, down_section = _down_codes(g, classify)
     n = np.asarray(g["n_attractors"][...])
+    if np.any(n >= 0) and "attractor_kind" not in g:
+        raise StoreError(f"the census group of {group.store_path} has attractors without kinds: it was computed "
+                         "before the identification by orbits; remove the store and run the study again")
     if not np.any(n >= 0):
         return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
     return CensusData(up_code, up_section, k, w, down_code, down_section, n,
