@@ -15,7 +15,7 @@ This module decides those cases with the orbit itself:
 2. A period-k group whose orbit is unstable is not a periodic attractor: it circles the unstable
    orbit, a *torus* with k bands. One whose solve does not converge (no root, the wall, a root of
    lower period) is a *transient*, and so is any group whose k-cycle solve ends at the bearing
-   wall or that lies there itself (:func:`at_wall`): it creeps towards the wall. Other
+   wall or that lies there itself (:func:`at_wall`; not solved then): it creeps towards the wall. Other
    non-periodic groups are tori (quasi-periodic), chaotic sets (chaotic) or transients
    (undetermined, nonperiodic), as the classifier labelled them.
 3. Tori and chaotic sets are continued where two or more of them remain (transients are not:
@@ -245,13 +245,14 @@ def _solved_groups(direct, finals: np.ndarray, point: PointModel) -> list[_Group
         k = att.period if att.period > 0 else band_period(att)
         nan, final = np.full(N_STATE, np.nan), finals[att.members[0]]
         kind, period, state, mu = kind_of_label(att.code), 0, nan, nan + 0j
-        status = ""
-        if k > 0:
+        if at_wall(final):  # no orbit is solved there (the solver's wall)
+            kind = KIND_TRANSIENT
+        elif k > 0:
             kind, period, state, mu, status = _solve(point, final, k)
-            if att.period == 0 and kind != KIND_ORBIT:  # no stable k-cycle: the record's own label
+            if status == "wall":
+                kind, period = KIND_TRANSIENT, 0
+            elif att.period == 0 and kind != KIND_ORBIT:  # no stable k-cycle: the record's own label
                 kind, period = kind_of_label(att.code), 0
-        if kind != KIND_ORBIT and (status == "wall" or at_wall(final)):
-            kind, period = KIND_TRANSIENT, 0
         cycle = orbit_cycle(point, state, period) if kind == KIND_ORBIT else None
         twin = next((g for g in out if cycle is not None and g.cycle is not None and g.period == period
                      and same_orbit(g.cycle, cycle)), None)
