@@ -14,6 +14,8 @@ import numpy as np
 import zarr
 
 from rotorkernel import DIVERGED, NOT_RUN, ModelParams, ensemble
+from rotorkernel.attractors import group_attractors
+from rotorkernel.ensemble import LANE_WIDTH
 from rotorkernel.identify import PointIdentified, PointModel, identify_attractors
 from rotorkernel.classify import ClassifySettings, classify_section
 from rotorkernel.starts import ensemble_starts
@@ -112,29 +114,52 @@ def point_model(ctx: CensusContext, s: float, zeta0: float, p: float) -> PointMo
                       n.max_steps_per_rev or n.steps_per_rev, ctx.census.extend_revs)
 
 
-def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float, *, members=_members):
-    """Integrate ``starts`` at one point and identify its attractors with ``records``
-    [(source, section, final, status, lyap)] (:func:`rotorkernel.identify.identify_attractors`).
+#: Random starts integrated first at every point (one vector of SIMD lanes,
+#: :data:`rotorkernel.ensemble.LANE_WIDTH`); the others only where these, the run-up and the
+#: coast-down do not all reach one group, or one of these diverged (sequential sampling: more
+#: starts only where the first ones disagree). The shares and their intervals are over the starts a point had.
+FIRST_STARTS = LANE_WIDTH
 
-    ``members`` integrates the starts (in SIMD lanes by default; a benchmark passes a scalar one
-    with the same signature). Returns (PointIdentified, member statuses, index of the first member record).
-    """
-    sources, sections, finals, labels = [], [], [], []
-    for source, section, final, status, lyap in records:
-        if status == NOT_RUN:
-            continue
-        sources.append(source)
-        sections.append(section)
-        finals.append(final)
-        labels.append(classify_section(section, lyap, ctx.classify, diverged=status == DIVERGED))
-    first = len(sources)
-    r = members(ctx, starts, s, zeta0, p)
-    for m in range(len(starts)):
+
+def _add_members(ctx: CensusContext, r, lists) -> None:
+    """Append the members of ensemble result ``r`` to ``lists`` = (sources, sections, finals, labels)."""
+    sources, sections, finals, labels = lists
+    for m in range(r.section.shape[0]):
         sources.append("ensemble")
         sections.append(r.section[m])
         finals.append(r.final_state[m])
         labels.append(classify_section(r.section[m], r.lyapunov[m], ctx.classify, diverged=r.status[m] == DIVERGED))
-    member_status = np.asarray(r.status, dtype=np.int8)
+
+
+def point_census(ctx: CensusContext, records, starts, s: float, zeta0: float, p: float, *, members=_members):
+    """Integrate ``starts`` at one point and identify its attractors with ``records``
+    [(source, section, final, status, lyap)] (:func:`rotorkernel.identify.identify_attractors`).
+
+    The first :data:`FIRST_STARTS` starts run first; the others only where the direct grouping of
+    those and the records finds more than one group. ``members`` integrates starts (in SIMD lanes
+    by default; a benchmark passes a scalar one with the same signature). Returns
+    (PointIdentified, member statuses (NOT_RUN for starts not needed), index of the first member record).
+    """
+    lists: tuple[list, list, list, list] = ([], [], [], [])
+    for source, section, final, status, lyap in records:
+        if status == NOT_RUN:
+            continue
+        lists[0].append(source)
+        lists[1].append(section)
+        lists[2].append(final)
+        lists[3].append(classify_section(section, lyap, ctx.classify, diverged=status == DIVERGED))
+    first = len(lists[0])
+    member_status = np.full(len(starts), NOT_RUN, dtype=np.int8)
+    head = min(FIRST_STARTS, len(starts))
+    r = members(ctx, starts[:head], s, zeta0, p)
+    member_status[:head] = r.status
+    _add_members(ctx, r, lists)
+    agree = not np.any(r.status == DIVERGED) and group_attractors(np.stack(lists[1]), lists[3], lists[0]).count == 1
+    if head < len(starts) and not agree:
+        r = members(ctx, starts[head:], s, zeta0, p)
+        member_status[head:] = r.status
+        _add_members(ctx, r, lists)
+    sources, sections, finals, labels = lists
     found: PointIdentified = identify_attractors(np.stack(sections), np.stack(finals), labels, sources,
                                                  point_model(ctx, s, zeta0, p))
     return found, member_status, first

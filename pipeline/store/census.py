@@ -7,7 +7,8 @@ plan's segments, as in the main group):
   ``[zeta0, p, s, var]``, ``down_status`` and ``down_lyapunov[zeta0, p, s]``: the downward sweep,
   as the main group's arrays for the upward one; ``down_done[zeta0, p, segment]``;
 - ``member_attractor[zeta0, p, s, member]``: which attractor (slot) each ensemble start reached,
-  -1 if it diverged, -2 where not computed; ``member_status`` (rotorkernel.status);
+  -1 if it diverged, -2 where not computed (a start that sequential sampling did not need, or
+  a point not computed yet); ``member_status`` (rotorkernel.status; NOT_RUN for a start not needed);
 - ``n_attractors[zeta0, p, s]`` (-1 where not computed) and ``n_diverged`` (starts that diverged);
 - per attractor slot ``[zeta0, p, s, attractor]``: ``attractor_kind`` (rotorkernel.identify
   kind codes: 0 periodic orbit, 1 torus, 2 chaotic, 3 transient; -1 in unused slots),
@@ -212,7 +213,8 @@ def write_ensemble_segment(path: Path | str, task: EnsembleTask, census: Census,
     g["n_attractors"][iz, ip, a:b] = [found.count for found, _, _ in points]
     g["n_diverged"][iz, ip, a:b] = [len(found.diverged) for found, _, _ in points]
     g["member_status"][iz, ip, a:b] = np.stack([st for _, st, _ in points])
-    g["member_attractor"][iz, ip, a:b] = np.stack([member_slots(f, first, census.ensemble_size)
-                                                   for f, _, first in points])
+    g["member_attractor"][iz, ip, a:b] = np.stack([np.where(st == NOT_RUN, MEMBER_NOT_COMPUTED,
+                                                            member_slots(f, first, census.ensemble_size))
+                                                   for f, st, first in points])
     g["ensemble_seconds"][iz, ip, task.segment.index] = seconds
     g["ensemble_done"][iz, ip, task.segment.index] = 1

@@ -10,14 +10,15 @@ import zarr
 
 from pipeline.study.census import Census
 from pipeline.plan.census import census_plan
-from pipeline.store.census import MEMBER_DIVERGED, REACHED_BITS, census_group
-from pipeline.stages.census_tasks import CensusContext, run_down_segment, run_ensemble_segment
+from pipeline.store.census import MEMBER_DIVERGED, MEMBER_NOT_COMPUTED, REACHED_BITS, census_group
+from pipeline.stages.census_tasks import FIRST_STARTS, CensusContext, run_down_segment, run_ensemble_segment
 from pipeline.report.layers import LAYERS
 from pipeline.plan.sweep import plan
 from pipeline.stages.chain import pending_chains
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.study.study import study_from_data
 from pipeline.stages.sweep import run_segment
+from rotorkernel import NOT_RUN
 from rotorkernel.starts import StartBox
 
 from tests.pipeline.conftest import study_data
@@ -91,9 +92,14 @@ def test_every_start_is_accounted_for(runs):
     assert np.all(n >= 1)
     share = np.nansum(c["attractor_share"], axis=-1)
     diverged = np.sum(c["member_attractor"] == MEMBER_DIVERGED, axis=-1)
-    np.testing.assert_allclose(share + diverged / CENSUS.ensemble_size, 1.0)
+    run = np.sum(c["member_status"] != NOT_RUN, axis=-1)   # sequential sampling: FIRST_STARTS or all
+    assert np.all((run == min(FIRST_STARTS, CENSUS.ensemble_size)) | (run == CENSUS.ensemble_size))
+    np.testing.assert_allclose(share + diverged / run, 1.0)
     slots = c["member_attractor"]
-    assert np.all((slots == MEMBER_DIVERGED) | ((slots >= 0) & (slots < n[..., None])))
+    assert np.all((slots == MEMBER_DIVERGED) | ((slots >= 0) & (slots < n[..., None]))
+                  | ((slots == MEMBER_NOT_COMPUTED) & (c["member_status"] == NOT_RUN)))
+    # only points whose first starts and records were one group skip the other starts
+    assert np.all(n[run < CENSUS.ensemble_size] == 1)
     reached = c["attractor_reached"]
     # the up sweep reaches exactly one attractor per point, which is the first slot
     assert np.all(reached[..., 0] & REACHED_BITS["up"])
@@ -103,7 +109,7 @@ def test_every_start_is_accounted_for(runs):
     used = np.arange(reached.shape[-1]) < n[..., None]
     assert np.all((c["attractor_label"] >= 0) == used) and np.all((c["attractor_kind"] >= 0) == used)
     # shares are the starts over the ensemble; a periodic orbit carries its multipliers, nothing else does
-    np.testing.assert_array_equal(np.where(used, c["attractor_starts"] / CENSUS.ensemble_size, np.nan),
+    np.testing.assert_array_equal(np.where(used, c["attractor_starts"] / run[..., None], np.nan),
                                   c["attractor_share"])
     orbit = c["attractor_kind"] == 0
     assert np.all(np.isfinite(c["attractor_multipliers"]).all(axis=(-1, -2)) == orbit)
