@@ -198,3 +198,21 @@ def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
     files = plot_attractors(root, 0, 1, 1, (0.05, 3.0, 3.0), point_attractors(root, 0, 1, 1, BandSettings()),
                             tmp_path / "att")
     assert [f.name for f in files] == ["att.png", "att.svg"]
+
+
+def test_sequential_sampling_runs_the_other_starts_only_where_the_first_ones_disagree():
+    """Paper numerics, 16 starts: at zeta0 = 0.2, p = 1, s = 5.9 the first 8 reach one period-1 orbit, so the
+    other 8 are not run; at zeta0 = 0.02, p = 0.5, s = 5.85 (a torus beside a stable orbit) all 16 are."""
+    from pipeline.stages.census_tasks import census_context, point_census
+    from tests.rotorkernel.test_attractors import random_starts
+
+    data = study_data(DATA, numerics={"steps_per_rev": 600, "transient_revs": 1000, "record_revs": 100,
+                                      "max_steps_per_rev": 600},
+                      census={**CENSUS_YAML, "ensemble": {"size": 16, "seed": 1}})
+    ctx = census_context(study_from_data(data))
+    assert ctx.census.ensemble_size == 16
+    one, st_one, _ = point_census(ctx, [], np.stack(random_starts(16)), 5.9, 0.2, 1.0)
+    assert np.sum(st_one == NOT_RUN) == 16 - FIRST_STARTS and one.n_ensemble == FIRST_STARTS and one.count == 1
+    two, st_two, _ = point_census(ctx, [], np.stack(random_starts(16)), 5.85, 0.02, 0.5)
+    assert np.all(st_two != NOT_RUN) and two.n_ensemble == 16
+    assert sorted(a.kind_text for a in two.attractors if a.kind_text != "transient") == ["period-1", "torus"]
