@@ -1,8 +1,9 @@
 """The kinds of attractor the census reports, and how every figure draws them.
 
 Vocabulary (exact strings): ``"period-1"``, ``"period-2"``, ... ``"period-k"`` (a stable period-k
-orbit), ``"torus"`` (quasi-periodic, a k-band torus included), ``"chaotic"``, and ``"transient"``:
-a group that is none of these (a motion still on its way, undetermined by the classifier). An
+orbit), ``"torus"`` (quasi-periodic, a k-band torus or a torus around an unstable orbit included),
+``"chaotic"``, and ``"transient"``: a group that is none of these (unconverged, or creeping along
+the bearing wall; :mod:`rotorkernel.identify` decides). An
 empty string marks an unused attractor slot.
 
 Drawing. One colour and one marker per *class* of kind, the same in every panel and every figure.
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rotorkernel.classify import Label
+from rotorkernel.kinds import kind_name
 
 TORUS, CHAOTIC, TRANSIENT = "torus", "chaotic", "transient"
 #: The kind of an unused attractor slot.
@@ -85,33 +86,11 @@ def is_attractor(kind: str) -> bool:
     return kind not in (NO_KIND, TRANSIENT)
 
 
-def kind_of(code: int, period: int) -> str:
-    """The kind of a group from the classifier's label code and period (today's stored attractors).
-
-    PERIODIC -> ``period-k``; QUASI_PERIODIC (a k-band torus too) -> torus; CHAOTIC -> chaotic;
-    UNDETERMINED and NONPERIODIC (no Lyapunov exponent to decide) -> transient. DIVERGED and NOT_RUN
-    are no group: ValueError.
-    """
-    code = int(code)
-    if code == Label.PERIODIC:
-        return period_kind(period)
-    named = {Label.QUASI_PERIODIC: TORUS, Label.CHAOTIC: CHAOTIC, Label.UNDETERMINED: TRANSIENT,
-             Label.NONPERIODIC: TRANSIENT}
-    if code not in named:
-        allowed = sorted(int(c) for c in (Label.PERIODIC, *named))
-        raise ValueError(f"attractor label code {code}: must be one of {allowed} (diverged or not-run is no group)")
-    return named[code]
-
-
-def kinds_of(codes: np.ndarray, periods: np.ndarray) -> np.ndarray:
-    """:func:`kind_of` of every slot (any shape); :data:`NO_KIND` where the slot is unused (code -1)."""
-    codes, periods = np.asarray(codes), np.asarray(periods)
-    out = np.full(codes.shape, NO_KIND, dtype=object)
-    for idx in zip(*np.nonzero(codes != Label.NOT_RUN)):
-        out[idx] = kind_of(codes[idx], periods[idx])
+def kind_names(kinds: np.ndarray, periods: np.ndarray) -> np.ndarray:
+    """The kind text of every attractor slot (any shape) from the census's stored kind codes and orbit
+    periods (:func:`rotorkernel.kinds.kind_name`); :data:`NO_KIND` where the slot is unused (code -1)."""
+    kinds, periods = np.asarray(kinds), np.asarray(periods)
+    out = np.full(kinds.shape, NO_KIND, dtype=object)
+    for idx in zip(*np.nonzero(kinds >= 0)):
+        out[idx] = kind_name(int(kinds[idx]), int(periods[idx]))
     return out
-
-
-def stored_kinds(census) -> np.ndarray:
-    """The kind of every attractor slot of a store's census group (``attractor_label``, ``attractor_period``)."""
-    return kinds_of(np.asarray(census["attractor_label"][...]), np.asarray(census["attractor_period"][...]))

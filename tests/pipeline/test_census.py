@@ -10,14 +10,15 @@ import zarr
 
 from pipeline.study.census import Census
 from pipeline.plan.census import census_plan
-from pipeline.store.census import MEMBER_DIVERGED, REACHED_BITS, census_group
-from pipeline.stages.census_tasks import CensusContext, run_down_segment, run_ensemble_segment
+from pipeline.store.census import MEMBER_DIVERGED, MEMBER_NOT_COMPUTED, REACHED_BITS, census_group
+from pipeline.stages.census_tasks import FIRST_STARTS, CensusContext, run_down_segment, run_ensemble_segment
 from pipeline.report.layers import LAYERS
 from pipeline.plan.sweep import plan
 from pipeline.stages.chain import pending_chains
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.study.study import study_from_data
 from pipeline.stages.sweep import run_segment
+from rotorkernel import NOT_RUN
 from rotorkernel.starts import StartBox
 
 from tests.pipeline.conftest import study_data
@@ -36,7 +37,8 @@ DATA = study_data(name="census-tiny", model={}, grid={"zeta0": [0.05], "p": [2, 
 CENSUS_ARRAYS = ("down_section", "down_final_state", "down_start_state", "down_status", "down_lyapunov",
                  "member_attractor", "member_status", "n_attractors", "n_diverged", "attractor_label",
                  "attractor_period", "attractor_lyapunov", "attractor_size", "attractor_share",
-                 "attractor_reached", "attractor_section")
+                 "attractor_reached", "attractor_section", "attractor_kind", "attractor_orbit_period", "attractor_starts",
+                 "attractor_continued", "attractor_orbit", "attractor_multipliers")
 
 
 def serial_census(tmp, segment_points: int) -> tuple:
@@ -90,9 +92,14 @@ def test_every_start_is_accounted_for(runs):
     assert np.all(n >= 1)
     share = np.nansum(c["attractor_share"], axis=-1)
     diverged = np.sum(c["member_attractor"] == MEMBER_DIVERGED, axis=-1)
-    np.testing.assert_allclose(share + diverged / CENSUS.ensemble_size, 1.0)
+    run = np.sum(c["member_status"] != NOT_RUN, axis=-1)   # sequential sampling: FIRST_STARTS or all
+    assert np.all((run == min(FIRST_STARTS, CENSUS.ensemble_size)) | (run == CENSUS.ensemble_size))
+    np.testing.assert_allclose(share + diverged / run, 1.0)
     slots = c["member_attractor"]
-    assert np.all((slots == MEMBER_DIVERGED) | ((slots >= 0) & (slots < n[..., None])))
+    assert np.all((slots == MEMBER_DIVERGED) | ((slots >= 0) & (slots < n[..., None]))
+                  | ((slots == MEMBER_NOT_COMPUTED) & (c["member_status"] == NOT_RUN)))
+    # only points whose first starts and records were one group skip the other starts
+    assert np.all(n[run < CENSUS.ensemble_size] == 1)
     reached = c["attractor_reached"]
     # the up sweep reaches exactly one attractor per point, which is the first slot
     assert np.all(reached[..., 0] & REACHED_BITS["up"])
@@ -100,7 +107,13 @@ def test_every_start_is_accounted_for(runs):
     np.testing.assert_array_equal(c["attractor_section"][..., 0, :, :],
                                   np.asarray(open_store(path)["section"][...]))
     used = np.arange(reached.shape[-1]) < n[..., None]
-    assert np.all((c["attractor_label"] >= 0) == used)
+    assert np.all((c["attractor_label"] >= 0) == used) and np.all((c["attractor_kind"] >= 0) == used)
+    # shares are the starts over the ensemble; a periodic orbit carries its multipliers, nothing else does
+    np.testing.assert_array_equal(np.where(used, c["attractor_starts"] / run[..., None], np.nan),
+                                  c["attractor_share"])
+    orbit = c["attractor_kind"] == 0
+    assert np.all(np.isfinite(c["attractor_multipliers"]).all(axis=(-1, -2)) == orbit)
+    assert np.all(np.hypot(*np.moveaxis(c["attractor_multipliers"][orbit], -1, 0)).max(axis=-1) < 1.0)
 
 
 def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
@@ -151,9 +164,13 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     cmp = json.loads((tmp_path / "compare.json").read_text())
     assert [(r["zeta0"], r["p"]) for r in cmp["cells"]] == [(0.05, 2.0), (0.05, 3.0)]
     assert [a["layer"] for a in cmp["cells"][0]["layers"]] == list(LAYERS)
-    # the any-start layer contains the strict and the coast-down layers
-    any_mask = np.any(c["attractor_label"] == 1, axis=-1)
-    assert np.all(any_mask >= (labels.code == 1)) and np.all(any_mask >= (data.down_code == 1))
+    # the any-start layer is where some start reaches a stable periodic orbit
+    from pipeline.report.census import layer_tables
+    masks = {name: mask for name, _, mask in layer_tables(study, data)}
+    np.testing.assert_array_equal(masks["any start, stable orbit"], np.any(c["attractor_kind"] == 0, axis=-1))
+    assert "census_reach" in cmp and "Published periodic ranges against the census" in \
+        (tmp_path / "compare.md").read_text()
+    assert all(r["points"] == r["upward"] + r["coexisting"] + r["unreached"] for r in cmp["census_reach"])
     figs = list(census_figures(study, data))
     # the bifurcation cell (p = 3) first, then the other cell, then the map
     assert [c.split(";")[-1] for _, c in figs[:2]] == [" zeta0 = 0.05, p = 3.", " zeta0 = 0.05, p = 2."]
@@ -166,7 +183,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
 
 
 def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
-    from pipeline.report.attractor_kinds import stored_kinds
+    from pipeline.report.attractor_kinds import kind_names
     from pipeline.report.census_cell import plot_attractors, point_attractors
     from rotorkernel.bands import BandSettings
 
@@ -178,11 +195,33 @@ def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
             assert len(got) == c["n_attractors"][0, ip, i]
             assert got[0]["reached_by"][0] == "up"
             assert sum(a["share"] for a in got) == pytest.approx(1 - np.mean(c["member_attractor"][0, ip, i] < 0))
-            assert set(got[0]) == {"label", "period", "share", "reached_by", "lyapunov", "size"}
-    kinds = stored_kinds(root["census"])
+            assert set(got[0]) == {"kind", "label", "period", "size", "share", "share_interval", "reached_by",
+                                   "multipliers"}
+            for a in got:
+                lo, hi = a["share_interval"]
+                assert lo <= a["share"] <= hi and (a["multipliers"] is None) == (not a["kind"].startswith("period-"))
+    kinds = kind_names(np.asarray(c["attractor_kind"]), np.asarray(c["attractor_orbit_period"]))
     assert kinds.shape == c["attractor_label"].shape and set(kinds.ravel()) <= {"", "torus", "chaotic", "transient"} | {
-        f"period-{k}" for k in np.unique(c["attractor_period"]) if k > 0}
-    assert np.array_equal(kinds == "", c["attractor_label"] < 0)
+        f"period-{k}" for k in np.unique(c["attractor_orbit_period"]) if k > 0}
+    assert np.array_equal(kinds == "", c["attractor_kind"] < 0)
     files = plot_attractors(root, 0, 1, 1, (0.05, 3.0, 3.0), point_attractors(root, 0, 1, 1, BandSettings()),
                             tmp_path / "att")
     assert [f.name for f in files] == ["att.png", "att.svg"]
+
+
+def test_sequential_sampling_runs_the_other_starts_only_where_the_first_ones_disagree():
+    """Paper numerics, 16 starts: at zeta0 = 0.2, p = 1, s = 5.9 the first 8 reach one period-1 orbit, so the
+    other 8 are not run; at zeta0 = 0.02, p = 0.5, s = 5.85 (a torus beside a stable orbit) all 16 are."""
+    from pipeline.stages.census_tasks import census_context, point_census
+    from tests.rotorkernel.test_attractors import random_starts
+
+    data = study_data(DATA, numerics={"steps_per_rev": 600, "transient_revs": 1000, "record_revs": 100,
+                                      "max_steps_per_rev": 600},
+                      census={**CENSUS_YAML, "ensemble": {"size": 16, "seed": 1}})
+    ctx = census_context(study_from_data(data))
+    assert ctx.census.ensemble_size == 16
+    one, st_one, _ = point_census(ctx, [], np.stack(random_starts(16)), 5.9, 0.2, 1.0)
+    assert np.sum(st_one == NOT_RUN) == 16 - FIRST_STARTS and one.n_ensemble == FIRST_STARTS and one.count == 1
+    two, st_two, _ = point_census(ctx, [], np.stack(random_starts(16)), 5.85, 0.02, 0.5)
+    assert np.all(st_two != NOT_RUN) and two.n_ensemble == 16
+    assert sorted(a.kind_text for a in two.attractors if a.kind_text != "transient") == ["period-1", "torus"]

@@ -1,4 +1,4 @@
-"""The census figures by kind of attractor: the kind vocabulary and its mapping from label codes, the
+"""The census figures by kind of attractor: the kind vocabulary and its names of the stored kind codes, the
 multistability map (legend, one colour per kind in every panel, shared axes, the count on one scale,
 bytes) and the attractors of one point (colours, markers, legend), all on real matplotlib figures."""
 
@@ -11,7 +11,7 @@ from matplotlib.colors import to_rgb, to_rgba
 from pipeline.report import attractor_kinds as K
 from pipeline.report.figures import census as cf
 from pipeline.report.figures.style import figure_bytes
-from rotorkernel.classify import Label
+from rotorkernel.kinds import KIND_CHAOTIC, KIND_ORBIT, KIND_TORUS, KIND_TRANSIENT
 
 S = np.round(np.linspace(1.0, 1.3, 7), 2)
 ZETA0, P = [0.01, 0.05], [1.0, 3.0]
@@ -27,26 +27,19 @@ def lightness(colour: str) -> float:
     return 116 * y ** (1 / 3) - 16 if y > 216 / 24389 else 24389 / 27 * y
 
 
-@pytest.mark.parametrize("code, period, kind", [
-    (Label.PERIODIC, 1, "period-1"), (Label.PERIODIC, 2, "period-2"), (Label.PERIODIC, 7, "period-7"),
-    (Label.QUASI_PERIODIC, 0, "torus"), (Label.CHAOTIC, 0, "chaotic"),
-    (Label.UNDETERMINED, 0, "transient"), (Label.NONPERIODIC, 0, "transient")])
-def test_kind_of_a_label_code_and_period(code, period, kind):
-    assert K.kind_of(int(code), period) == kind
-    assert K.kind_period(kind) == (period if code == Label.PERIODIC else 0)
+@pytest.mark.parametrize("kind, period, name", [
+    (KIND_ORBIT, 1, "period-1"), (KIND_ORBIT, 2, "period-2"), (KIND_ORBIT, 7, "period-7"),
+    (KIND_TORUS, 3, "torus"), (KIND_TORUS, 0, "torus"), (KIND_CHAOTIC, 0, "chaotic"), (KIND_TRANSIENT, 2, "transient")])
+def test_kind_name_of_a_stored_kind_code_and_period(kind, period, name):
+    got = K.kind_names(np.array([kind], np.int8), np.array([period], np.int16))
+    assert got.tolist() == [name]
+    assert K.kind_period(name) == (period if kind == KIND_ORBIT else 0)
 
 
-@pytest.mark.parametrize("code, period, match", [
-    (Label.DIVERGED, 0, "diverged"), (Label.NOT_RUN, 0, "diverged"), (Label.PERIODIC, 0, "period = 0")])
-def test_no_kind_for_a_diverged_or_unrun_record(code, period, match):
-    with pytest.raises(ValueError, match=match):
-        K.kind_of(int(code), period)
-
-
-def test_kinds_of_slots_and_the_vocabulary():
-    codes = np.array([[1, 2, -1], [3, 0, -1]], np.int8)
-    periods = np.array([[4, 0, -1], [0, 0, -1]], np.int16)
-    assert K.kinds_of(codes, periods).tolist() == [["period-4", "torus", ""], ["chaotic", "transient", ""]]
+def test_kind_names_of_slots_and_the_vocabulary():
+    kinds = np.array([[KIND_ORBIT, KIND_TORUS, -1], [KIND_CHAOTIC, KIND_TRANSIENT, -1]], np.int8)
+    periods = np.array([[4, 2, -1], [0, 0, -1]], np.int16)
+    assert K.kind_names(kinds, periods).tolist() == [["period-4", "torus", ""], ["chaotic", "transient", ""]]
     for bad in ("quasi-periodic", "period-0", "period-02", "Period-1", "period-", ""):
         with pytest.raises(ValueError, match="attractor kind"):
             K.kind_period(bad)
