@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import fcntl
 import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -141,12 +144,34 @@ def group_gone(pgid: int, timeout: float = 20.0) -> bool:
     return False
 
 
+def built_once(tmp_path_factory, name: str, build: Callable[[Path], object]) -> Path:
+    """The directory ``name`` that ``build(directory)`` fills, built once per test session.
+
+    Under pytest-xdist every worker process has its own session fixtures; the directory lives
+    in the session's base folder, which the workers share, and the first worker to need it builds
+    it while the others wait on a file lock (they would only have built the same thing again).
+    Without xdist it lives in this process's base folder. Read-only for the tests.
+    """
+    basetemp = tmp_path_factory.getbasetemp()
+    root = basetemp.parent if os.environ.get("PYTEST_XDIST_WORKER") else basetemp
+    target, done = root / f"built-{name}", root / f"built-{name}.done"
+    with open(root / f"built-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed (or this process dies)
+        if not done.exists():
+            shutil.rmtree(target, ignore_errors=True)  # what a worker that failed half-way left
+            target.mkdir()
+            build(target)
+            done.touch()
+    return target
+
+
 @pytest.fixture(scope="session")
 def smoke_run(tmp_path_factory) -> Path:
-    """jobs/smoke.yaml run once in-process (2 workers); the output directory, shared by read-only tests."""
-    out = tmp_path_factory.mktemp("smoke") / "smoke"
-    run_study(load_study(SMOKE), RunOptions(out, workers=2))
-    return out
+    """jobs/smoke.yaml run once in-process (2 workers) for the whole session (:func:`built_once`);
+    the output directory, shared by read-only tests."""
+    root = built_once(tmp_path_factory, "smoke",
+                      lambda d: run_study(load_study(SMOKE), RunOptions(d / "smoke", workers=2)))
+    return root / "smoke"
 
 
 def write_study(path: Path, data: dict[str, Any]) -> Path:
@@ -266,14 +291,16 @@ class Reference:
 
 @pytest.fixture(scope="session")
 def tiny_reference(tmp_path_factory) -> Reference:
-    """The tiny study run once through ``run_study`` (embedded LocalCluster, 2 workers)."""
-    root = tmp_path_factory.mktemp("tiny-reference")
-    yml = write_study(root / "tiny.yaml", TINY)
-    study = load_study(yml)
-    out = root / "out"
-    summary = run_study(study, RunOptions(out, workers=2))
-    assert summary.computed == 6 and summary.skipped == 0, summary
-    return Reference(yml, study, out, read_arrays(store_path(out)))
+    """The tiny study run once through ``run_study`` (embedded LocalCluster, 2 workers), once for
+    the whole session (:func:`built_once`)."""
+
+    def build(root: Path) -> None:
+        summary = run_study(load_study(write_study(root / "tiny.yaml", TINY)), RunOptions(root / "out", workers=2))
+        assert summary.computed == 6 and summary.skipped == 0, summary
+
+    root = built_once(tmp_path_factory, "tiny-reference", build)
+    yml, out = root / "tiny.yaml", root / "out"
+    return Reference(yml, load_study(yml), out, read_arrays(store_path(out)))
 
 
 #: Bound on waiting for the scheduler file and the workers.

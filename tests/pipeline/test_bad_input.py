@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -413,13 +414,13 @@ def attempt_on_store(case: Case, root: Path, out: Path) -> Outcome:
     return Outcome(proc, time.monotonic() - t0, before, snapshot(store), out)
 
 
-def finish_smoke(root: Path) -> Path:
-    """Run the smoke study to completion; its output directory."""
+def finished_smoke(root: Path, smoke_run: Path) -> Path:
+    """A copy of the session's finished smoke run (tests/pipeline/conftest.py) under ``root``; its
+    output directory (store, tables, figures, manifest), which the refusals below must leave alone."""
     root.mkdir(parents=True)
     out = root / "out"
-    proc = cli("run", SMOKE, "--out", out, "--workers", "2", cwd=root, timeout=300)
-    assert proc.returncode == 0, describe(proc)
-    assert (out / "store.zarr" / "zarr.json").is_file(), describe(proc)
+    shutil.copytree(smoke_run, out)
+    assert (out / "store.zarr" / "zarr.json").is_file()
     return out
 
 
@@ -463,22 +464,20 @@ class Outcomes:
 
 
 @pytest.fixture(scope="module")
-def outcomes(tmp_path_factory) -> Outcomes:
+def outcomes(tmp_path_factory, smoke_run) -> Outcomes:
     """Every command of this module run once, concurrently; the tests below judge the results.
 
-    The smoke run that makes the finished store starts first; the cases against
-    that store start once it is finished. The scheduler cases run last, among
-    themselves only, because they are timed against each other.
+    The finished store is a copy of the session's smoke run. The scheduler cases run last,
+    among themselves only, because they are timed against each other.
     """
     from concurrent.futures import ThreadPoolExecutor
 
     base = tmp_path_factory.mktemp("bad-input")
+    finished = finished_smoke(base / "finished", smoke_run)
+    finished_before = snapshot(finished)
     with ThreadPoolExecutor(max_workers=PARALLEL) as pool:
-        smoke_run = pool.submit(finish_smoke, base / "finished")
         cases = {p.id: pool.submit(attempt, p.values[0], base / "cases" / p.id) for p in CASES}
         plan_force = pool.submit(attempt, Case(HUGE, (), command="plan", args=("--force",)), base / "plan-force")
-        finished = smoke_run.result()
-        finished_before = snapshot(finished)
         store = {p.id: pool.submit(attempt_on_store, p.values[0], base / "store" / p.id, finished)
                  for p in STORE_CASES}
         cases = {k: f.result() for k, f in cases.items()}
