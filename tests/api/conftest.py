@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 import rotorpipe
+from session_builds import built_once
 
 REPO = Path(__file__).resolve().parents[2]
 SMOKE = REPO / "jobs" / "smoke.yaml"
+#: The file, next to the run's output, that keeps what ``rotorpipe.run`` returned.
+SUMMARY = "summary.pickle"
 
 
 @dataclass(frozen=True)
@@ -23,9 +27,15 @@ class ApiRun:
 
 @pytest.fixture(scope="session")
 def api_run(tmp_path_factory) -> ApiRun:
-    """jobs/smoke.yaml run once by ``rotorpipe.run`` (embedded cluster, 2 workers); read-only for tests."""
-    out = tmp_path_factory.mktemp("api") / "smoke"
-    return ApiRun(out, rotorpipe.run(SMOKE, out=out, workers=2))
+    """jobs/smoke.yaml run once by ``rotorpipe.run`` (embedded cluster, 2 workers) for the whole
+    session (:func:`session_builds.built_once`), with what it returned; read-only for tests."""
+
+    def build(root: Path) -> None:
+        summary = rotorpipe.run(SMOKE, out=root / "smoke", workers=2)
+        (root / SUMMARY).write_bytes(pickle.dumps(summary))
+
+    root = built_once(tmp_path_factory, "api", build)
+    return ApiRun(root / "smoke", pickle.loads((root / SUMMARY).read_bytes()))
 
 
 @pytest.fixture(scope="session")

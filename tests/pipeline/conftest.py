@@ -9,16 +9,13 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import fcntl
 import hashlib
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +24,8 @@ import numpy as np
 import pytest
 import yaml
 import zarr
+
+from session_builds import built_once
 
 from pipeline.execute.chains import execute
 from pipeline.plan.sweep import plan
@@ -142,27 +141,6 @@ def group_gone(pgid: int, timeout: float = 20.0) -> bool:
             return True
         time.sleep(0.05)
     return False
-
-
-def built_once(tmp_path_factory, name: str, build: Callable[[Path], object]) -> Path:
-    """The directory ``name`` that ``build(directory)`` fills, built once per test session.
-
-    Under pytest-xdist every worker process has its own session fixtures; the directory lives
-    in the session's base folder, which the workers share, and the first worker to need it builds
-    it while the others wait on a file lock (they would only have built the same thing again).
-    Without xdist it lives in this process's base folder. Read-only for the tests.
-    """
-    basetemp = tmp_path_factory.getbasetemp()
-    root = basetemp.parent if os.environ.get("PYTEST_XDIST_WORKER") else basetemp
-    target, done = root / f"built-{name}", root / f"built-{name}.done"
-    with open(root / f"built-{name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed (or this process dies)
-        if not done.exists():
-            shutil.rmtree(target, ignore_errors=True)  # what a worker that failed half-way left
-            target.mkdir()
-            build(target)
-            done.touch()
-    return target
 
 
 @pytest.fixture(scope="session")
