@@ -144,7 +144,7 @@ def long_reference(tmp_path_factory):
 
 READ_ONLY_DRIVER = r"""
 import os, subprocess, sys, time
-sys.path.insert(0, os.environ["TESTS"])
+sys.path[:0] = [os.environ["TESTS"], os.path.dirname(os.environ["TESTS"])]  # as pytest sees them
 from conftest import done_count
 out, logs = os.environ["OUT"], os.environ["LOGS"]
 store = os.path.join(out, "store.zarr")
