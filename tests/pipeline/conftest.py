@@ -25,6 +25,8 @@ import pytest
 import yaml
 import zarr
 
+from session_builds import built_once
+
 from pipeline.execute.chains import execute
 from pipeline.plan.sweep import plan
 from pipeline.stages.chain import pending_chains
@@ -143,10 +145,11 @@ def group_gone(pgid: int, timeout: float = 20.0) -> bool:
 
 @pytest.fixture(scope="session")
 def smoke_run(tmp_path_factory) -> Path:
-    """jobs/smoke.yaml run once in-process (2 workers); the output directory, shared by read-only tests."""
-    out = tmp_path_factory.mktemp("smoke") / "smoke"
-    run_study(load_study(SMOKE), RunOptions(out, workers=2))
-    return out
+    """jobs/smoke.yaml run once in-process (2 workers) for the whole session (:func:`built_once`);
+    the output directory, shared by read-only tests."""
+    root = built_once(tmp_path_factory, "smoke",
+                      lambda d: run_study(load_study(SMOKE), RunOptions(d / "smoke", workers=2)))
+    return root / "smoke"
 
 
 def write_study(path: Path, data: dict[str, Any]) -> Path:
@@ -266,14 +269,16 @@ class Reference:
 
 @pytest.fixture(scope="session")
 def tiny_reference(tmp_path_factory) -> Reference:
-    """The tiny study run once through ``run_study`` (embedded LocalCluster, 2 workers)."""
-    root = tmp_path_factory.mktemp("tiny-reference")
-    yml = write_study(root / "tiny.yaml", TINY)
-    study = load_study(yml)
-    out = root / "out"
-    summary = run_study(study, RunOptions(out, workers=2))
-    assert summary.computed == 6 and summary.skipped == 0, summary
-    return Reference(yml, study, out, read_arrays(store_path(out)))
+    """The tiny study run once through ``run_study`` (embedded LocalCluster, 2 workers), once for
+    the whole session (:func:`built_once`)."""
+
+    def build(root: Path) -> None:
+        summary = run_study(load_study(write_study(root / "tiny.yaml", TINY)), RunOptions(root / "out", workers=2))
+        assert summary.computed == 6 and summary.skipped == 0, summary
+
+    root = built_once(tmp_path_factory, "tiny-reference", build)
+    yml, out = root / "tiny.yaml", root / "out"
+    return Reference(yml, load_study(yml), out, read_arrays(store_path(out)))
 
 
 #: Bound on waiting for the scheduler file and the workers.
