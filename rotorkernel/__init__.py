@@ -4,6 +4,11 @@ Pure numerics (numpy + numba): parameters -> arrays -> arrays. No files, no
 printing, no orchestration.
 """
 
+from .cache import configure as _configure_cache
+
+# before any kernel module defines a kernel: numba's cache folder follows the kernel sources
+_configure_cache()
+
 from .ensemble import EnsembleResult, ensemble
 from .forces import bearing_force, journal_position
 from .integrate import LYAPUNOV_D0, SweepResult, Trajectory, sweep, trajectory
