@@ -73,7 +73,8 @@ class Identified:
         period, Lyapunov exponent, size and section.
     members, sources : indices (into the caller's starts) and their :data:`SOURCES`.
     orbit : (10,) a point of the periodic orbit (NaN unless kind ORBIT).
-    multipliers : (10,) complex Floquet multipliers of that orbit (NaN unless kind ORBIT).
+    multipliers : (10,) complex Floquet multipliers of that orbit (kind ORBIT), or of the unstable
+        period-k orbit a torus circles (kind TORUS with period k); NaN otherwise.
     continued_revs : revolutions the group was continued to decide merges (0: none needed).
     """
 
@@ -176,8 +177,8 @@ def _solve(point: PointModel, state: np.ndarray, period: int):
         return KIND_TRANSIENT, 0, nan, nan + 0j, orbit
     if orbit.status not in ("converged", "steps-unconverged") or orbit.minimal_period != period:
         return KIND_TRANSIENT, 0, nan, nan + 0j, orbit.status
-    if not orbit.stable:
-        return KIND_TORUS, period, nan, nan + 0j, orbit.status
+    if not orbit.stable:  # a torus around it: its multipliers give the rotation number (kinds.rotation_number)
+        return KIND_TORUS, period, nan, orbit.multipliers, orbit.status
     return KIND_ORBIT, period, orbit.state, orbit.multipliers, orbit.status
 
 

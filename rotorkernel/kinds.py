@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .classify import Label
 
 #: Kind codes of an identified attractor (stored as int8).
@@ -33,6 +35,33 @@ def kind_of_label(code: int) -> int:
     if code == Label.CHAOTIC:
         return KIND_CHAOTIC
     return KIND_TRANSIENT
+
+
+#: Smallest |arg mu| (radians) of a multiplier pair counted as complex: below it the pair is a real
+#: multiplier split by rounding (the solver's multipliers carry about 1e-8 of error).
+COMPLEX_ARG = 1e-6
+
+
+def rotation_number(multipliers: np.ndarray) -> float | None:
+    """Rotation number of a torus around an unstable period-k orbit, from that orbit's multipliers.
+
+    The torus born in a Neimark-Sacker bifurcation turns, per k revolutions, by about the argument
+    of the complex pair that left the unit circle: arg(mu) / 2 pi in (0, 1/2], exact at the
+    bifurcation and an estimate away from it. None when the multipliers are unknown (NaN), when
+    none lies outside the unit circle, or when the largest one outside is real (an orbit unstable
+    through +1 or -1 has no such torus).
+    """
+    mu = np.asarray(multipliers, dtype=np.complex128)
+    if mu.size == 0 or not np.all(np.isfinite(mu)):
+        return None
+    outside = mu[np.abs(mu) > 1.0]
+    if outside.size == 0:
+        return None
+    lead = outside[np.argmax(np.abs(outside))]
+    angle = abs(math.atan2(lead.imag, lead.real))
+    if angle < COMPLEX_ARG or math.pi - angle < COMPLEX_ARG:
+        return None
+    return angle / (2.0 * math.pi)
 
 
 def wilson_interval(hits: int, n: int, z: float = Z95) -> tuple[float, float]:

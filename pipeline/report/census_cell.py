@@ -11,7 +11,7 @@ from rotorkernel import NOT_RUN
 from rotorkernel.attractors import SOURCES
 from rotorkernel.bands import BandSettings, band_label, k_band
 from rotorkernel.classify import Classification, label_text, section_features
-from rotorkernel.kinds import KIND_ORBIT, kind_name, wilson_interval
+from rotorkernel.kinds import KIND_ORBIT, KIND_TORUS, kind_name, rotation_number, wilson_interval
 
 from .figures import census as cf
 from ..store.census import GROUP, REACHED_BITS
@@ -33,6 +33,12 @@ def _multipliers(g, iz: int, ip: int, i_s: int, k: int) -> list[list[float]] | N
     return [[float(re), float(im)] for re, im in mu] if np.all(np.isfinite(mu)) else None
 
 
+def _rotation(g, at: tuple[int, int, int, int]) -> float | None:
+    """A torus's rotation number from the stored multipliers of the unstable orbit it circles."""
+    mu = np.asarray(g["attractor_multipliers"][at])
+    return rotation_number(mu[:, 0] + 1j * mu[:, 1])
+
+
 def _attractor(g, iz: int, ip: int, i_s: int, k: int, n_ensemble: int, bands: BandSettings) -> dict:
     """One attractor's entry of ``cell --json`` (docs/commands.md)."""
     at = (iz, ip, i_s, k)
@@ -47,7 +53,8 @@ def _attractor(g, iz: int, ip: int, i_s: int, k: int, n_ensemble: int, bands: Ba
             "period": period, "size": size, "share": starts / n_ensemble if n_ensemble > 0 else None,
             "share_interval": [lo, hi] if n_ensemble > 0 else None,
             "reached_by": _reached(int(g["attractor_reached"][at])),
-            "multipliers": _multipliers(g, iz, ip, i_s, k) if kind == KIND_ORBIT else None}
+            "multipliers": _multipliers(g, iz, ip, i_s, k) if kind == KIND_ORBIT else None,
+            "rotation_number": _rotation(g, at) if kind == KIND_TORUS else None}
 
 
 def point_attractors(group: zarr.Group, iz: int, ip: int, i_s: int, bands: BandSettings) -> list[dict] | None:

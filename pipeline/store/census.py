@@ -20,7 +20,8 @@ plan's segments, as in the main group):
   ``attractor_continued`` (revolutions its group was continued to decide merges),
   ``attractor_orbit[..., var]`` (a point of its periodic orbit) and
   ``attractor_multipliers[..., multiplier, part]`` (the orbit's Floquet multipliers, largest
-  modulus first, real and imaginary part; NaN unless a periodic orbit), and
+  modulus first, real and imaginary part; for a torus around an unstable period-k orbit that
+  orbit's; NaN otherwise), and
   ``attractor_section[..., revolution, var]`` (the section of its representative);
 - ``ensemble_done[zeta0, p, segment]`` and ``ensemble_seconds``.
 

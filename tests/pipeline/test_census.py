@@ -108,12 +108,16 @@ def test_every_start_is_accounted_for(runs):
                                   np.asarray(open_store(path)["section"][...]))
     used = np.arange(reached.shape[-1]) < n[..., None]
     assert np.all((c["attractor_label"] >= 0) == used) and np.all((c["attractor_kind"] >= 0) == used)
-    # shares are the starts over the ensemble; a periodic orbit carries its multipliers, nothing else does
+    # shares are the starts over the ensemble; a periodic orbit carries its stable multipliers, a torus
+    # around an unstable period-k orbit that orbit's (some outside the unit circle), nothing else any
     np.testing.assert_array_equal(np.where(used, c["attractor_starts"] / run[..., None], np.nan),
                                   c["attractor_share"])
     orbit = c["attractor_kind"] == 0
-    assert np.all(np.isfinite(c["attractor_multipliers"]).all(axis=(-1, -2)) == orbit)
-    assert np.all(np.hypot(*np.moveaxis(c["attractor_multipliers"][orbit], -1, 0)).max(axis=-1) < 1.0)
+    circled = (c["attractor_kind"] == 1) & (c["attractor_orbit_period"] > 0)
+    known = np.isfinite(c["attractor_multipliers"]).all(axis=(-1, -2))
+    assert np.all(known == (orbit | circled))
+    largest = np.hypot(*np.moveaxis(c["attractor_multipliers"], -1, 0)).max(axis=-1)
+    assert np.all(largest[orbit] < 1.0) and np.all(largest[circled] > 1.0)
 
 
 def test_census_on_dask_equals_the_serial_run_and_resumes(runs, tmp_path):
@@ -177,7 +181,7 @@ def test_layers_and_comparison_from_a_census_store(runs, tmp_path):
     assert len(figs) == 3 and figs[2][1].startswith("Multistability map")
     # the map's legend: the kinds with a share of the starts in this store, in the vocabulary's order
     from pipeline.report.attractor_kinds import CLASSES, kind_class
-    drawn = {kind_class(k) for k, sh in zip(data.attractor_kind.ravel(), data.attractor_share.ravel()) if k and sh > 0}
+    drawn = {kind_class(k) for k, sh in zip(data.kinds.ravel(), data.attractor_share.ravel()) if k and sh > 0}
     assert [t.get_text() for t in figs[2][0].legends[0].get_texts()] == [c for c in CLASSES if c in drawn]
     assert [p.name for p in save_figure(figs[2][0], tmp_path / "map")] == ["map.png", "map.svg"]
 
@@ -196,10 +200,11 @@ def test_cell_lists_and_draws_every_attractor(runs, tmp_path):
             assert got[0]["reached_by"][0] == "up"
             assert sum(a["share"] for a in got) == pytest.approx(1 - np.mean(c["member_attractor"][0, ip, i] < 0))
             assert set(got[0]) == {"kind", "label", "period", "size", "share", "share_interval", "reached_by",
-                                   "multipliers"}
+                                   "multipliers", "rotation_number"}
             for a in got:
                 lo, hi = a["share_interval"]
                 assert lo <= a["share"] <= hi and (a["multipliers"] is None) == (not a["kind"].startswith("period-"))
+                assert a["rotation_number"] is None or (a["kind"] == "torus" and 0 < a["rotation_number"] <= 0.5)
     kinds = kind_names(np.asarray(c["attractor_kind"]), np.asarray(c["attractor_orbit_period"]))
     assert kinds.shape == c["attractor_label"].shape and set(kinds.ravel()) <= {"", "torus", "chaotic", "transient"} | {
         f"period-{k}" for k in np.unique(c["attractor_orbit_period"]) if k > 0}

@@ -75,7 +75,7 @@ def test_cell_json_lists_the_attractors(census_run):
     assert point["bitwise"] is True
     atts = point["attractors"]
     assert atts and set(atts[0]) == {"kind", "label", "period", "size", "share", "share_interval", "reached_by",
-                                     "multipliers"}
+                                     "multipliers", "rotation_number"}
     assert "up" in atts[0]["reached_by"]
     assert sorted(p.name for p in (root / "plots").glob("*_attractors.*")) == [
         "cell_z0.05_p2_s3_attractors.png", "cell_z0.05_p2_s3_attractors.svg"]

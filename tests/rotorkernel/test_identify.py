@@ -104,3 +104,19 @@ def test_orbit_identity_takes_phi_modulo_two_pi_and_the_cycle_in_any_phase():
     assert I.same_orbit(a, to_solver(np.stack([w, v])))          # other phase, phi + 2 pi
     assert not I.same_orbit(a, a + 3 * I.ORBIT_MATCH)
     assert K.kind_name(K.KIND_ORBIT, 2) == "period-2" and K.kind_name(K.KIND_TRANSIENT, 0) == "transient"
+
+
+@pytest.mark.parametrize("multipliers, expected", [
+    # a complex pair just outside the unit circle: arg / 2 pi, the sign of the argument not counting
+    ([1.05 * np.exp(2j * np.pi * 0.3), 1.05 * np.exp(-2j * np.pi * 0.3), 0.2, 0.1], 0.3),
+    ([1.2 * np.exp(-2j * np.pi * 0.45), 1.2 * np.exp(2j * np.pi * 0.45), 0.5], 0.45),
+    # the largest multiplier outside decides: here the complex pair, not the real one inside
+    ([0.9, 1.01 * np.exp(2j * np.pi * 0.1), 1.01 * np.exp(-2j * np.pi * 0.1)], 0.1),
+    ([1.3, 0.5 + 0.5j, 0.5 - 0.5j], None),      # unstable through a real multiplier: no such torus
+    ([-1.4, 0.2], None),                         # period doubling side
+    ([0.9 + 0.3j, 0.9 - 0.3j, 0.1], None),       # stable: no torus around it
+    ([np.nan, 0.5], None),                       # unknown multipliers
+])
+def test_rotation_number_of_a_torus_from_its_orbits_multipliers(multipliers, expected):
+    got = K.rotation_number(np.array(multipliers, dtype=np.complex128))
+    assert got == (None if expected is None else pytest.approx(expected, abs=1e-12))
