@@ -245,6 +245,34 @@ def _level_steps(k: int, n: int, transient: int, record: int, lyapunov: bool) ->
     return k * n * (transient + record + companion + 3)
 
 
+def refined_point(starts, coef, damps, n0: int, n_max: int, transient: int, record: int, lyapunov: bool,
+                  p: float, mode: int, b: float, tolerance: float):
+    """Per-lane step refinement of one point: every lane runs level ``n0``; the lanes whose attempt
+    diverged or missed ``tolerance`` run the next level (2n) as a batch of their own, up to ``n_max``.
+
+    Returns (section, final, status, lyap, err, steps_per_rev, steps): each lane's last attempt, the
+    level it used, and the trajectory-steps of all attempts.
+    """
+    k = starts.shape[0]
+    section = np.full((k, record, N_STATE), np.nan)
+    final = np.full((k, N_STATE), np.nan)
+    status = np.full(k, DIVERGED, dtype=np.int8)
+    lyap = np.full(k, np.nan)
+    err = np.full(k, np.nan)
+    spr = np.zeros(k, dtype=np.int64)
+    todo = np.arange(k)
+    steps = 0
+    n = n0
+    while todo.size and n <= n_max:
+        out = run_level(starts[todo], coef, damps[todo], n, transient, record, lyapunov, p, mode, b)
+        section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
+        spr[todo] = n
+        steps += _level_steps(todo.size, n, transient, record, lyapunov)
+        todo = todo[~((out[2] == OK) & (out[4] <= tolerance))]
+        n *= 2
+    return section, final, status, lyap, err, spr, steps
+
+
 def ensemble(u0s, s: float, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
              steps_per_rev: int = 600, transient_revs: int = 1000, record_revs: int = 100,
              lyapunov: bool = True, max_steps_per_rev: int = 76800,
@@ -270,25 +298,8 @@ def ensemble(u0s, s: float, zeta0: float, p: float, params: ModelParams = ModelP
     mode = power_mode(p)
     coef = np.empty(N_COEF)
     coefficients(model_array(params), float(s), float(zeta0), float(p), coef)
-    m_lanes = u0s.shape[0]
-    section = np.full((m_lanes, record, N_STATE), np.nan)
-    final = np.full((m_lanes, N_STATE), np.nan)
-    status = np.full(m_lanes, DIVERGED, dtype=np.int8)
-    lyap = np.full(m_lanes, np.nan)
-    err = np.full(m_lanes, np.nan)
-    spr = np.zeros(m_lanes, dtype=np.int64)
-    converged = np.zeros(m_lanes, dtype=np.bool_)
-    todo = np.arange(m_lanes)
-    steps = 0
-    n = n0
-    while todo.size and n <= n_max:
-        out = run_level(u0s[todo], coef, np.full(todo.size, coef[C_DAMP]), n, transient, record,
-                        lyapunov, p, mode, params.b)
-        section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
-        spr[todo] = n
-        steps += _level_steps(todo.size, n, transient, record, lyapunov)
-        passed = (out[2] == OK) & (out[4] <= tolerance)
-        converged[todo[passed]] = True
-        todo = todo[~passed]
-        n *= 2
+    damps = np.full(u0s.shape[0], coef[C_DAMP])
+    section, final, status, lyap, err, spr, steps = refined_point(
+        u0s, coef, damps, n0, n_max, transient, record, lyapunov, p, mode, params.b, tolerance)
+    converged = (status == OK) & (err <= tolerance)
     return EnsembleResult(float(s), section, final, u0s.copy(), status, lyap, spr, err, converged, steps)

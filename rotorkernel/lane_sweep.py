@@ -3,7 +3,7 @@
 :func:`sweep_lanes` sweeps K cells that share a damping exponent p (so one
 lane kernel, :mod:`rotorkernel.lanes`) over one s-grid, each cell a lane with
 its own zeta0, its own start and its own continuation in s. At every s all
-lanes run the first refinement level together (:func:`rotorkernel.ensemble.run_level`:
+lanes run the first refinement level together (:func:`rotorkernel.ensemble.refined_point`:
 transient, Lyapunov companion, record and the error check); the lanes whose
 attempt does not pass redo the point at the next level as a smaller batch of
 their own, the others wait for the next s. The rule is
@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ensemble import run_level
+from .ensemble import refined_point
 from .integrate import SweepResult, _check_numerics, _check_refinement, _check_state, _s_values
 from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
 from .params import N_STATE, ModelParams
@@ -30,29 +30,6 @@ from .refine import TOLERANCE, step_levels
 from .status import CONTINUED, DIVERGED, NOT_RUN, OK, RESTARTED, Status
 
 __all__ = ["sweep_lanes"]
-
-
-def _point(starts, coef, damps, n0, levels, transient, record, lyapunov, p, mode, b, tolerance):
-    """Refinement of one s-point for every lane: (section, final, status, lyap, err, steps_per_rev)."""
-    k = starts.shape[0]
-    section = np.full((k, record, N_STATE), np.nan)
-    final = np.full((k, N_STATE), np.nan)
-    status = np.full(k, DIVERGED, dtype=np.int8)
-    lyap = np.full(k, np.nan)
-    err = np.full(k, np.nan)
-    used = np.zeros(k, dtype=np.int32)
-    todo = np.arange(k)
-    n = n0
-    for level in range(levels):
-        out = run_level(starts[todo], coef, damps[todo], n, transient, record, lyapunov, p, mode, b)
-        section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
-        used[todo] = n
-        passed = (out[2] == OK) & (out[4] <= tolerance)
-        todo = todo[~passed]
-        if not todo.size:
-            break
-        n *= 2
-    return section, final, status, lyap, err, used
 
 
 def _cells(u0s, zeta0s, restart_states, restarted):
@@ -90,7 +67,7 @@ def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelPara
     _check_numerics(float(zetas[0]), p, steps_per_rev, "transient_revs", transient_revs, 0)
     _check_refinement(tolerance, after_divergence)
     n0 = int(steps_per_rev)
-    levels = step_levels(n0, n0 if max_steps_per_rev is None else max_steps_per_rev)
+    n_max = n0 << (step_levels(n0, n0 if max_steps_per_rev is None else max_steps_per_rev) - 1)
     n_s, record = s_arr.size, int(record_revs)
     section = np.full((k_cells, n_s, record, N_STATE), np.nan)
     final = np.full((k_cells, n_s, N_STATE), np.nan)
@@ -106,8 +83,9 @@ def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelPara
         for k in range(k_cells):  # only the damping depends on zeta0
             coefficients(model, float(s), float(zetas[k]), float(p), coefs[k])
         start[:, i] = starts
-        sec, fin, st, lam, e, n_used = _point(starts, coefs[0], coefs[:, C_DAMP].copy(), n0, levels, int(transient_revs), record,
-                                              lyapunov, float(p), mode, float(params.b), float(tolerance))
+        sec, fin, st, lam, e, n_used, _ = refined_point(starts, coefs[0], coefs[:, C_DAMP].copy(), n0, n_max,
+                                                        int(transient_revs), record, lyapunov, float(p), mode,
+                                                        float(params.b), float(tolerance))
         used[:, i], err[:, i] = n_used, e
         ok = st == OK
         status[:, i] = np.where(ok, np.where(flags, after, OK), DIVERGED)
