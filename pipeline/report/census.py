@@ -169,27 +169,22 @@ def comparison(study, tables, data: CensusData, published: PublishedTable, orbit
     """One CellComparison per cell of the study that the published table has (with ``orbits``, their evidence)."""
     s = np.array(study.s)
     inside = interval_mask(s, [published.s_window], published.s_window)
+    labels, down = data.identified_label, data.reached_code("down")  # whole-grid arrays, once
+    if down is None:
+        down = data.down_code
     rows = []
-    for iz, z in enumerate(study.zeta0):
-        for ip, p in enumerate(study.p):
-            try:
-                ref = published.cell(z, p)
-            except KeyError:
-                continue
-            layers = {name: (t.intervals[iz][ip], mask[iz, ip]) for name, t, mask in tables}
-            ev = None
-            if ref is not None:
-                share = None if data.attractor_share is None else data.attractor_share[iz, ip]
-                labels, down = data.identified_label, data.reached_code("down")
-                if down is None:
-                    down = data.down_code
-                ev = cell_evidence(s, inside, interval_mask(s, ref, published.s_window), data.up_code[iz, ip],
-                                   data.band_k[iz, ip], data.band_width[iz, ip],
-                                   None if down is None else down[iz, ip],
-                                   None if labels is None else labels[iz, ip],
-                                   share, data.refined[iz, ip])
-            orb = None if ref is None else _orbit_evidence(orbits, iz, ip, s, inside, data)
-            rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev, orb))
+    for iz, ip, z, p, ref in published.study_cells(study.zeta0, study.p):
+        layers = {name: (t.intervals[iz][ip], mask[iz, ip]) for name, t, mask in tables}
+        ev = None
+        if ref is not None:
+            share = None if data.attractor_share is None else data.attractor_share[iz, ip]
+            ev = cell_evidence(s, inside, interval_mask(s, ref, published.s_window), data.up_code[iz, ip],
+                               data.band_k[iz, ip], data.band_width[iz, ip],
+                               None if down is None else down[iz, ip],
+                               None if labels is None else labels[iz, ip],
+                               share, data.refined[iz, ip])
+        orb = None if ref is None else _orbit_evidence(orbits, iz, ip, s, inside, data)
+        rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev, orb))
     return rows
 
 

@@ -72,16 +72,11 @@ def reach_rows(study, data, published) -> list[RangeReach]:
     """Every published periodic interval of the study's readable cells (needs the census's attractors)."""
     s = np.array(study.s)
     rows = []
-    for iz, z in enumerate(study.zeta0):
-        for ip, p in enumerate(study.p):
-            try:
-                ref = published.cell(z, p)
-            except KeyError:
-                continue
-            for iv in ref or ():
-                rows.append(range_reach(z, p, s, iv, published.s_window, data.attractor_kind[iz, ip],
-                                        data.attractor_reached[iz, ip], data.attractor_share[iz, ip],
-                                        data.n_attractors[iz, ip] >= 0))
+    for iz, ip, z, p, ref in published.study_cells(study.zeta0, study.p):
+        for iv in ref or ():
+            rows.append(range_reach(z, p, s, iv, published.s_window, data.attractor_kind[iz, ip],
+                                    data.attractor_reached[iz, ip], data.attractor_share[iz, ip],
+                                    data.n_attractors[iz, ip] >= 0))
     return rows
 
 

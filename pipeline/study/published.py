@@ -30,6 +30,17 @@ class PublishedTable:
         j = _index(self.p, p, "p")
         return self.intervals[i][j]
 
+    def study_cells(self, zeta0s, ps):
+        """(i_zeta0, i_p, zeta0, p, intervals) of every cell of the grid ``zeta0s`` x ``ps`` that this
+        table has (intervals None where the published cell is unreadable), in grid order."""
+        for iz, z in enumerate(zeta0s):
+            for ip, p in enumerate(ps):
+                try:
+                    ref = self.cell(z, p)
+                except KeyError:
+                    continue
+                yield iz, ip, z, p, ref
+
 
 def _index(values: tuple[float, ...], value: float, name: str) -> int:
     for i, v in enumerate(values):
