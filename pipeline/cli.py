@@ -170,7 +170,7 @@ def run_cmd(
                       f"points), {o.bifurcations} bifurcations in "
                       f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)"
                       + (f"; {o.seeds_left} seeds off every branch left unfollowed (the store's branch slots are "
-                         "full)" if o.seeds_left else ""))
+                         "full)" if o.seeds_left else "") + (f"; {o.census.describe()}" if o.census is not None else ""))
         if summary.chart is not None:
             c = summary.chart
             out.print(f"chart: {c.p_values} p values, {c.curves} bifurcation curves ({c.points} points) in "

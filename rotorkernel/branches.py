@@ -64,7 +64,8 @@ class OrbitBranch:
     point_steps : (n_points,) steps per revolution each point was solved at: ``steps_per_rev``, or
         more on a locally refined stretch (:mod:`rotorkernel.stretches`).
     origin : where it started: "low-s" (the cell's first orbit), "doubling" (switched onto at a
-        period doubling of its parent) or "seed" (a periodic attractor of the sweep, rotorkernel.seeds).
+        period doubling of its parent), "seed" (a periodic attractor of the sweep) or "census" (a
+        stable periodic orbit the attractor census identified; both rotorkernel.seeds).
     """
 
     zeta0: float

@@ -1,12 +1,15 @@
-"""Branches started from the sweep's periodic attractors ("seeds") that no followed branch passes through.
+"""Branches started from periodic attractors ("seeds") that no followed branch passes through.
 
-A seed is a grid point the sweep's classification labels period-k, with the last k section
-points of its record (the model's layout). It starts a new branch when the orbit is on none
-of the branches already followed in its cell: its points are compared, in solver coordinates
-(phi modulo 2 pi is automatic there), with each branch of a period dividing k, interpolated
-linearly in s on every stretch of the branch that crosses the seed's s. A seed off every
-branch is solved by Newton at its s (:func:`rotorkernel.newton.solve_fixed_point`, P^k, at the
-step count the sweep reached there: near the wall it refines), compared again as a solved orbit, and continued in both directions
+A seed is a stable periodic orbit found outside the continuation, with its k points on the
+section (the model's layout): a grid point the sweep's classification labels period-k (the
+last k section points of its record), or a stable period-k orbit the attractor census
+identified (:func:`orbit_seed`: the cycle through the census's orbit point). It starts a new
+branch when the orbit is on none of the branches already followed in its cell: its points are
+compared, in solver coordinates (phi modulo 2 pi is automatic there), with each branch of a
+period dividing k, interpolated linearly in s on every stretch of the branch that crosses the
+seed's s. A seed off every branch is solved by Newton at its s
+(:func:`rotorkernel.newton.solve_fixed_point`, P^k, at the step count the sweep reached there:
+near the wall it refines), compared again as a solved orbit, and continued in both directions
 (:func:`rotorkernel.branches.continue_orbit`); later seeds are compared with these branches
 too, so an orbit gives one pair of branches however many grid points it covers. A seed's
 branch is followed until it has been unstable for SEED_UNSTABLE_SPAN in s, and cut where it
@@ -24,7 +27,7 @@ from .branch_data import ContinuationSettings
 from .branches import OrbitBranch, continue_orbit
 from .newton import solve_fixed_point
 from .orbits import ORBIT_TOLERANCE, lower_period, outside_wall
-from .params import ModelParams
+from .params import N_STATE, ModelParams
 from .shooting import RotorMap, to_solver, to_state
 
 #: A seed lies on a branch when one of its points is within this max-norm distance (solver
@@ -48,8 +51,9 @@ SEED_NEWTON_ITERATIONS = 12
 
 @dataclass(frozen=True)
 class Seed:
-    """A sweep point labelled period-``period``: its s, the last ``period`` section points (model
-    layout) and the steps per revolution the sweep computed them at (refined near the wall)."""
+    """A periodic attractor at ``s``: its ``period`` points on the section (model layout; a sweep
+    point's last ``period`` section points, or a census orbit's cycle) and the steps per revolution
+    they were computed at (the sweep's refine near the wall)."""
 
     s: float
     period: int
@@ -66,6 +70,30 @@ class SeedOutcome:
     on_branch: int
     not_solved: int
     left: int = 0
+
+
+def orbit_seed(state, s: float, period: int, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
+               steps_per_rev: int) -> Seed | None:
+    """The seed of the period-``period`` orbit through ``state`` (model layout, on the section: tau = 0)
+    at ``s``: the rest of its cycle, each point one revolution of the map at ``steps_per_rev`` from
+    the one before, then ``state`` itself, last (a seed's last point is where Newton starts).
+
+    What a census orbit gives (the census stores one point of its cycle): a period-2 orbit's
+    other point is where a branch's stored point may lie. None if the state is not finite or a
+    revolution leaves the domain.
+    """
+    u = np.asarray(state, dtype=np.float64)
+    if u.shape != (N_STATE,) or not np.all(np.isfinite(u)):
+        return None
+    rotor = RotorMap(float(zeta0), float(p), params, int(steps_per_rev))
+    cycle = [to_solver(u)]
+    for _ in range(int(period) - 1):
+        nxt = rotor.evaluate(cycle[-1], float(s), 1, False)
+        if nxt is None:
+            return None
+        cycle.append(nxt[0])
+    points = np.vstack([to_state(np.stack(cycle[1:])), u[None, :]]) if period > 1 else u[None, :].copy()
+    return Seed(float(s), int(period), points, int(steps_per_rev))
 
 
 def track(branch: OrbitBranch) -> tuple[np.ndarray, np.ndarray]:
@@ -116,10 +144,13 @@ def until_joined(ob: OrbitBranch, tracks) -> OrbitBranch:
 
 def seed_branches(seeds, followed, zeta0: float, p: float, params: ModelParams = ModelParams(), *,
                   settings: ContinuationSettings, steps_per_rev: int, max_steps_per_rev: int,
-                  max_branches: int | None = None) -> SeedOutcome:
+                  max_branches: int | None = None, origin: str = "seed") -> SeedOutcome:
     """The branches of the ``seeds`` (in their order) that lie on none of ``followed`` nor on each other,
     at most ``max_branches`` new ones (the seeds beyond are counted as ``left``), each followed
-    until it has been unstable for SEED_UNSTABLE_SPAN in s (or to the s-range's ends)."""
+    until it has been unstable for SEED_UNSTABLE_SPAN in s (or to the s-range's ends).
+
+    ``origin``: the new branches' :attr:`rotorkernel.branches.OrbitBranch.origin` ("seed" for the
+    sweep's periodic points, "census" for the census's orbits)."""
     settings = dataclasses.replace(settings, unstable_span=SEED_UNSTABLE_SPAN)
     new: list[OrbitBranch] = []
     tracks = [(b.period, track(b)) for b in followed]
@@ -147,6 +178,6 @@ def seed_branches(seeds, followed, zeta0: float, p: float, params: ModelParams =
                                 steps_per_rev=steps_per_rev, max_steps_per_rev=max_steps_per_rev,
                                 start_steps_per_rev=rotor.steps_per_rev)
             if ob is not None and len(ob.branch.points) > 1:
-                new.append(dataclasses.replace(until_joined(ob, tracks), origin="seed"))
+                new.append(dataclasses.replace(until_joined(ob, tracks), origin=origin))
         tracks += [(b.period, track(b)) for b in new[len(tracks) - len(followed):]]
     return SeedOutcome(tuple(new), on, failed, left)

@@ -6,9 +6,10 @@
 Both tables may be a run's ``bifurcations.json`` (``{"bifurcations": [...], "branches": [...]}``)
 or the table of ``scripts/orbit_branches.py`` (``{"cells": [{"zeta0", "p", "bifurcations",
 "branches"}]}``); NEW may also be a run's ``store.zarr``, read directly, where
-``--without-seeds`` leaves out the branches started from the sweep's periodic attractors (the
-reference has none). Per cell (zeta0, p), branch period and type, the bifurcations are matched in
-s order, nearest pairs first; the script prints every matched pair whose |delta s| exceeds the
+``--without-seeds`` leaves out the branches started from the sweep's periodic attractors and
+from the census's orbits (the reference has none). Per cell (zeta0, p), branch period and type,
+the bifurcations are matched in s order, nearest pairs first; the script prints every matched
+pair whose |delta s| exceeds the
 tolerance (a reference point with ``located: false`` is reported but not counted as a
 failure), every bifurcation found in one table only, and the cells whose stable stretches
 (the union over the cell's branches, each end to the tolerance) differ. Exit status 1 when
@@ -30,12 +31,13 @@ TOLERANCE = 1e-3
 
 
 def _seeded(o, iz: int, ip: int, grid: set) -> set[int]:
-    """Branch slots of a cell started from a seed: ``branch_origin`` 2, or in a store written before
+    """Branch slots of a cell started from a seed: ``branch_origin`` 2 or 3 (the sweep's or the census's), or in a
+    store written before
     that array existed, every branch after the first whose first point lies exactly on the s grid
     (a seed starts at its grid point; a doubling's branch starts off the grid, next to the doubling)."""
     slots = np.nonzero(np.asarray(o["branch_period"][iz, ip]) >= 0)[0]
     if "branch_origin" in o:
-        return {int(b) for b in slots if int(o["branch_origin"][iz, ip, b]) == 2}
+        return {int(b) for b in slots if int(o["branch_origin"][iz, ip, b]) in (2, 3)}
     return {int(b) for b in slots if b > 0 and round(float(o["point_s"][iz, ip, b, 0]), 10) in grid}
 
 

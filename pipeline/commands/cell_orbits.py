@@ -58,7 +58,7 @@ def _stored_branches(store: Path, study, iz: int, ip: int):
 
 def _computed_branches(study, zeta0: float, p: float):
     return [(ob.period, ob.steps_per_rev, ob.branch.s, np.array([pt.state for pt in ob.branch.points]))
-            for ob in compute_cell(orbits_context(study), zeta0, p)[0]]
+            for ob in compute_cell(orbits_context(study), zeta0, p).branches]
 
 
 def _guesses(s_pts: np.ndarray, s: float) -> list[int]:

@@ -2,8 +2,10 @@
 
 Reads only the store's ``orbits`` group (:mod:`pipeline.store.orbits`). ``bifurcations.json``
 has the shape ``{"bifurcations": [{"zeta0", "p", "period", "type", "s", "multiplier": [re, im]}],
-"branches": [{"zeta0", "p", "period", "stable": [[s_from, s_to], ...]}]}``, cells in the grid's
-order (zeta0 major), each cell's branches and bifurcations in the order the stage found them.
+"branches": [{"zeta0", "p", "period", "origin", "stable": [[s_from, s_to], ...]}]}``, cells in the
+grid's order (zeta0 major), each cell's branches and bifurcations in the order the stage found them;
+a branch's ``origin`` is where it started (:data:`pipeline.store.orbits.BRANCH_ORIGINS`: the cell's
+low-s orbit, a period doubling, a sweep seed, a census orbit).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from ..store.orbits import BIFURCATION_TYPES, GROUP
+from ..errors import StoreError
+from ..store.orbits import BIFURCATION_TYPES, BRANCH_ORIGINS, GROUP
 from .manifest import write_text
 from .table import Table1
 
@@ -33,7 +36,8 @@ def _cell_rows(g: dict, iz: int, ip: int, zeta0: float, p: float) -> tuple[list[
     for b in np.nonzero(g["branch_period"][iz, ip] >= 0)[0]:
         lo, hi = g["stable_from"][iz, ip, b], g["stable_to"][iz, ip, b]
         stable = [[float(a), float(c)] for a, c in zip(lo, hi) if not math.isnan(a)]
-        branches.append({"zeta0": zeta0, "p": p, "period": int(g["branch_period"][iz, ip, b]), "stable": stable,
+        branches.append({"zeta0": zeta0, "p": p, "period": int(g["branch_period"][iz, ip, b]),
+                         "origin": BRANCH_ORIGINS[int(g["branch_origin"][iz, ip, b])], "stable": stable,
                          "steps_per_rev": int(g["branch_steps_per_rev"][iz, ip, b]),
                          "points": int(g["branch_n_points"][iz, ip, b]),
                          "converged_points": int(g["branch_converged"][iz, ip, b])})
@@ -44,7 +48,10 @@ def orbit_rows(group: zarr.Group, study) -> tuple[list[dict], list[dict], list[t
     """(bifurcations, branches, cells not computed) of the cells whose done flag is set."""
     o = group[GROUP]
     names = ("bif_type", "bif_multiplier", "bif_rotation_number", "bif_period", "bif_s", "branch_period",
-             "stable_from", "stable_to", "branch_steps_per_rev", "branch_n_points", "branch_converged")
+             "stable_from", "stable_to", "branch_steps_per_rev", "branch_n_points", "branch_converged", "branch_origin")
+    if "branch_origin" not in o:
+        raise StoreError("the store's orbits group has no branch_origin (written before the branches' origins "
+                         "were stored): run with --overwrite")
     g = {n: np.asarray(o[n][...]) for n in names}
     done = np.asarray(o["done"][...]).astype(bool)
     bifs, branches, missing = [], [], []
@@ -60,8 +67,9 @@ def orbit_rows(group: zarr.Group, study) -> tuple[list[dict], list[dict], list[t
 
 
 def bifurcations_json(bifs: list[dict], branches: list[dict]) -> str:
-    """The issue's shape: bifurcations (zeta0, p, period, type, s, multiplier) and branches' stable stretches."""
-    keys_b, keys_br = ("zeta0", "p", "period", "type", "s", "multiplier"), ("zeta0", "p", "period", "stable")
+    """The issue's shape: bifurcations (zeta0, p, period, type, s, multiplier) and branches' origins and
+    stable stretches."""
+    keys_b, keys_br = ("zeta0", "p", "period", "type", "s", "multiplier"), ("zeta0", "p", "period", "origin", "stable")
     return json.dumps({"bifurcations": [{k: b[k] for k in keys_b} for b in bifs],
                        "branches": [{k: b[k] for k in keys_br} for b in branches]}, indent=1, allow_nan=False)
 
@@ -82,9 +90,12 @@ def bifurcations_markdown(bifs: list[dict], branches: list[dict], missing: list)
                      f"{mu.real:+.4f}{mu.imag:+.4f}i | {rot} |")
     if not bifs:
         lines.append("| - | - | - | none on the continued branches | | | |")
-    lines += ["", "## Branches", "", "| zeta0 | p | period | steps/rev | points (passed n/2n) | stable stretches |",
-              "|---|---|---|---|---|---|"]
-    lines += [f"| {b['zeta0']:g} | {b['p']:g} | {b['period']} | {b['steps_per_rev']} | "
+    lines += ["", "## Branches", "",
+              "Where each branch started: low-s (the cell's first orbit), doubling (a period doubling of the "
+              "period-1 branch), seed (a periodic point of the sweep), census (a stable orbit the census found).", "",
+              "| zeta0 | p | period | from | steps/rev | points (passed n/2n) | stable stretches |",
+              "|---|---|---|---|---|---|---|"]
+    lines += [f"| {b['zeta0']:g} | {b['p']:g} | {b['period']} | {b['origin']} | {b['steps_per_rev']} | "
               f"{b['points']} ({b['converged_points']}) | {_stretches(b['stable'])} |" for b in branches]
     if missing:
         lines += ["", "Not computed yet: " + ", ".join(f"(zeta0 {z:g}, p {p:g})" for z, p in missing) + "."]

@@ -175,6 +175,7 @@ class AuditStage:
 
     name = "audit"
     needs = ("sweep",)
+    uses: tuple[str, ...] = ()
     summary = "audit"
     display = "lines"
     segments = ()

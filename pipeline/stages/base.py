@@ -88,6 +88,8 @@ class Stage(Protocol):
 
     name : its name, also its part of the estimate (``sweep``, ``census``, ``detail``).
     needs : names of the stages whose stored results it reads; they run before it.
+    uses : names of stages whose stored results it reads when the study runs them too (the orbits
+        stage seeds from the census's orbits); each such stage runs before it.
     summary : the :class:`pipeline.commands.run.RunSummary` field its statistics fill.
     display : ``"bar"`` (a progress bar of its tasks, for the run's main computation) or
         ``"lines"`` (one line per finished task).
@@ -96,6 +98,7 @@ class Stage(Protocol):
 
     name: str
     needs: tuple[str, ...]
+    uses: tuple[str, ...]
     summary: str
     display: Literal["bar", "lines"]
     #: Its done flags and the arrays each covers: ``rotorpipe verify`` checks those chunks against

@@ -81,6 +81,7 @@ class CensusStage:
 
     name = "census"
     needs = ("sweep",)
+    uses: tuple[str, ...] = ()
     summary = "census"
     display = "lines"
     segments = CENSUS_SEGMENTS

@@ -156,6 +156,7 @@ class ChartStage:
 
     name = "chart"
     needs: tuple[str, ...] = ("orbits",)
+    uses: tuple[str, ...] = ()
     summary = "chart"
     display = "lines"
     segments = CHART_SEGMENTS

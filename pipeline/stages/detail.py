@@ -174,6 +174,7 @@ class DetailStage:
 
     name = "detail"
     needs = ("sweep",)
+    uses: tuple[str, ...] = ()
     summary = "detail"
     display = "lines"
     segments = ()

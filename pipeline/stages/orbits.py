@@ -1,15 +1,17 @@
 """The orbits stage of ``rotorpipe run``: per cell its branches of periodic orbits and their bifurcations.
 
-One task per cell (zeta0, p), after the sweep: :func:`rotorkernel.branches.cell_branches`, then
-the branches of the cell's seeds (the sweep's periodic points off those branches,
-:func:`rotorkernel.seeds.seed_branches`), then the cell's chunks of the store's ``orbits`` group,
-then its done flag. One task per cell rather than per cell and branch: a cell's period-2 branches
-are switched onto at its period-1 branch's doublings, a doubling already reached by an earlier
-period-2 branch (a closed loop joining two doublings) is skipped, and a seed is followed only if
-no branch found before it passes through it, so the branches of a cell depend on one another in
-order. The task reads the cell's stored sweep (section, status, Lyapunov exponent, steps) and
-the study only, so its result does not depend on the worker count or the segmentation (the
-sweep's stored arrays do not).
+One task per cell (zeta0, p), after the sweep (and, in a study with a census, after the census):
+:func:`rotorkernel.branches.cell_branches`, then the branches of the cell's seeds
+(:func:`rotorkernel.seeds.seed_branches`): first the sweep's periodic points off those branches
+(origin "seed"), then the stable periodic orbits the census identified off every branch found so
+far (origin "census"), then the cell's chunks of the store's ``orbits`` group, then its done flag.
+One task per cell rather than per cell and branch: a cell's period-2 branches are switched onto
+at its period-1 branch's doublings, a doubling already reached by an earlier period-2 branch (a
+closed loop joining two doublings) is skipped, and a seed is followed only if no branch found
+before it passes through it, so the branches of a cell depend on one another in order. The task
+reads the cell's stored sweep (section, status, Lyapunov exponent, steps), its stored census
+attractors and the study only, so its result does not depend on the worker count or the
+segmentation (the sweep's and the census's stored arrays do not).
 """
 
 from __future__ import annotations
@@ -25,9 +27,11 @@ from rotorkernel.branch_data import ContinuationSettings
 from rotorkernel.branches import cell_branches
 from rotorkernel.orbit_shape import branch_shapes
 from rotorkernel.classify import ClassifySettings, Label, classify_cell
-from rotorkernel.seeds import Seed, seed_branches
+from rotorkernel.kinds import KIND_ORBIT
+from rotorkernel.seeds import Seed, orbit_seed, seed_branches
 
 from ..plan.sweep import Cell, cells
+from ..store.census import census_group
 from ..store.layout import open_store
 from ..store.orbits import MAX_BRANCHES, ORBITS_SEGMENTS, orbits_group, write_cell
 from ..study.orbits import Orbits
@@ -48,6 +52,40 @@ class OrbitsContext:
     s_range: tuple[float, float]
     classify: ClassifySettings
     s: tuple[float, ...]
+    #: The step count the census solved its orbits at first (the study's numerics), the one their
+    #: cycles are integrated at; None: the study has no census, so no census seeds.
+    census_steps_per_rev: int | None = None
+
+
+@dataclass(frozen=True)
+class CensusSeeds:
+    """What a cell's census orbits gave: how many there were (stable period-k, k in the section's
+    periods, inside the s-range), the branches they started, how many lay on a branch found
+    before them, how many Newton did not solve and how many were left for want of branch slots."""
+
+    orbits: int = 0
+    branches: int = 0
+    on_branch: int = 0
+    not_solved: int = 0
+    left: int = 0
+
+    def describe(self) -> str:
+        """The run's words for it (``census: 3 stable orbits, 2 already on a branch, ...``)."""
+        return (f"census: {self.orbits} stable orbits, {self.on_branch} already on a branch, {self.branches} branches "
+                f"from the others" + (f", {self.not_solved} not solved" if self.not_solved else "")
+                + (f", {self.left} left unfollowed (the store's branch slots are full)" if self.left else ""))
+
+
+@dataclass(frozen=True)
+class CellOrbits:
+    """A cell's branches (low-s, doublings, sweep seeds', census seeds', in that order) and what the
+    seeds gave: branches from the sweep's seeds, sweep seeds left for want of slots, the census's
+    (None without a census)."""
+
+    branches: list
+    seed_branches: int
+    seeds_left: int
+    census: CensusSeeds | None = None
 
 
 @dataclass(frozen=True)
@@ -60,11 +98,13 @@ class OrbitsResult:
     n_bifurcations: int
     n_seed_branches: int
     n_seeds_left: int
+    census: CensusSeeds | None = None
 
 
 @dataclass(frozen=True)
 class OrbitsStats:
-    """What the orbits stage did: cells computed, branches and bifurcations found, seconds."""
+    """What the orbits stage did: cells computed, branches and bifurcations found, seconds; with a
+    census, what its orbits gave (summed over the cells; None without a census)."""
 
     cells: int
     branches: int
@@ -73,12 +113,14 @@ class OrbitsStats:
     kernel_seconds: float
     seed_branches: int
     seeds_left: int
+    census: CensusSeeds | None = None
 
 
 def orbits_context(study) -> OrbitsContext:
     """The orbit tasks' context of ``study`` (which has an orbits section)."""
+    census = study.numerics.steps_per_rev if study.census is not None else None
     return OrbitsContext(study.model.params, study.orbits, study.orbits.cell_range(study.s), study.classify.settings,
-                         tuple(study.s))
+                         tuple(study.s), census)
 
 
 def cell_name(cell: Cell) -> str:
@@ -86,21 +128,32 @@ def cell_name(cell: Cell) -> str:
     return f"z{cell.iz}-p{cell.ip}"
 
 
-def compute_cell(ctx: OrbitsContext, zeta0: float, p: float,
-                 seeds: tuple[Seed, ...] = ()) -> tuple[list, int, int]:
+def compute_cell(ctx: OrbitsContext, zeta0: float, p: float, seeds: tuple[Seed, ...] = (),
+                 census: tuple[Seed, ...] | None = None) -> CellOrbits:
     """The cell's branches (:func:`rotorkernel.branches.cell_branches` with the study's settings), then
-    those of its ``seeds`` (:func:`rotorkernel.seeds.seed_branches`, up to the store's MAX_BRANCHES);
-    how many came from seeds; how many seeds off every branch were left for want of slots."""
+    those of its sweep ``seeds``, then those of its ``census`` seeds off every branch found before
+    them (:func:`rotorkernel.seeds.seed_branches`, origins "seed" and "census", up to the store's
+    MAX_BRANCHES). ``census`` None: the study has none (the result's ``census`` is None)."""
     o = ctx.orbits
     branches = cell_branches(zeta0, p, ctx.model, s_start=ctx.s_range[0], s_end=ctx.s_range[1], periods=o.periods,
                              steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev)
-    if not seeds:
-        return branches, 0, 0
-    seeded = seed_branches(seeds, branches, zeta0, p, ctx.model,
-                           settings=ContinuationSettings(s_min=ctx.s_range[0], s_max=ctx.s_range[1]),
-                           steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev,
-                           max_branches=MAX_BRANCHES - len(branches))
-    return branches + list(seeded.branches), len(seeded.branches), seeded.left
+    settings = ContinuationSettings(s_min=ctx.s_range[0], s_max=ctx.s_range[1])
+
+    def seeded(these, followed, origin):
+        return seed_branches(these, followed, zeta0, p, ctx.model, settings=settings, steps_per_rev=o.steps_per_rev,
+                             max_steps_per_rev=o.max_steps_per_rev, max_branches=MAX_BRANCHES - len(followed),
+                             origin=origin)
+
+    sweep = seeded(seeds, branches, "seed") if seeds else None
+    branches = branches + (list(sweep.branches) if sweep else [])
+    n_seeded, n_left = (len(sweep.branches), sweep.left) if sweep else (0, 0)
+    if census is None:
+        return CellOrbits(branches, n_seeded, n_left)
+    if not census:
+        return CellOrbits(branches, n_seeded, n_left, CensusSeeds())
+    got = seeded(census, branches, "census")
+    return CellOrbits(branches + list(got.branches), n_seeded, n_left,
+                      CensusSeeds(len(census), len(got.branches), got.on_branch, got.not_solved, got.left))
 
 
 def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:
@@ -123,15 +176,51 @@ def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:
                  if code == Label.PERIODIC and int(k) in ctx.orbits.periods and lo <= s <= hi)
 
 
+def census_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...] | None:
+    """The cell's stable periodic orbits the census identified (kind period-k, k in the section's
+    periods) at grid points inside the s-range, in s order and, at one point, in the census's slot
+    order; None if the study has no census.
+
+    Each is the cycle through the stored orbit point (``attractor_orbit``: model layout, on the
+    section) integrated at the census's first step count (:func:`rotorkernel.seeds.orbit_seed`), so
+    a period-2 orbit is compared with a branch in both of its phases. Only the stored census is
+    read; a cell whose census is not complete is refused (the census stage runs first).
+    """
+    if ctx.census_steps_per_rev is None:
+        return None
+    g = census_group(store)
+    if not np.all(np.asarray(g["ensemble_done"][cell.iz, cell.ip])):
+        raise RuntimeError(f"orbits {cell_name(cell)}: the census of zeta0 = {cell.zeta0:g}, p = {cell.p:g} is not "
+                           "complete in the store (the census stage runs before the orbits stage)")
+    kind = np.asarray(g["attractor_kind"][cell.iz, cell.ip])
+    period = np.asarray(g["attractor_orbit_period"][cell.iz, cell.ip])
+    orbit = np.asarray(g["attractor_orbit"][cell.iz, cell.ip])
+    lo, hi = ctx.s_range
+    out = []
+    for i, s in enumerate(ctx.s):
+        if not lo <= s <= hi:
+            continue
+        for a in np.flatnonzero((kind[i] == KIND_ORBIT) & np.isin(period[i], ctx.orbits.periods)):
+            seed = orbit_seed(orbit[i, a], float(s), int(period[i, a]), cell.zeta0, cell.p, ctx.model,
+                              steps_per_rev=ctx.census_steps_per_rev)
+            if seed is None:
+                raise RuntimeError(f"orbits {cell_name(cell)}: the census's period-{int(period[i, a])} orbit at "
+                                   f"s = {s:g} (slot {a}) cannot be integrated")
+            out.append(seed)
+    return tuple(out)
+
+
 def run_orbit_cell(store: str, ctx: OrbitsContext, cell: Cell) -> OrbitsResult:
-    """Compute and store one cell's orbits, seeded by the stored sweep (idempotent: the same chunks each time)."""
+    """Compute and store one cell's orbits, seeded by the stored sweep and census (idempotent: the
+    same chunks each time)."""
     t0 = time.perf_counter()
-    branches, n_seeded, n_left = compute_cell(ctx, cell.zeta0, cell.p, cell_seeds(store, ctx, cell))
-    shapes = branch_shapes(branches, ctx.model)
+    got = compute_cell(ctx, cell.zeta0, cell.p, cell_seeds(store, ctx, cell), census_seeds(store, ctx, cell))
+    shapes = branch_shapes(got.branches, ctx.model)
     seconds = time.perf_counter() - t0
-    write_cell(store, cell.iz, cell.ip, branches, seconds, shapes)
-    return OrbitsResult(cell_name(cell), seconds, len(branches), sum(len(b.branch.bifurcations) for b in branches),
-                        n_seeded, n_left)
+    write_cell(store, cell.iz, cell.ip, got.branches, seconds, shapes)
+    return OrbitsResult(cell_name(cell), seconds, len(got.branches),
+                        sum(len(b.branch.bifurcations) for b in got.branches), got.seed_branches, got.seeds_left,
+                        got.census)
 
 
 class OrbitsStage:
@@ -139,6 +228,8 @@ class OrbitsStage:
 
     name = "orbits"
     needs: tuple[str, ...] = ("sweep",)
+    #: A study with a census seeds from its identified orbits (census_seeds), so the census runs first.
+    uses: tuple[str, ...] = ("census",)
     summary = "orbits"
     display = "lines"
     segments = ORBITS_SEGMENTS
@@ -165,9 +256,12 @@ class OrbitsStage:
         return per_cell * -(-pending.n_pending // max(workers, 1))
 
     def stats(self, results: list, wall_seconds: float, workers: int, requested: int) -> OrbitsStats:
+        censused = [r.census for r in results if r.census is not None]
+        census = CensusSeeds(*(sum(getattr(c, f) for c in censused) for f in CensusSeeds.__dataclass_fields__)) \
+            if censused else None
         return OrbitsStats(len(results), sum(r.n_branches for r in results), sum(r.n_bifurcations for r in results),
                            wall_seconds, sum(r.kernel_seconds for r in results), sum(r.n_seed_branches for r in results),
-                           sum(r.n_seeds_left for r in results))
+                           sum(r.n_seeds_left for r in results), census)
 
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
         """Its tasks (one per cell) and its wall time at :data:`SECONDS_PER_CELL_PER_S`."""

@@ -1,7 +1,8 @@
 """The stages of ``rotorpipe run``, in the order they run: the one place a stage is registered.
 
 To add a computation, write its module in ``pipeline/stages/`` (a class with the members of
-:class:`pipeline.stages.base.Stage`) and append an instance here, after the stages it needs.
+:class:`pipeline.stages.base.Stage`) and append an instance here, after the stages it needs
+(and those it uses when a study runs them).
 """
 
 from __future__ import annotations
@@ -14,20 +15,23 @@ from .detail import DetailStage
 from .orbits import OrbitsStage
 from .sweep import SweepStage
 
-#: Every stage, each after the stages it needs.
+#: Every stage, each after the stages it needs and uses.
 STAGES: tuple[Stage, ...] = (SweepStage(), CensusStage(), DetailStage(), OrbitsStage(), ChartStage())
 
 
 def study_stages(study, stages: tuple[Stage, ...] = STAGES) -> tuple[Stage, ...]:
-    """The stages ``study`` asks for, in order; ValueError if one needs a stage not before it."""
-    chosen: list[Stage] = []
-    for stage in stages:
-        if stage.applies(study):
-            missing = [n for n in stage.needs if n not in {s.name for s in chosen}]
-            if missing:
-                raise ValueError(f"stage {stage.name!r} needs {missing}, which do not run before it")
-            chosen.append(stage)
-    return tuple(chosen)
+    """The stages ``study`` asks for, in order; ValueError if one needs a stage not before it, or uses
+    one that the study runs after it."""
+    applied = [stage for stage in stages if stage.applies(study)]
+    for k, stage in enumerate(applied):
+        before = {s.name for s in applied[:k]}
+        missing = [n for n in stage.needs if n not in before]
+        if missing:
+            raise ValueError(f"stage {stage.name!r} needs {missing}, which do not run before it")
+        later = [s.name for s in applied[k + 1:] if s.name in stage.uses]
+        if later:
+            raise ValueError(f"stage {stage.name!r} uses {later}, which the study runs after it")
+    return tuple(applied)
 
 
 def segment_flags(stages: tuple[Stage, ...] = STAGES) -> tuple[SegmentFlags, ...]:

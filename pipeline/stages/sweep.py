@@ -146,6 +146,7 @@ class SweepStage:
 
     name = "sweep"
     needs: tuple[str, ...] = ()
+    uses: tuple[str, ...] = ()
     summary = "stats"
     display = "bar"
     segments = (SWEEP_SEGMENTS,)

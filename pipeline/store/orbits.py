@@ -54,7 +54,7 @@ def _covered(node: str) -> bool:
 #: The orbits stage's done flags for verification and repair (pipeline.store.segments).
 ORBITS_SEGMENTS = (SegmentFlags(DONE, _covered, "orbit cell", per_cell=True),)
 #: Where a branch started, in the order of its ``branch_origin`` code (rotorkernel.branches.OrbitBranch.origin).
-BRANCH_ORIGINS = ("low-s", "doubling", "seed")
+BRANCH_ORIGINS = ("low-s", "doubling", "seed", "census")
 #: Bifurcation types in the order of their ``bif_type`` code (the names rotorkernel.bifurcations uses).
 BIFURCATION_TYPES = (PERIOD_DOUBLING, NEIMARK_SACKER, FOLD)
 #: Slots per cell: branches (the period-1 one and its doublings' period-2 ones), stable stretches
@@ -87,7 +87,7 @@ def create_orbits(root: zarr.Group, study, max_points: int) -> None:
             ("branch_steps_per_rev", np.int32, -1, "RK4 steps per revolution the branch was continued at"),
             ("branch_n_points", np.int32, 0, "points on the branch"),
             ("branch_converged", np.int32, 0, "points that agree with their solve at twice the steps"),
-            ("branch_origin", np.int8, -1, "0 the cell's low-s orbit, 1 a period doubling, 2 a sweep seed")):
+            ("branch_origin", np.int8, -1, "0 the cell's low-s orbit, 1 a period doubling, 2 a sweep seed, 3 a census orbit")):
         _array(g, name, b, dtype, fill, bd, meaning)
     for name in ("stable_from", "stable_to"):
         _array(g, name, (*b, MAX_INTERVALS), np.float64, np.nan, bd + ["interval"], f"stable stretch: {name[7:]} s")

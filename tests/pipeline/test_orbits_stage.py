@@ -69,7 +69,7 @@ def serial(tmp_path_factory):
 
 
 def test_the_demo_and_the_paper_get_the_orbits_stage_after_the_sweep():
-    assert OrbitsStage.needs == ("sweep",)
+    assert OrbitsStage.needs == ("sweep",) and OrbitsStage.uses == ("census",)
     assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "detail", "orbits"]
     assert [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))] == ["sweep", "detail", "orbits", "chart"]
 
@@ -121,17 +121,19 @@ def test_bifurcations_json_matches_cell_branches(serial, tmp_path):
         branches = cell_branches(z, p, study.model.params, s_start=lo, s_end=hi, periods=study.orbits.periods,
                                  steps_per_rev=study.orbits.steps_per_rev,
                                  max_steps_per_rev=study.orbits.max_steps_per_rev)
-        seeded, n_seeded, _ = compute_cell(ctx, z, p, cell_seeds(str(path), ctx, cell))
+        got_cell = compute_cell(ctx, z, p, cell_seeds(str(path), ctx, cell))
+        seeded, n_seeded = got_cell.branches, got_cell.seed_branches
+        assert got_cell.census is None  # the demo has no census
         # the seeds only add branches after those of the low-s orbit and its doublings
         assert len(seeded) == len(branches) + n_seeded
         assert bifurcation_rows(seeded[:len(branches)]) == bifurcation_rows(branches)
         want_bifs += [{k: r[k] for k in ("zeta0", "p", "period", "type", "s", "multiplier")}
                       for r in bifurcation_rows(seeded)]
-        want_branches += [{"zeta0": z, "p": p, "period": ob.period,
+        want_branches += [{"zeta0": z, "p": p, "period": ob.period, "origin": ob.origin,
                            "stable": [list(iv) for iv in ob.branch.stable_intervals()]} for ob in seeded]
     assert got == {"bifurcations": want_bifs, "branches": want_branches}
     assert all(set(b) == {"zeta0", "p", "period", "type", "s", "multiplier"} for b in got["bifurcations"])
-    assert all(set(b) == {"zeta0", "p", "period", "stable"} for b in got["branches"])
+    assert all(set(b) == {"zeta0", "p", "period", "origin", "stable"} for b in got["branches"])
     assert any(b["period"] == 1 for b in got["branches"])
     name, table, mask = stable_orbit_layer(open_store(path), study)
     stable_by_cell = {}
