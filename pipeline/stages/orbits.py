@@ -59,9 +59,10 @@ class OrbitsContext:
 
 @dataclass(frozen=True)
 class CensusSeeds:
-    """What a cell's census orbits gave: how many there were (stable period-k, k in the section's
-    periods, inside the s-range), the branches they started, how many lay on a branch found
-    before them, how many Newton did not solve and how many were left for want of branch slots."""
+    """What a cell's census orbits gave: how many there were (attractors of kind period-k, k in the
+    section's periods, at grid points inside the s-range: one orbit reached at two points counts
+    twice), the branches they started, how many lay on a branch found before them, how many Newton
+    did not solve and how many were left for want of branch slots."""
 
     orbits: int = 0
     branches: int = 0
