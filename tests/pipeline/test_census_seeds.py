@@ -145,6 +145,24 @@ def test_a_cell_whose_census_is_not_complete_is_refused(seeded, tmp_path):
         census_seeds(str(copy), orbits_context(study), cells(study)[0])
 
 
+def test_a_store_missing_a_census_segment_and_the_orbits_resumes_to_the_same_bits(seeded, tmp_path):
+    """A repaired store (a census segment's and the cell's orbits flags withdrawn): the run's stages,
+    in the study's order, compute the census segment first and then the cell, from the census seeds."""
+    study, path, _, want = seeded
+    copy = shutil.copytree(path, tmp_path / "store.zarr")
+    for_writing(census_group(copy, "r+")["ensemble_done"])[0, 0, 0] = 0
+    for_writing(open_store(copy, mode="r+")[GROUP]["done"])[0, 0] = 0
+    stages = [s for s in study_stages(study) if s.name != "detail"]  # the fixture computed no detail trajectories
+    assert [(s.name, bool(s.pending(study, copy))) for s in stages] == \
+        [("sweep", False), ("census", True), ("orbits", True)]
+    for stage in stages:
+        run_in_process(stage, study, copy)
+    assert not any(s.pending(study, copy) for s in stages)
+    got = group_arrays(copy, GROUP)
+    for name, values in want.items():
+        np.testing.assert_array_equal(got[name], values, err_msg=name)
+
+
 def test_dask_run_on_other_segments_gives_the_same_bits_and_resumes(seeded, tmp_path):
     """Sweep and census stored in 1-point segments (the fixture's: 2), census and orbits on 2 worker processes."""
     from distributed import Client, LocalCluster
