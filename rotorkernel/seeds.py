@@ -1,6 +1,6 @@
 """Branches started from periodic attractors ("seeds") that no followed branch passes through.
 
-A seed is a stable periodic orbit found outside the continuation, with its k points on the
+A seed is a periodic attractor found outside the continuation, with its k points on the
 section (the model's layout): a grid point the sweep's classification labels period-k (the
 last k section points of its record), or a stable period-k orbit the attractor census
 identified (:func:`orbit_seed`: the cycle through the census's orbit point). It starts a new
@@ -8,8 +8,8 @@ branch when the orbit is on none of the branches already followed in its cell: i
 compared, in solver coordinates (phi modulo 2 pi is automatic there), with each branch of a
 period dividing k, interpolated linearly in s on every stretch of the branch that crosses the
 seed's s. A seed off every branch is solved by Newton at its s
-(:func:`rotorkernel.newton.solve_fixed_point`, P^k, at the step count the sweep reached there:
-near the wall it refines), compared again as a solved orbit, and continued in both directions
+(:func:`rotorkernel.newton.solve_fixed_point`, P^k, at the step count the seed was computed at
+if above the branches': near the wall the sweep refines), compared again as a solved orbit, and continued in both directions
 (:func:`rotorkernel.branches.continue_orbit`); later seeds are compared with these branches
 too, so an orbit gives one pair of branches however many grid points it covers. A seed's
 branch is followed until it has been unstable for SEED_UNSTABLE_SPAN in s, and cut where it
@@ -53,7 +53,7 @@ SEED_NEWTON_ITERATIONS = 12
 class Seed:
     """A periodic attractor at ``s``: its ``period`` points on the section (model layout; a sweep
     point's last ``period`` section points, or a census orbit's cycle) and the steps per revolution
-    they were computed at (the sweep's refine near the wall)."""
+    they were computed at (the sweep refines near the wall)."""
 
     s: float
     period: int
