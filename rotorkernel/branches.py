@@ -23,7 +23,7 @@ from .continuation import Branch, ContinuationSettings, continue_branch
 from .stretches import LOCAL_POINTS, refine_stretches
 from .switching import switch_period_doubling, without_parent_doublings
 from .integrate import sweep
-from .orbits import multiplier_tolerance_for, outside_wall, periodic_orbit
+from .orbits import SMOOTH_P, multiplier_tolerance_for, outside_wall, periodic_orbit
 from .params import ModelParams, static_state
 from .refine import MAX_STEPS_PER_REV, TOLERANCE
 from .shooting import RotorMap, to_solver, to_state
@@ -106,7 +106,7 @@ def refined_branch(run, rotor: RotorMap, *, settings: ContinuationSettings, max_
         return None
     branch, steps, ok = refine_stretches(rotor, branch, settings=settings, max_steps_per_rev=max_steps_per_rev,
                                          step_tolerance=step_tolerance, multiplier_tolerance=multiplier_tolerance,
-                                         level=level)
+                                         level=level, one_step=float(rotor.p) >= SMOOTH_P)
     branch = tidy(branch) if tidy is not None else branch
     return OrbitBranch(rotor.zeta0, rotor.p, branch.period, rotor.steps_per_rev, _to_model(branch), ok, steps)
 

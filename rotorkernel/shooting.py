@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
-from .lanes import lane_kernel
-from .model import N_COEF, coefficients, model_array, power_mode
+from .lanes import lane_kernel_damped, vector_width
+from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IPHI, N_STATE, ModelParams
 from .ensemble import forcing_arrays
 
@@ -31,10 +32,24 @@ from .ensemble import forcing_arrays
 #: truncation error is ~DELTA^2 |P'''| and the rounding error ~1e-16 |P| / DELTA,
 #: both about 1e-10 at this value (measured in tests/rotorkernel/test_orbits.py).
 DELTA = 1e-5
-#: Doubles per AVX-512 register: the batch is padded to a multiple of it.
-LANE_WIDTH = 8
 #: Lanes of one Jacobian: the centre and a +/- perturbation of each coordinate.
 N_LANES = 2 * N_STATE + 1
+
+
+@lru_cache(maxsize=None)
+def lane_width() -> int:
+    """Lanes a batch is padded to a multiple of: the doubles per SIMD register here
+    (:func:`rotorkernel.lanes.vector_width`; 4 with AVX2, 8 with AVX-512). One register's lanes cost
+    what one lane costs, two registers twice that (measured on AVX2: 160 ns per step for 1 or 4 lanes,
+    310 for 8), and every lane computes the same bits whatever the batch around it."""
+    return max(vector_width(), 1)
+
+
+@lru_cache(maxsize=16)
+def _forcing(b: float, steps_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
+    """The forcing tables of one revolution at ``steps_per_rev``, computed once per process and shared
+    by every map evaluation (writable arrays, the lane kernel's signature; nothing writes them)."""
+    return forcing_arrays(b, steps_per_rev)
 
 
 def to_solver(u: np.ndarray) -> np.ndarray:
@@ -112,17 +127,18 @@ class RotorMap:
         if not np.all((u[:, IEPS] > 0.0) & (u[:, IEPS] < 1.0)):
             return None
         k = u.shape[0]
-        width = -(-k // LANE_WIDTH) * LANE_WIDTH
+        w = lane_width()
+        width = -(-k // w) * w
         lanes = np.empty((N_STATE, width))
         lanes[:, :k] = u.T
         lanes[:, k:] = u[:1].T
         alive = np.ones(width, dtype=np.bool_)
         n = int(self.steps_per_rev)
-        fc, fs = forcing_arrays(float(self.params.b), n)
+        fc, fs = _forcing(float(self.params.b), n)
         coef = np.empty(N_COEF)
         coefficients(model_array(self.params), float(s), float(self.zeta0), float(self.p), coef)
-        kernel = lane_kernel(power_mode(self.p))
-        kernel(lanes, alive, int(period), n, fc, fs, coef, float(self.p))
+        kernel = lane_kernel_damped(power_mode(self.p))
+        kernel(lanes, alive, int(period), n, fc, fs, coef, np.full(width, coef[C_DAMP]), float(self.p))
         if not np.all(alive[:k]):
             return None
         return to_solver(lanes[:, :k].T)

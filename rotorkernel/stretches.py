@@ -62,23 +62,70 @@ def decisions(mu: np.ndarray) -> tuple:
     return (bool(np.max(np.abs(mu)) < 1.0),) + tuple(test_value(kind, mu) > 0 for kind in BIFURCATION_TYPES)
 
 
+#: A check at 2n (smooth p only, ``one_step``) accepts one Newton step from the point, with the fine
+#: map's Jacobian there, when the step moves it by at most this (max-norm, solver coordinates) and the
+#: fine residual after it meets ORBIT_TOLERANCE: 100x below the step tolerance (1e-4), where the
+#: step's quadratic error is below the orbit tolerance and the multipliers of the Jacobian at the
+#: point are those at the fine root. Measured at (zeta0 0.05, p 2) over s 0.3 to 3, 517 points:
+#: steps 3.8e-9 median, 1.4e-7 largest; the point within 1.2e-10 of the trust-region solve's; the
+#: multipliers within 8.6e-7 of those at its root (MULTIPLIER_TOLERANCE is 3e-4). At p = 0.5 the
+#: same comparison gave 2.5e-3 (the map is only piecewise smooth): there the fine point is solved.
+ONE_STEP_MAX = 1e-6
+
+
+def _one_step(fine_map, z: np.ndarray, s: float, period: int):
+    """(fine point, the fine map's Jacobian at z or None): the point one Newton step from ``z`` if that
+    step is at most ONE_STEP_MAX and its fine residual meets ORBIT_TOLERANCE, else None first."""
+    out = fine_map(z, s, period, True)
+    if out is None:
+        return None, None
+    pz, jac = out
+    try:
+        x = z - np.linalg.solve(jac - np.eye(z.size), pz - z)
+    except np.linalg.LinAlgError:
+        return None, jac
+    if np.max(np.abs(x - z)) > ONE_STEP_MAX or not outside_wall(x):
+        return None, jac
+    after = fine_map(x, s, period, False)
+    if after is None or np.max(np.abs(after[0] - x)) > ORBIT_TOLERANCE:
+        return None, jac
+    return x, jac
+
+
 def check_point(rotor: RotorMap, z: np.ndarray, s: float, period: int, mu: np.ndarray,
-                step_tolerance: float, jacobian: np.ndarray | None = None) -> tuple[bool, float]:
+                step_tolerance: float, jacobian: np.ndarray | None = None,
+                one_step: bool = False) -> tuple[bool, float]:
     """(same decisions, multiplier distance): the branch point z (solver coordinates) solved again at
     twice rotor's steps. Same decisions: the fine solve converged within ``step_tolerance`` (x0, y0,
     x2, y2, eps) and gives the same :func:`decisions`; the distance is
     :func:`rotorkernel.orbits.multiplier_distance` (inf unless the decisions are the same).
+    ``one_step`` (a map smooth in the state, p >= 1): one Newton step with the fine Jacobian at z
+    first (:data:`ONE_STEP_MAX`), its multipliers those of that Jacobian; where it is not accepted,
+    the solve below, with that Jacobian as chord matrix.
     ``jacobian``: the point's Jacobian at rotor's steps, the chord matrix of the fine solve
     (:func:`rotorkernel.newton.solve_with_chord`); None: the trust-region Newton alone."""
     fine_map = rotor.with_steps(2 * rotor.steps_per_rev).evaluate
+    if one_step:
+        x, jac = _one_step(fine_map, z, s, period)
+        if x is not None:
+            return _verdict(z, x, jac, mu, step_tolerance)
+        jacobian = jac if jac is not None else jacobian
     if jacobian is None:
         fine = solve_fixed_point(fine_map, z, s, period=period, tolerance=ORBIT_TOLERANCE, admissible=outside_wall)
     else:
         fine = solve_with_chord(fine_map, z, s, jacobian, period=period, tolerance=ORBIT_TOLERANCE,
                                 admissible=outside_wall)
-    if not fine.converged or state_distance(z, fine.x) > step_tolerance:
+    if not fine.converged:
         return False, math.inf
-    mu_fine = sorted_multipliers(fine.jacobian)
+    return _verdict(z, fine.x, fine.jacobian, mu, step_tolerance)
+
+
+def _verdict(z: np.ndarray, x: np.ndarray, jacobian: np.ndarray, mu: np.ndarray,
+             step_tolerance: float) -> tuple[bool, float]:
+    """:func:`check_point`'s result for the fine point ``x`` and its Jacobian."""
+    if state_distance(z, x) > step_tolerance:
+        return False, math.inf
+    mu_fine = sorted_multipliers(jacobian)
     if decisions(mu) != decisions(mu_fine):
         return False, math.inf
     return True, multiplier_distance(mu, mu_fine)
@@ -142,7 +189,7 @@ def _restart_up(rotor: RotorMap, pt: BranchPoint, level: int, cap: int, period: 
 
 
 def refine_stretches(rotor: RotorMap, branch: Branch, *, settings: ContinuationSettings, max_steps_per_rev: int,
-                     step_tolerance: float, multiplier_tolerance: float, level: int = 0):
+                     step_tolerance: float, multiplier_tolerance: float, level: int = 0, one_step: bool = False):
     """``branch`` (continued at rotor's steps) with every failing or stalled stretch continued again at more steps.
 
     Every point is checked at twice its steps (:func:`check_point`). From the first point whose
@@ -151,6 +198,7 @@ def refine_stretches(rotor: RotorMap, branch: Branch, *, settings: ContinuationS
     too, up to ``max_steps_per_rev``; at that level a failing point is kept as not converged),
     then back at its own level (or directly at the last level that passed, when it fails again).
     ``level``: the steps ``branch`` was continued at, if above rotor's (a first refined stretch).
+    ``one_step``: the checks' one Newton step first (:func:`check_point`; a map smooth in the state).
     Returns (branch, point steps, point passed).
     """
     base, cap = rotor.steps_per_rev, max(max_steps_per_rev, rotor.steps_per_rev, level)
@@ -158,7 +206,7 @@ def refine_stretches(rotor: RotorMap, branch: Branch, *, settings: ContinuationS
     got, cur, level, passed, origin = _Pieces(), branch, max(level, base), 0, branch.points[0]
     while True:
         checks = [check_point(rotor.with_steps(level), pt.state, pt.s, cur.period, pt.multipliers, step_tolerance,
-                              _jacobian(pt)) for pt in cur.points]
+                              _jacobian(pt), one_step) for pt in cur.points]
         passed_pts, k = _verdicts(cur, checks, multiplier_tolerance)
         k = k if 2 * level <= cap else None
         if k is not None and cur.stop == "lower-period" and k >= len(cur.points) - LOCAL_POINTS:

@@ -119,3 +119,40 @@ def test_the_chord_check_gives_the_trust_region_checks_verdicts():
         assert plain[0] == chord[0] and plain[1] == pytest.approx(chord[1], abs=1e-9)
         verdicts.append(chord[0])
     assert verdicts == [True, False, False, True, True]
+
+
+@pytest.mark.parametrize("s", [0.4, 2.0, 4.4])
+def test_the_one_step_check_gives_the_solved_checks_verdict_on_the_rotor(s):
+    """On the rotor at p = 2 (a smooth map), the check's one Newton step at 2n gives the verdict and
+    the multiplier distance of the check that solves the fine point, to far below the tolerance."""
+    from rotorkernel import ModelParams
+    from rotorkernel.newton import solve_fixed_point
+    from rotorkernel.orbits import MULTIPLIER_TOLERANCE, ORBIT_TOLERANCE, periodic_orbit, sorted_multipliers
+    from rotorkernel.shooting import RotorMap, to_solver
+    from rotorkernel.stretches import ONE_STEP_MAX, _one_step, check_point
+
+    rotor = RotorMap(0.05, 2.0, ModelParams(), 600)
+    orbit = periodic_orbit(_settled(rotor, s), s, rotor.zeta0, rotor.p, rotor.params, steps_per_rev=600)
+    assert orbit.converged
+    sol = solve_fixed_point(rotor.evaluate, to_solver(orbit.state), s, tolerance=ORBIT_TOLERANCE)
+    mu = sorted_multipliers(sol.jacobian)
+    fine = rotor.with_steps(1200)
+    assert _one_step(fine.evaluate, sol.x, s, 1)[0] is not None, "the step was not accepted: nothing tested"
+    solved = check_point(rotor, sol.x, s, 1, mu, TOLERANCE, sol.jacobian)
+    stepped = check_point(rotor, sol.x, s, 1, mu, TOLERANCE, sol.jacobian, one_step=True)
+    assert solved[0] and stepped[0]
+    assert abs(stepped[1] - solved[1]) <= 1e-3 * MULTIPLIER_TOLERANCE
+    # a point moved by more than ONE_STEP_MAX is solved, not stepped: the same result as without the step
+    off = sol.x + 5 * ONE_STEP_MAX
+    assert check_point(rotor, off, s, 1, mu, TOLERANCE, sol.jacobian, one_step=True)[0] == \
+        check_point(rotor, off, s, 1, mu, TOLERANCE, sol.jacobian)[0]
+
+
+def _settled(rotor, s: float) -> np.ndarray:
+    """The model state after 300 revolutions from the static state at ``s`` (near its stable orbit)."""
+    from rotorkernel.integrate import sweep
+    from rotorkernel.params import static_state
+
+    run = sweep(static_state(), [s], rotor.zeta0, rotor.p, rotor.params, steps_per_rev=600, transient_revs=300,
+                record_revs=1, lyapunov=False)
+    return run.final_state[0]
