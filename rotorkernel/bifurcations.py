@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import cmath
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -40,13 +41,19 @@ NS_MODULUS_TOLERANCE = 0.05
 MAX_BISECTIONS = 40
 
 
+@lru_cache(maxsize=None)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The index pairs i < j of n multipliers (the bialternate product's factors)."""
+    return np.triu_indices(n, 1)
+
+
 def test_value(kind: str, mu: np.ndarray) -> float:
     """The test function of ``kind`` at multipliers ``mu``."""
     if kind == PERIOD_DOUBLING:
         return float(np.prod(mu + 1.0).real)
     if kind == FOLD:
         return float(np.prod(mu - 1.0).real)
-    i, j = np.triu_indices(mu.size, 1)
+    i, j = _pairs(mu.size)
     return float(np.prod(mu[i] * mu[j] - 1.0).real)
 
 
@@ -57,7 +64,7 @@ def critical_multiplier(kind: str, mu: np.ndarray) -> complex:
     elif kind == FOLD:
         m = mu[np.argmin(np.abs(mu - 1.0))]
     else:
-        i, j = np.triu_indices(mu.size, 1)
+        i, j = _pairs(mu.size)
         k = np.argmin(np.abs(mu[i] * mu[j] - 1.0))
         m = mu[i[k]] if abs(mu[i[k]].imag) >= abs(mu[j[k]].imag) else mu[j[k]]
     m = complex(m)

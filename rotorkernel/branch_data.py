@@ -21,7 +21,10 @@ class ContinuationSettings:
     Attributes
     ----------
     s_min, s_max : the branch stops where s leaves [s_min, s_max] (the end point is solved at the bound).
-    ds, ds_min, ds_max : first, smallest and largest arclength step in (x, s).
+    ds, ds_min, ds_max : first, smallest and largest arclength step in (x, s). ds_max 0.1 (twice the
+        paper's s-grid step): 80 % of the paper's steps at 0.05 were at that bound; at 0.1 the
+        branches of (0.05, 0.5), (0.05, 2) and (0.2, 3) have 0.64 of the points and the same 24
+        bifurcations (p >= 1 within 1e-3 of those at 0.05; docs/orbits.md, "Measured").
     max_points : most points on one branch.
     tolerance : max-norm of f^k(x) - x a point must meet.
     s_tolerance : |s_hi - s_lo| of the bracket a bifurcation is located to.
@@ -34,7 +37,7 @@ class ContinuationSettings:
     s_max: float
     ds: float = 0.02
     ds_min: float = 1e-5
-    ds_max: float = 0.05
+    ds_max: float = 0.1
     max_points: int = 2000
     tolerance: float = 1e-10
     s_tolerance: float = 1e-3

@@ -11,25 +11,26 @@ import numpy as np
 import pytest
 import zarr
 
+from pipeline.report.orbit_evidence import NEAREST_DS
 from rotorkernel.params import IX2
 
 from tests.pipeline.conftest import describe, run_cli
 
-#: The orbits demo's 2 cells over s 0.45 to 0.6 (period doubling near 0.507), branches continued only
-#: to 0.52, so that 0.6 lies farther than the continuation's largest step (0.05) from every branch point.
+#: The orbits demo's 2 cells over s 0.45 to 0.65 (period doubling near 0.507), branches continued only
+#: to 0.52, so that 0.65 lies farther than the continuation's largest step (0.1) from every branch point.
 STUDY = """name: orbits-compare
 grid:
   zeta0: [0.05]
   p: [1, 3]
-  s: {start: 0.45, stop: 0.6, step: 0.05}
+  s: {start: 0.45, stop: 0.65, step: 0.05}
 numerics: {steps_per_rev: 600, transient_revs: 30, record_revs: 24}
 segment_points: 2
 orbits: {periods: [1, 2], max_steps_per_rev: 600, s_range: [0.45, 0.52]}
-report: {s_window: [0.45, 0.6], published: table.json}
+report: {s_window: [0.45, 0.65], published: table.json}
 """
-#: p = 1 "never periodic" (every periodic point of ours differs), p = 3 periodic on 0.5-0.6 (an onset at 0.5).
-TABLE = {"source": "constructed for the test", "s_window": [0.45, 0.6], "zeta0": [0.05], "p": [1, 3],
-         "intervals": [[[], [[0.5, 0.6]]]]}
+#: p = 1 "never periodic" (every periodic point of ours differs), p = 3 periodic on 0.5-0.65 (an onset at 0.5).
+TABLE = {"source": "constructed for the test", "s_window": [0.45, 0.65], "zeta0": [0.05], "p": [1, 3],
+         "intervals": [[[], [[0.5, 0.65]]]]}
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +75,7 @@ def test_every_differing_point_names_its_orbit_evidence(run):
         for e in cell["orbit_evidence"]:
             i = int(np.argmin(np.abs(grid - e["s"])))
             near = _nearest(o, ip, e["s"])
-            speaking = [r for r in near if r[0] <= 0.05]
+            speaking = [r for r in near if r[0] <= NEAREST_DS]
             assert e["text"] in md
             if not speaking:
                 assert e["case"] == "no orbit" and e["text"].startswith("no orbit of period ≤ 2 on the continued")
@@ -100,18 +101,18 @@ def test_every_differing_point_names_its_orbit_evidence(run):
                 name = ("period doubling", "Neimark–Sacker", "fold")[t]
                 assert f"nearest bifurcation on it: {name} at s = {s_b:.3f}" in e["text"]
     p1 = {e["s"]: e for e in doc["cells"][0]["orbit_evidence"]}
-    # below the doubling the period-1 orbit is stable; above it unstable, the doubling nearest; 0.6 has none
+    # below the doubling the period-1 orbit is stable; above it unstable, the doubling nearest; 0.65 has none
     assert p1[0.45]["case"] == "stable orbit" and p1[0.55]["case"] == "unstable orbit"
     bif = p1[0.55]["nearest_bifurcation"]
     assert bif["type"] == "period-doubling" and 0.5 < bif["s"] < 0.52
-    assert p1[0.6]["case"] == "no orbit"
+    assert p1[0.65]["case"] == "no orbit"
 
 
 def test_the_onsets_are_read_against_the_ratio(run):
     out, doc, md = run
     onsets = [o for cell in doc["cells"] for o in cell["onsets"]]
     assert [(o["p"], o["edge"], o["side"], o["inside"]["s"], o["outside"]["s"]) for o in onsets] == \
-        [(3.0, 0.5, "begins", 0.5, 0.45)]  # 0.6 is the window's end, not an onset
+        [(3.0, 0.5, "begins", 0.5, 0.45)]  # 0.65 is the window's end, not an onset
     st = doc["small_torus"]
     inside, outside = onsets[0]["inside"]["size_ratio"], onsets[0]["outside"]["size_ratio"]
     assert st["onsets"] == 1 and st["all_explained"] == (inside < outside)

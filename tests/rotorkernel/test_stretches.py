@@ -54,7 +54,8 @@ class StepMap:
 
 @pytest.fixture(scope="module")
 def refined():
-    settings = ContinuationSettings(s_min=2.5, s_max=3.2)
+    # steps of at most 0.05: a refined stretch (LOCAL_POINTS points from the last good one) ends before 3.0
+    settings = ContinuationSettings(s_min=2.5, s_max=3.2, ds_max=0.05)
     rotor = StepMap(600)
     x0 = np.full(N_STATE, 0.1)
     x0[0] = 1.0 - 1.0 / 2.5
