@@ -28,6 +28,7 @@ from rotorkernel.branches import cell_branches
 from rotorkernel.orbit_shape import branch_shapes
 from rotorkernel.classify import ClassifySettings, Label, classify_cell
 from rotorkernel.kinds import KIND_ORBIT
+from rotorkernel.orbits import SMOOTH_P
 from rotorkernel.seeds import Seed, orbit_seed, seed_branches
 
 from ..plan.sweep import Cell, cells
@@ -122,6 +123,16 @@ def orbits_context(study) -> OrbitsContext:
     census = study.numerics.steps_per_rev if study.census is not None else None
     return OrbitsContext(study.model.params, study.orbits, study.orbits.cell_range(study.s), study.classify.settings,
                          tuple(study.s), census)
+
+
+def longest_first(cell: Cell) -> tuple:
+    """Sort key of the orbit tasks: the cells expected to take longest first, so that the last task
+    to start is a short one (the stage's wall time is at least its longest task; tasks start in the
+    order submitted). Exponents below SMOOTH_P first (their lowest speeds are refined up to 76800
+    steps), then higher p, then larger zeta0: the per-cell seconds of the paper run
+    (docs/orbits.md, "Measured") fall in that order but for a few cells of similar cost. The cells'
+    results do not depend on the order."""
+    return (cell.p >= SMOOTH_P, -cell.p, -cell.zeta0)
 
 
 def cell_name(cell: Cell) -> str:
@@ -245,10 +256,11 @@ class OrbitsStage:
         return Pending(todo, len(todo), len(all_cells))
 
     def tasks(self, study, store: Path, pending: Pending) -> list[Task]:
+        """One task per pending cell, the costliest first (:func:`longest_first`)."""
         ctx = orbits_context(study)
         return [Task(f"orbits-{cell_name(c)}", run_orbit_cell, (str(store), ctx, c),
                      f"orbits {cell_name(c)} (zeta0 = {c.zeta0:g}, p = {c.p:g}, s = {ctx.s_range[0]:g} to "
-                     f"{ctx.s_range[1]:g})") for c in pending.work]
+                     f"{ctx.s_range[1]:g})") for c in sorted(pending.work, key=longest_first)]
 
     def seconds(self, study, pending: Pending, ns_per_step: float, workers: int) -> float:
         """Pending cells at :data:`SECONDS_PER_CELL_PER_S`, one per worker at a time."""

@@ -13,7 +13,8 @@ import pytest
 from pipeline.plan.sweep import cells, plan
 from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
 from pipeline.stages.base import After
-from pipeline.stages.orbits import OrbitsStage, cell_seeds, compute_cell, orbits_context, run_orbit_cell
+from pipeline.stages.orbits import (OrbitsStage, cell_seeds, compute_cell, longest_first, orbits_context,
+                                   run_orbit_cell)
 from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
@@ -72,6 +73,16 @@ def test_the_demo_and_the_paper_get_the_orbits_stage_after_the_sweep():
     assert OrbitsStage.needs == ("sweep",) and OrbitsStage.uses == ("census",)
     assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "detail", "orbits"]
     assert [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))] == ["sweep", "detail", "orbits", "chart"]
+
+
+def test_the_paper_cells_are_submitted_costliest_first():
+    """The p = 0.5 cells first (larger zeta0 first), then p = 3, 2, 1: every cell once."""
+    study = load_study(JOBS / "paper.yaml")
+    order = [(c.zeta0, c.p) for c in sorted(cells(study), key=longest_first)]
+    assert sorted(order) == sorted((c.zeta0, c.p) for c in cells(study))
+    assert order[:5] == [(z, 0.5) for z in (0.2, 0.1, 0.05, 0.02, 0.01)]
+    assert [p for _, p in order[5:]] == [3.0] * 5 + [2.0] * 5 + [1.0] * 5
+    assert order[-1] == (0.01, 1.0)
 
 
 def test_rewriting_a_cell_writes_the_same_bytes(serial, tmp_path):
