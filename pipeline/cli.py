@@ -95,12 +95,13 @@ def plan_cmd(study: StudyArg, workers: Annotated[int | None, typer.Option(
     def body():
         import os
 
+        _positive("--workers", workers)
+        the_study = _load(study, force)
+        # imported once the study is valid: a refused study is answered without numba or dask
         from .commands.estimate import kernels_cached, stages_estimate
         from .commands.run import calibrate_ns_per_step
         from .stages.registry import study_stages
 
-        _positive("--workers", workers)
-        the_study = _load(study, force)
         cluster = the_study.execution.cluster
         batch_jobs = cluster.jobs if cluster.kind != "local" else None
         n_workers = workers or batch_jobs or the_study.execution.workers or os.cpu_count() or 1
@@ -148,7 +149,7 @@ def run_cmd(
             raise UserError(f"--workers sizes the embedded local cluster; this study runs on a "
                             f"{the_study.execution.cluster.kind} cluster (set execution.cluster.jobs instead)")
         target.append(out_dir or the_study.output)
-        # imported once the study is valid: a refused study never waits for dask, zarr or matplotlib
+        # imported once the study is valid: a refused study never waits for numba, dask, zarr or matplotlib
         from .commands.run import RunOptions, run_study
 
         summary = run_study(the_study, RunOptions(target[0], workers, scheduler, scheduler_file, overwrite), progress)

@@ -70,16 +70,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .classify import DEFAULT_SETTINGS, Classification, Label, section_features
+from .defaults import DEFAULT_EXTEND_REVS
 from .ensemble import ensemble
 from .params import ModelParams
 
 #: Where a start came from: the upward sweep, the downward sweep, or a random ensemble member.
 SOURCES = ("up", "down", "ensemble")
-#: Revolutions a periodic record is continued to see whether it visits another record of the same
-#: period. 8000: the slow 2-band torus at zeta0 = 0.05, p = 2, s = 3.0 (module docstring) changes
-#: the size of its 100-revolution windows over ~1000-2000 revolutions, and an 8000-revolution
-#: orbit of one start passes within 3.1e-4 of all four others.
-DEFAULT_EXTEND_REVS = 8000
 #: Points of a continued orbit compared with another (its last ones: the furthest from any transient).
 TAIL_POINTS = 1000
 #: Points of a continued orbit its sampling scale is measured on (a 1000 x 1000 distance matrix).

@@ -20,6 +20,7 @@ import numpy as np
 
 from .bifurcations import PERIOD_DOUBLING
 from .continuation import Branch, ContinuationSettings, continue_branch
+from .defaults import BRANCH_MAX_STEPS_PER_REV
 from .stretches import LOCAL_POINTS, refine_stretches
 from .switching import switch_period_doubling, without_parent_doublings
 from .integrate import sweep
@@ -29,12 +30,6 @@ from .refine import MAX_STEPS_PER_REV, TOLERANCE
 from .shooting import RotorMap, to_solver, to_state
 from .status import DIVERGED
 
-#: Largest step count a stretch of a branch is refined to for a failing check (3 doublings of the
-#: published 600; a stalled stretch may go to the sweep's 76800, rotorkernel.stretches). Above it,
-#: at p = 0.5, the multipliers' n/2n floor decides as much as the step count and each stretch
-#: costs 16 to 128 times more (with the sweep's limit the p = 0.5 cells at zeta0 0.01 and 0.02
-#: took 320 and 270 s, against 161 and 138 s with whole branches refined to 4800).
-BRANCH_MAX_STEPS_PER_REV = 4800
 #: Revolutions of the sweep that finds the first orbit of a cell from the static state.
 START_TRANSIENT_REVS = 1000
 #: Grid step and number of the speed ratios tried for a cell's first orbit (the study's s-grid).

@@ -24,24 +24,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+# the refinement defaults live in the numba-free defaults module (the study schema reads them there);
+# kernels and docs name them as refine's
+from .defaults import AFTER_DIVERGENCE, AFTER_DIVERGENCE_CHOICES, MAX_STEPS_PER_REV, TOLERANCE
 from .lyapunov import benettin_for
 from .params import IEPS, IX0, IX2, IY0, IY2
 from .revolution import advance, load_state, revolution, store_state
 from .status import DIVERGED, OK
 
-#: Default largest step count of refinement: 128 x the published 600 steps per
-#: revolution; the worst false divergence probed in the published study at 600
-#: steps needed 38400 (zeta0 = 0.2, p = 1, s = 5.6), so one level to spare.
-MAX_STEPS_PER_REV = 76800
-#: Default error tolerance (clearance units, on x0, y0, x2, y2 and eps): the
-#: published study states an error tolerance below 1e-4 for its RK4.
-TOLERANCE = 1e-4
-#: Where the chain goes on after a point that diverged at every level:
-#: "continue" from that point's start state (the last good state; status
-#: CONTINUED), or "initial": restart from the study's initial state (RESTARTED).
-AFTER_DIVERGENCE_CHOICES = ("continue", "initial")
-#: The default for studies (the study schema takes it from here).
-AFTER_DIVERGENCE = "continue"
 #: State components the error estimate compares (positions and eps; velocities
 #: and phi are left out: phi is unbounded and carries no physical error scale).
 ERROR_VARS = (IX0, IY0, IX2, IY2, IEPS)

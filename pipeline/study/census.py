@@ -23,7 +23,7 @@ from typing import Any, Literal
 
 from pydantic import Field, create_model, field_validator
 
-from rotorkernel.attractors import DEFAULT_EXTEND_REVS
+from rotorkernel.defaults import DEFAULT_EXTEND_REVS
 from rotorkernel.starts import StartBox
 
 from .schema import Frozen, KernelSection, kernel_fields
@@ -59,7 +59,7 @@ class Census(Frozen):
     ensemble : random starts per point and their seed.
     box : where random starts are drawn (:class:`rotorkernel.starts.StartBox`).
     extend_revs : revolutions a periodic record is followed to merge arcs of one slow torus
-        (:data:`rotorkernel.attractors.DEFAULT_EXTEND_REVS`).
+        (:data:`rotorkernel.defaults.DEFAULT_EXTEND_REVS`).
     """
 
     directions: tuple[Literal["up", "down"], ...] = Field(DIRECTIONS, min_length=1)

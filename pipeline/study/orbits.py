@@ -13,7 +13,7 @@ from typing import Any
 
 from pydantic import Field, field_validator, model_validator
 
-from rotorkernel.branches import BRANCH_MAX_STEPS_PER_REV
+from rotorkernel.defaults import BRANCH_MAX_STEPS_PER_REV
 
 from .chart import Chart
 from .schema import Frozen
@@ -31,7 +31,7 @@ class Orbits(Frozen):
     s_range : [s_start, s_end] of the continuation; None: the grid's s range.
     steps_per_rev : step count a branch is first continued at.
     max_steps_per_rev : largest step count a branch is refined to
-        (:data:`rotorkernel.branches.BRANCH_MAX_STEPS_PER_REV`).
+        (:data:`rotorkernel.defaults.BRANCH_MAX_STEPS_PER_REV`).
     chart : the stability chart's settings (:mod:`pipeline.study.chart`); None: no chart stage.
     """
 

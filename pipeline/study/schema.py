@@ -25,7 +25,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainSeriali
     ValidationInfo, create_model, field_validator, model_validator
 
 from rotorkernel import ModelParams
-from rotorkernel import refine
+from rotorkernel import defaults
 from rotorkernel.bands import DEFAULT_FRACTION, BandSettings
 from rotorkernel.classify import ClassifySettings
 
@@ -35,8 +35,8 @@ from .grid import ascending, check_range, s_grid, unique_values
 #: Upper bound of steps_per_rev: 100x the published 600 is far past any accuracy need.
 MAX_STEPS_PER_REV = 100_000
 #: Upper bound of numerics.max_steps_per_rev: 16x the default refinement cap
-#: (rotorkernel.refine.MAX_STEPS_PER_REV); a point that needs more is a real divergence.
-MAX_REFINED_STEPS_PER_REV = 16 * refine.MAX_STEPS_PER_REV
+#: (rotorkernel.defaults.MAX_STEPS_PER_REV); a point that needs more is a real divergence.
+MAX_REFINED_STEPS_PER_REV = 16 * defaults.MAX_STEPS_PER_REV
 #: Cluster kinds: the embedded local cluster, and the dask-jobqueue batch systems.
 CLUSTER_KINDS = ("local", "slurm", "pbs", "sge", "lsf", "htcondor", "moab", "oar")
 #: Key of the k-band fraction inside the study's ``classify`` section.
@@ -161,9 +161,9 @@ class Numerics(Frozen):
     transient_revs: int = Field(1000, ge=0)
     record_revs: int = Field(100, ge=1)
     lyapunov: bool = True
-    max_steps_per_rev: int = Field(refine.MAX_STEPS_PER_REV, ge=4, le=MAX_REFINED_STEPS_PER_REV)
-    tolerance: float = Field(refine.TOLERANCE, gt=0)
-    after_divergence: Literal["continue", "initial"] = refine.AFTER_DIVERGENCE
+    max_steps_per_rev: int = Field(defaults.MAX_STEPS_PER_REV, ge=4, le=MAX_REFINED_STEPS_PER_REV)
+    tolerance: float = Field(defaults.TOLERANCE, gt=0)
+    after_divergence: Literal["continue", "initial"] = defaults.AFTER_DIVERGENCE
 
     @property
     def steps_per_point(self) -> int:

@@ -549,3 +549,34 @@ def test_bad_input_leaves_a_finished_store_untouched(case: Case, outcomes: Outco
 def test_finished_output_is_byte_identical_after_all_refusals(outcomes: Outcomes) -> None:
     """The whole output directory (store, tables, figures, manifest), not just the store."""
     assert snapshot(outcomes.finished) == outcomes.finished_before
+
+
+#: What a refused study must not import: the kernels' compiler and the machinery of a run. A
+#: refusal is then answered in the time of the imports of the command line and the study schema.
+HEAVY_PACKAGES = ("numba", "dask", "distributed", "zarr", "matplotlib")
+#: The command line run in-process, then the heavy packages it imported printed after its exit code.
+IMPORTS_PROBE = """
+import sys
+heavy = sys.argv.pop(1).split(",")
+sys.argv[0] = "rotorpipe"
+from pipeline.cli import main
+try:
+    main()
+except SystemExit as exc:
+    print("exit", exc.code)
+print("imported", *sorted(name for name in heavy if name in sys.modules))
+"""
+
+
+@pytest.mark.parametrize("command", ["run", "plan"])
+def test_a_refused_study_imports_no_kernel_dask_zarr_or_matplotlib(command: str, tmp_path: Path) -> None:
+    study = tmp_path / "study.yaml"
+    mutated = smoke()
+    setv("grid.p", [1, 0])(mutated)
+    study.write_text(yaml.safe_dump(mutated, sort_keys=False), encoding="utf-8")
+    args = [command, str(study), *(["--out", str(tmp_path / "out")] if command == "run" else [])]
+    proc = subprocess.run([sys.executable, "-c", IMPORTS_PROBE, ",".join(HEAVY_PACKAGES), *args], cwd=tmp_path,
+                          env={**os.environ, "COLUMNS": COLUMNS, "NO_COLOR": "1", "TERM": "dumb"},
+                          capture_output=True, text=True, timeout=QUICK_TIMEOUT_S)
+    assert "grid.p[1]" in proc.stderr and "must be > 0" in proc.stderr, describe(proc)
+    assert proc.stdout.splitlines()[-2:] == ["exit 2", "imported"], describe(proc)
