@@ -28,11 +28,12 @@ import zarr
 from session_builds import built_once
 
 from pipeline.execute.chains import execute
+from pipeline.execute.cluster import connect
 from pipeline.plan.sweep import plan
 from pipeline.stages.chain import pending_chains
 from pipeline.commands.run import RunOptions, run_study
 from pipeline.store.layout import open_store, prepare_store, store_path
-from pipeline.study.study import Study, load_study
+from pipeline.study.study import Study, load_study, study_from_data
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -104,6 +105,9 @@ LONG: dict[str, Any] = study_data(
     segment_points=2,
 )
 LONG_TASKS = 16
+#: The long study with twice the transient: about 5 s on 2 workers, so that a stop or a cancelled
+#: batch job lands mid-run (tests/pipeline/test_faults.py, test_slurm.py).
+LONGER: dict[str, Any] = study_data(LONG, name="longer", numerics={"transient_revs": 6000})
 
 
 #: Arrays of a store group that hold wall times: they differ between two runs of one computation.
@@ -279,6 +283,31 @@ def tiny_reference(tmp_path_factory) -> Reference:
     root = built_once(tmp_path_factory, "tiny-reference", build)
     yml, out = root / "tiny.yaml", root / "out"
     return Reference(yml, load_study(yml), out, read_arrays(store_path(out)))
+
+
+def swept_reference(tmp_path_factory, data: dict[str, Any]) -> Reference:
+    """Study ``data`` swept completely on a local cluster of 2 workers (:func:`reference_store`), once
+    for the whole session (:func:`built_once`, in a folder named after the study); read-only."""
+
+    def build(root: Path) -> None:
+        with connect(study_from_data(data), workers=2) as conn:
+            reference_store(root, data, conn)
+
+    root = built_once(tmp_path_factory, data["name"], build)
+    yml, out = root / f"{data['name']}.yaml", root / "reference"
+    return Reference(yml, load_study(yml), out, read_arrays(store_path(out)))
+
+
+@pytest.fixture(scope="session")
+def long_reference(tmp_path_factory) -> Reference:
+    """The long study's uninterrupted sweep, shared by the fault and resume tests."""
+    return swept_reference(tmp_path_factory, LONG)
+
+
+@pytest.fixture(scope="session")
+def longer_reference(tmp_path_factory) -> Reference:
+    """The longer study's uninterrupted sweep, shared by the fault and SLURM tests."""
+    return swept_reference(tmp_path_factory, LONGER)
 
 
 #: Bound on waiting for the scheduler file and the workers.

@@ -15,15 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (LONG, LONG_TASKS, ROTORPIPE, assert_same_arrays, cli_env, dask_processes, describe,
-                      done_count, flat, group_gone, read_arrays, reference_store, run_cli, study_data)
+from conftest import (LONG_TASKS, ROTORPIPE, assert_same_arrays, cli_env, dask_processes, describe, done_count,
+                      flat, group_gone, read_arrays, run_cli)
 from pipeline.errors import StoreError
-from pipeline.execute.cluster import connect
 from pipeline.store.lock import LOCK_NAME, output_lock
-from pipeline.study.study import study_from_data
 
-#: The long study with twice the transient: about 5 s on 2 workers, so faults land mid-run.
-FAULTS = study_data(LONG, name="faults", numerics={"transient_revs": 6000})
 N_TASKS = LONG_TASKS
 #: Seed of the random fault times (reproducible test).
 SEED = 20261214
@@ -36,13 +32,11 @@ TARGETS = (2, 5, 8, 11)
 STOP_JITTER_S = 0.3
 
 
-@pytest.fixture(scope="module")
-def faults_setup(tmp_path_factory):
-    """The study file and an uninterrupted reference store."""
-    root = tmp_path_factory.mktemp("faults")
-    with connect(study_from_data(FAULTS), workers=2) as conn:
-        yml, _, _, arrays = reference_store(root, FAULTS, conn)
-    return yml, arrays
+@pytest.fixture
+def faults_setup(longer_reference):
+    """The longer study's file (about 5 s on 2 workers, so faults land mid-run) and the arrays of
+    its uninterrupted sweep (the session's, tests/pipeline/conftest.py)."""
+    return longer_reference.yaml, longer_reference.arrays
 
 
 def _wait(pred, proc: subprocess.Popen | None, what: str, log: Path | None = None):

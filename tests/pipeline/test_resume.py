@@ -13,24 +13,23 @@ import numpy as np
 import pytest
 import zarr
 
-from conftest import (COMPARED_ARRAYS, LONG, LONG_TASKS, ROTORPIPE, done_count, group_gone, assert_same_arrays, cli_env, describe, flat,
-                      read_arrays, reference_store, run_cli, study_data, sweep_only)
+from conftest import (COMPARED_ARRAYS, LONG_TASKS, ROTORPIPE, done_count, group_gone, assert_same_arrays, cli_env, describe, flat,
+                      read_arrays, run_cli, sweep_only)
 from pipeline.execute.cluster import connect
 from pipeline.store.lock import LOCK_NAME
-from pipeline.study.study import study_from_data
 from rotorkernel import DIVERGED, NOT_RUN
 
-RESUME = study_data(LONG, name="resume")
 N_TASKS = LONG_TASKS
 #: Bound on the killed run reaching a partial store.
 PARTIAL_TIMEOUT_S = 120.0
 
 
 @pytest.fixture(scope="module")
-def resume_setup(tmp_path_factory):
-    """The resume study's file, an uninterrupted reference store, and a 2-worker connection."""
-    with connect(study_from_data(RESUME), workers=2) as conn:
-        yield (*reference_store(tmp_path_factory.mktemp("resume"), RESUME, conn), conn)
+def resume_setup(long_reference):
+    """The long study's file, Study, uninterrupted reference store and its arrays (the session's,
+    tests/pipeline/conftest.py), and a 2-worker connection."""
+    with connect(long_reference.study, workers=2) as conn:
+        yield long_reference.yaml, long_reference.study, long_reference.store, long_reference.arrays, conn
 
 
 def test_resume_after_sigkill(resume_setup, tmp_path):

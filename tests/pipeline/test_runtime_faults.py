@@ -18,13 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import (LONG, LONG_TASKS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, assert_same_report, cli_env,
-                      cluster_logs,
-                      dask_processes, describe, done_count, flat, read_arrays, reference_store, run_cli,
-                      study_data, tree_digest)
-from pipeline.execute.cluster import connect
+from conftest import (LONG_TASKS, RESULT_ARRAYS, ROTORPIPE, assert_same_arrays, assert_same_report, cli_env,
+                      cluster_logs, dask_processes, describe, done_count, flat, read_arrays, run_cli, tree_digest)
 from pipeline.execute.faults import EXIT_FAULT
-from pipeline.study.study import study_from_data
 
 #: Bound on one scenario (several CLI runs on a loaded machine).
 SCENARIO_TIMEOUT_S = 1200
@@ -129,19 +125,6 @@ def test_disk_full_is_one_line_then_the_same_command_resumes(tiny_reference, tmp
     _assert_store_equal(keep / "store.zarr", tiny_reference.store, f"after disk full ({stage}): ")
 
 
-#: The long study: 16 tasks, long enough for faults to land mid-sweep.
-LONG_DATA = study_data(LONG, name="long")
-
-
-@pytest.fixture(scope="module")
-def long_reference(tmp_path_factory):
-    """The long study's file and an uninterrupted reference store."""
-    root = tmp_path_factory.mktemp("long")
-    with connect(study_from_data(LONG_DATA), workers=2) as conn:
-        yml, _, store, _ = reference_store(root, LONG_DATA, conn)
-    return yml, store
-
-
 READ_ONLY_DRIVER = r"""
 import os, subprocess, sys, time
 sys.path[:0] = [os.environ["TESTS"], os.path.dirname(os.environ["TESTS"])]  # as pytest sees them
@@ -169,7 +152,7 @@ open(f"{logs}/2.rc", "w").write(str(second.wait()))
 
 def test_output_made_read_only_mid_run_is_one_line_then_resumes(long_reference, tmp_path):
     _require_namespaces()
-    yml, reference = long_reference
+    yml, reference = long_reference.yaml, long_reference.store
     out, logs = tmp_path / "out", tmp_path / "logs"
     logs.mkdir()
     proc = _in_namespace(f'"{sys.executable}" -c "$DRIVER"',
@@ -213,7 +196,7 @@ def _wait_done(out: Path, at_least: int, proc: subprocess.Popen, log: Path) -> N
 def test_scheduler_killed_mid_run_is_one_line_then_resumes_on_a_new_one(long_reference, tmp_path):
     """With a client message waiting in the batched stream when the scheduler dies, which distributed
     logs with a CommClosedError traceback: the log record must not reach the terminal."""
-    yml, reference = long_reference
+    yml, reference = long_reference.yaml, long_reference.store
     out, log, race = tmp_path / "out", tmp_path / "run.log", tmp_path / "race"
     (tmp_path / "dask1").mkdir()
     with dask_processes(tmp_path / "dask1", n_workers=2) as (sched_file, procs, logs):
@@ -241,7 +224,7 @@ def test_every_worker_of_a_task_killed_names_the_segment_then_resumes(long_refer
     """With no failure allowed, the worker killed while it runs a task takes the task with it."""
     from distributed import Client
 
-    yml, reference = long_reference
+    yml, reference = long_reference.yaml, long_reference.store
     out, log = tmp_path / "out", tmp_path / "run.log"
     (tmp_path / "dask").mkdir()
     env = {"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
@@ -273,7 +256,7 @@ def test_every_worker_of_a_task_killed_names_the_segment_then_resumes(long_refer
 def test_every_worker_lost_is_one_line_once_the_scheduler_gives_up_then_resumes(long_reference, tmp_path):
     """Both workers (and their nannies) SIGKILLed: the scheduler fails the waiting tasks after its
     no-workers-timeout, and the run says so."""
-    yml, reference = long_reference
+    yml, reference = long_reference.yaml, long_reference.store
     out, log = tmp_path / "out", tmp_path / "run.log"
     (tmp_path / "dask").mkdir()
     env = {"DASK_DISTRIBUTED__SCHEDULER__NO_WORKERS_TIMEOUT": "3s"}

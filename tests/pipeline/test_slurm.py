@@ -16,11 +16,10 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import (LONG, LONG_TASKS, ROTORPIPE, SMOKE, assert_same_arrays, cli_env, describe, done_count,
-                      flat, read_arrays, reference_store, run_cli, study_data, write_study)
-from pipeline.execute.cluster import connect, submission_error
+from conftest import (LONGER, LONG_TASKS, ROTORPIPE, SMOKE, assert_same_arrays, cli_env, describe, done_count,
+                      flat, read_arrays, run_cli, study_data, write_study)
+from pipeline.execute.cluster import submission_error
 from pipeline.store.layout import store_path
-from pipeline.study.study import study_from_data
 from slurm_local import SlurmUnavailable, local_slurm
 
 #: Environment variable that turns a missing SLURM into a failure (CI).
@@ -31,8 +30,6 @@ JOBS = 2
 JOB_MEMORY = "1GiB"
 #: Memory no job on the test node can have (it offers 4 GiB), so sbatch refuses the job.
 REFUSED_MEMORY = "64GiB"
-#: The long study with a longer transient (about 5 s on 2 workers), so a cancel lands mid-run.
-CANCEL = study_data(LONG, name="cancel", numerics={"transient_revs": 6000})
 #: Bound on waiting for a run to reach a given state, seconds.
 WAIT_S = 120.0
 #: A refused sbatch must be reported well before the old 120 s worker timeout.
@@ -99,14 +96,6 @@ def test_smoke_study_on_slurm_equals_local_run(slurm, smoke_run, tmp_path):
     assert _queue_empty(slurm), f"batch jobs left after the run: {slurm.jobs()}"
 
 
-@pytest.fixture(scope="module")
-def cancel_reference(tmp_path_factory):
-    """The cancel study swept completely on a local cluster: its arrays."""
-    with connect(study_from_data(CANCEL), workers=2) as conn:
-        _, _, _, arrays = reference_store(tmp_path_factory.mktemp("cancel-ref"), CANCEL, conn)
-    return arrays
-
-
 def _wait(pred, proc: subprocess.Popen, what: str, log: Path):
     deadline = time.monotonic() + WAIT_S
     while not (value := pred()):
@@ -116,8 +105,9 @@ def _wait(pred, proc: subprocess.Popen, what: str, log: Path):
     return value
 
 
-def test_worker_job_cancelled_mid_run_run_completes_with_nothing_lost(slurm, cancel_reference, tmp_path):
-    yml = write_study(tmp_path / "cancel.yaml", study_data(CANCEL, execution=_cluster(slurm, tmp_path)))
+def test_worker_job_cancelled_mid_run_run_completes_with_nothing_lost(slurm, longer_reference, tmp_path):
+    """The longer study (about 5 s on 2 workers, so the cancel lands mid-run) on the batch jobs."""
+    yml = write_study(tmp_path / "cancel.yaml", study_data(LONGER, execution=_cluster(slurm, tmp_path)))
     out, log = tmp_path / "out", tmp_path / "run.log"
     with open(log, "wb") as f:
         proc = subprocess.Popen([str(ROTORPIPE), "run", str(yml), "--out", str(out)], env=cli_env(),
@@ -140,7 +130,7 @@ def test_worker_job_cancelled_mid_run_run_completes_with_nothing_lost(slurm, can
     assert running[0] not in slurm.jobs(), "the cancelled job is still queued"
     arrays = read_arrays(store_path(out))
     assert np.all(arrays["done"] == 1)
-    assert_same_arrays(arrays, cancel_reference, "run with a cancelled job vs clean run: ")
+    assert_same_arrays(arrays, longer_reference.arrays, "run with a cancelled job vs clean run: ")
     again = run_cli("run", yml, "--out", out)
     assert again.returncode == 0 and f"all {LONG_TASKS} segments were already stored" in flat(again.stdout), describe(again)
     assert _queue_empty(slurm), f"batch jobs left after the runs: {slurm.jobs()}"
