@@ -49,21 +49,36 @@ def test_shipped_studies_load():
     assert dict(slurm.execution.cluster.options)["cores"] == 1
 
 
+def _expected_batch(width: int) -> tuple[str, int]:
+    """The batch line plan prints for the paper on 4 workers at vector width ``width``, and its chains."""
+    if width >= 5:  # the 5 zeta0 of one p, each p one chain
+        return "batch │ 5 cells of one p per task (SIMD lanes), bounded by the 5 zeta0 of one p: 4 chains", 4
+    if width >= 2:  # per p one batch of ``width`` cells and one of the rest
+        chains = 4 * -(-5 // width)
+        return (f"batch │ {width} cells of one p per task (SIMD lanes), bounded by the vector width ({width} doubles):"
+                f" {chains} chains"), chains
+    return "batch │ 1 cell per task (the scalar kernel)", 20
+
+
 def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
+    from rotorkernel.lanes import vector_width
+
     res = run_cli("plan", REPO / "jobs" / "paper.yaml", "--workers", "4", cwd=tmp_path)
     assert res.returncode == 0, describe(res)
     text = flat(res.stdout)
+    batch, chains = _expected_batch(vector_width())
     for expected in ("20 = 5 x 4", "120 (0.05 ... 6)", "12 of <= 10 points", "tasks │ 240", "1.584e+09",
                      "ns per step", "on 4 workers",
-                     "largest useful worker count │ 20 (20 independent chains, one cell each)",
-                     "batch │ 5 cells of one p per task (SIMD lanes), bounded by the 5 zeta0 of one p: 4 chains",
+                     "largest useful worker count │ 20 (20 independent chains, one cell each)", batch,
                      "refinement │ adds work, not in the estimate", "(up to 76800)"):
         assert expected in text, text
     assert list(tmp_path.iterdir()) == []
-    # batch 5 (the 5 zeta0 of each p): 4 equal chains on 4 workers, so the sweep takes one critical path
     critical = float(re.search(r"critical path │ ([0-9.]+) s", text).group(1))
     wall = float(re.search(r"sweep wall time │ ([0-9.]+) s on 4 workers", text).group(1))
-    assert wall == pytest.approx(critical, rel=0.02, abs=1.0), text
+    if chains == 4:  # 4 equal chains on 4 workers: the sweep takes one critical path
+        assert wall == pytest.approx(critical, rel=0.02, abs=1.0), text
+    else:  # more chains than workers: never less than the critical path
+        assert wall >= critical * 0.98, text
     total = float(re.search(r"predicted wall time │ about ([0-9.]+) s: start-up", text).group(1))
     assert total > wall and "report" in text.split("predicted wall time", 1)[1], text
 
