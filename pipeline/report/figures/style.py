@@ -12,15 +12,22 @@ from pathlib import Path
 import numpy as np
 from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
 from rotorkernel.params import STATE_VARS
+
+from .mathtext_cache import shared_parses
 
 #: Resolution of the PNG files (and of the rasterized layers inside the SVG files): the
 #: 300 dpi journals ask of halftone figures.
 PNG_DPI = 300
 #: Fixed salt for the ids matplotlib writes into SVG files (determinism).
 SVG_HASHSALT = "rotorpipe"
+#: rc settings while a figure is saved: SVG ids from the fixed salt, SVG text as paths (no font
+#: needed to view it), and no default layout engine, so that ``set_layout_engine(None)`` leaves none.
+SAVE_RC = {"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path", "figure.autolayout": False,
+           "figure.constrained_layout.use": False}
 
 #: Widths of a two-column journal page, inches: one column and the full text width.
 SINGLE_COLUMN_IN = 3.5
@@ -235,15 +242,48 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 def figure_bytes(fig: Figure, dpi: int = PNG_DPI) -> tuple[bytes, bytes]:
     """The figure as PNG and SVG bytes, byte-deterministic: the PNG carries no "Software" tag, the
-    SVG no date and fixed element ids, so the same figure always gives the same bytes."""
-    with rc_context({"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path"}):
-        buf = BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-        png_bytes = buf.getvalue()
-        buf = BytesIO()
-        fig.savefig(buf, format="svg", dpi=dpi, metadata={"Date": None})
-        svg_bytes = buf.getvalue()
-    return png_bytes, svg_bytes
+    SVG no date and fixed element ids, so the same figure always gives the same bytes.
+
+    The bytes are ``savefig``'s, PNG first, then SVG (whose layout starts from the PNG's), made
+    with fewer passes: mathtext parsed once per expression (:mod:`.mathtext_cache`) and each layout
+    without a draw of its own (:func:`_saved`).
+    """
+    with rc_context(SAVE_RC), shared_parses():
+        return (_saved(fig, "png", dpi, FigureCanvasAgg, {"Software": None}),
+                _saved(fig, "svg", dpi, FigureCanvasSVG, {"Date": None}))
+
+
+def _saved(fig: Figure, fmt: str, dpi: int, canvas_class: type, metadata: dict) -> bytes:
+    """``fig.savefig(format=fmt, dpi=dpi)`` with its layout pass reduced to the layout itself.
+
+    ``savefig`` lays out a figure that has a layout engine by drawing it at ``dpi`` with every
+    drawing operation switched off (the engine runs at the start of that draw and measures the text
+    with the renderer of the format's canvas, ``canvas_class``), then draws it for real with the
+    engine off. The artists' part of the first draw only repeats what the real draw does. Here the
+    engine runs alone, as it would there (it applies each Axes' aspect before measuring it), then
+    ``savefig`` draws with the engine off. A figure of :func:`new_figure` has an Agg canvas, a
+    layout engine, no subfigures and no Axes locators; any other is saved by ``savefig`` alone.
+    """
+    buf = BytesIO()
+    engine, canvas, screen_dpi = fig.get_layout_engine(), fig.canvas, fig.dpi
+    if (engine is None or fig.subfigs or not isinstance(canvas, FigureCanvasAgg)
+            or any(ax.get_axes_locator() for ax in fig.axes)):
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
+        return buf.getvalue()
+    try:
+        if not isinstance(canvas, canvas_class):
+            canvas_class(fig)  # the figure's canvas while the layout measures
+        fig.dpi = dpi
+        engine.execute(fig)
+    finally:
+        fig.set_canvas(canvas)
+        fig.dpi = screen_dpi
+    fig.set_layout_engine(None)
+    try:
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
+    finally:
+        fig.set_layout_engine(engine)
+    return buf.getvalue()
 
 
 def write_figure_files(stem: Path, png_bytes: bytes, svg_bytes: bytes) -> list[Path]:
