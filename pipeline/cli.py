@@ -202,6 +202,10 @@ def report_cmd(
     """Redo classification, Table 1 and every figure from an existing store, without integrating."""
 
     def body():
+        from .report.workers import figure_workers, start_fork_server
+
+        if figure_workers() > 1:  # the figure workers' imports run beside this process's (report.workers)
+            start_fork_server()
         from .report.write import report_study
 
         manifest = report_study(output, _load(study) if study else None)

@@ -13,6 +13,7 @@ audit section runs the convergence audit's stage when the study sets ``report.au
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import Future
 from pathlib import Path
 
 import zarr
@@ -28,30 +29,35 @@ from ..store.repair import require_verified
 from ..study.study import Study, study_from_canonical
 from ..versions import versions
 from .figures.catalogue import figure_jobs
-from .figures.pool import FigurePool, figure_workers
+from .figures.pool import FigurePool
 from .manifest import write_manifest, write_text
 from .page import Provenance, page_html
 from .sections import ReportInput, study_sections
+from .workers import figure_workers
 
 
 def write_report(group: zarr.Group, study: Study, out: Path, pool: FigurePool | None = None,
-                 before_writing: Callable[[], object] = lambda: None) -> Path:
+                 verification: Callable[[], Future] | None = None) -> Path:
     """Classify, then write every section of the study's report (:mod:`pipeline.report.sections`),
     index.html and the manifest into ``out``; returns the manifest's path.
 
     The figures are drawn by ``pool`` (one sized to the cores when None) while the other sections
-    are written. ``before_writing`` is called once the labels are computed and the figures
-    submitted, before anything is written: ``report_study`` waits there for the store's verification.
+    are written. ``verification`` is called once the labels are computed, before the figures are
+    submitted: it submits a job to ``pool`` (``report_study``: the store's verification) whose result
+    is awaited before anything is written. The pool's first job waits for its fork server's imports;
+    submitting none before the labels lets them run while this process classifies.
     """
     out = Path(out)
     if pool is None:
         with FigurePool(store_path(out), figure_workers()) as own:
-            return write_report(group, study, out, own, before_writing)
+            return write_report(group, study, out, own, verification)
     rows = check_details(group, study)  # refuse before anything is rewritten
     reads = StoreReads(group)
     labels = classify_points(reads, study)
+    verified = verification() if verification is not None else None
     figures = pool.draw(figure_jobs(study, rows), study, labels)
-    before_writing()
+    if verified is not None:
+        verified.result()
     write_point_labels(group, study, labels)
     inp = ReportInput(group, study, out, labels, reads, figures)
     paths, body = [], ""
@@ -75,6 +81,26 @@ def verify(path: Path, repair_command: str) -> None:
     require_verified(path, repair_command, segment_flags())
 
 
+class Verification:
+    """The store at ``path`` verified in ``pool`` (:func:`verify`), submitted by :meth:`submit`
+    when ``write_report`` is ready for it, or here by :meth:`refuse` where the report failed first."""
+
+    def __init__(self, pool: FigurePool, path: Path, repair_command: str):
+        self.pool, self.path, self.repair_command = pool, path, repair_command
+        self.future: Future | None = None
+
+    def submit(self) -> Future:
+        self.future = self.pool.submit(verify, self.path, self.repair_command)
+        return self.future
+
+    def refuse(self) -> None:
+        """Raise the verification's error where the store is damaged (its result, or run now)."""
+        if self.future is None:
+            verify(self.path, self.repair_command)
+        else:
+            self.future.result()
+
+
 def report_study(output: Path | str, study: Study | None = None) -> Path:
     """Redo the report of the run in ``output`` from its store; returns the manifest's path.
 
@@ -87,17 +113,17 @@ def report_study(output: Path | str, study: Study | None = None) -> Path:
     path = store_path(output)
     open_store(path, mode="r")  # "not a store" before a lock file is made in a directory without one
     with output_lock(output), FigurePool(path, figure_workers()) as pool:
-        # verified in a worker while this process classifies and the others draw; nothing is
+        # verified in a worker while the others draw (once this process has classified); nothing is
         # written before it passes, and a damaged store is refused in its own words first
-        verified = pool.submit(verify, path, f"rotorpipe run STUDY.yaml --out {output}")
+        verification = Verification(pool, path, f"rotorpipe run STUDY.yaml --out {output}")
         try:
             group = open_store(path, mode="r+")
             study = study or study_from_canonical(stored_study(group), output)
             require_identity(group, study, where=path,
                              remedy="pass a study file that describes the store's computation")
-            manifest = write_report(group, study, output, pool, verified.result)
+            manifest = write_report(group, study, output, pool, verification.submit)
         except Exception:
-            verified.result()  # raises the store's refusal where it is damaged
+            verification.refuse()  # raises the store's refusal where it is damaged
             raise
         record_study(group, study)  # only once the report is complete
     return manifest

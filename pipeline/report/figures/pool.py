@@ -3,54 +3,24 @@
 The pool is local, sized to this machine's cores, not the run's dask workers: ``rotorpipe run``
 writes its report after its cluster is closed, ``rotorpipe report`` has none, and the figure
 files go to the output directory on this machine, which a batch cluster's workers need not see.
-Workers start from a fork server (a fresh process that imports the figure modules once and forks
-every worker from them), never from this process, whose zarr I/O thread a fork would copy
-half-alive. The fork server is started with ``PYTHONSAFEPATH=1``: Python 3.11 would otherwise import
-its preloaded modules with the working directory first on its path, and draw with the ``pipeline``
-package of whatever checkout the command runs in. Each worker opens the store read-only and keeps what it read for its next figures
+Workers fork from a fork server (:mod:`pipeline.report.workers`), never from this process. Each
+worker opens the store read-only and keeps what it read for its next figures
 (:class:`pipeline.report.figures.jobs.FigureData`). With one worker everything runs in this
 process, in order; the figures' bytes are the same either way.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import signal
-from multiprocessing import forkserver
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 from ...stages.classify import Labels
 from ...study.study import Study
+from ..workers import start_fork_server, worker_context
 from .jobs import Drawn, FigureData, FigureJob, draw_job
 
-#: How worker processes start (see the module docstring) and what the fork server imports first.
-START_METHOD = "forkserver"
-PRELOAD = ["pipeline.report.figures.catalogue", "pipeline.store.repair"]
-
-#: The environment variable that keeps the working directory off a new interpreter's path (Python >= 3.11).
-SAFE_PATH = "PYTHONSAFEPATH"
-
 _DATA: FigureData | None = None  # a worker's store, set by _start_worker
-
-
-def figure_workers() -> int:
-    """Workers for the figures: the cores this process may run on."""
-    return len(os.sched_getaffinity(0))
-
-
-def _start_fork_server() -> None:
-    """Start this process's fork server (if not running) without the working directory on its path."""
-    before = os.environ.get(SAFE_PATH)
-    os.environ[SAFE_PATH] = "1"
-    try:
-        forkserver.ensure_running()
-    finally:
-        if before is None:
-            del os.environ[SAFE_PATH]
-        else:
-            os.environ[SAFE_PATH] = before
 
 
 def _start_worker(store: str) -> None:
@@ -88,11 +58,9 @@ class FigurePool:
 
     def __enter__(self) -> FigurePool:
         if self.workers > 1:
-            ctx = multiprocessing.get_context(START_METHOD)
-            ctx.set_forkserver_preload(PRELOAD)
-            _start_fork_server()
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_start_worker,
-                                             initargs=(str(self.store),))
+            start_fork_server()
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=worker_context(),
+                                             initializer=_start_worker, initargs=(str(self.store),))
         return self
 
     def __exit__(self, *exc) -> None:
