@@ -36,11 +36,11 @@ from .base import Pending, PlanRows, Task
 #: the 1e-3 both are located to plus their step-count differences (the branches' levels differ).
 COVERED_S = 5e-3
 #: Wall seconds per curve point and per 1000 RK4 steps per revolution, for the estimate: the paper's
-#: 4 p (6 curves, 355 points, nearly all at 4800 steps, with their step checks) took 160 s of tasks
-#: on a loaded 2-core machine with the numba cache warm (docs/orbits.md, the chart), 0.45 s per
-#: point at 4800. A curve runs at its branch's step count; the estimate assumes the orbits
-#: section's max_steps_per_rev.
-SECONDS_PER_POINT_PER_KSTEP = 0.1
+#: 4 p (6 curves, 355 points, nearly all at 4800 steps, with their step checks) took 22.4 s of tasks
+#: on a quiet 2-core AMD EPYC with AVX2, numba's cache empty (docs/orbits.md, the chart): 0.0087 s
+#: per point per 1000 steps over the estimate's 536 points (2 curves of 67 per p), rounded up. A
+#: curve runs at its branch's step count; the estimate assumes the orbits section's max_steps_per_rev.
+SECONDS_PER_POINT_PER_KSTEP = 0.01
 #: Curves per p the estimate assumes (the paper's p: a doubling everywhere, a Neimark-Sacker point at some).
 CURVES_PER_P = 2
 #: Points of a curve besides range / max_step: the first steps are max_step / 4 growing by 1.5 (about 4 each way).

@@ -39,9 +39,9 @@ from ..study.orbits import Orbits
 from .base import Pending, PlanRows, Task
 
 #: Wall seconds per cell and per unit of s of the continued range, for the estimate: the paper's
-#: 20 cells over s 0.05 to 6 took 9 to 163 s per cell, 989 s of tasks in all, on this 2-core
-#: machine at load 6 to 9 (docs/orbits.md, "Measured"), i.e. about 8.3 s per unit s.
-SECONDS_PER_CELL_PER_S = 8.3
+#: 20 cells over s 0.05 to 6 took 4.1 to 61.3 s per cell, 346.6 s of tasks in all, on a quiet 2-core
+#: AMD EPYC with AVX2, numba's cache empty (docs/orbits.md, "Measured"), i.e. 2.9 s per unit s.
+SECONDS_PER_CELL_PER_S = 2.9
 
 
 @dataclass(frozen=True)
