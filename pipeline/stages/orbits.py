@@ -156,15 +156,12 @@ def compute_cell(ctx: OrbitsContext, zeta0: float, p: float, seeds: tuple[Seed, 
                              max_steps_per_rev=o.max_steps_per_rev, max_branches=MAX_BRANCHES - len(followed),
                              origin=origin)
 
-    sweep = seeded(seeds, branches, "seed") if seeds else None
-    branches = branches + (list(sweep.branches) if sweep else [])
-    n_seeded, n_left = (len(sweep.branches), sweep.left) if sweep else (0, 0)
+    sweep = seeded(seeds, branches, "seed")
+    branches = branches + list(sweep.branches)
     if census is None:
-        return CellOrbits(branches, n_seeded, n_left)
-    if not census:
-        return CellOrbits(branches, n_seeded, n_left, CensusSeeds())
+        return CellOrbits(branches, len(sweep.branches), sweep.left)
     got = seeded(census, branches, "census")
-    return CellOrbits(branches + list(got.branches), n_seeded, n_left,
+    return CellOrbits(branches + list(got.branches), len(sweep.branches), sweep.left,
                       CensusSeeds(len(census), len(got.branches), got.on_branch, got.not_solved, got.left))
 
 
