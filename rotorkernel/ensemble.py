@@ -22,7 +22,7 @@ A lane's result is bitwise independent of M, of its position in the batch and
 of its neighbours: every lane runs the same instruction sequence on its own
 data (the scalar copy of the loop that LLVM runs for leftover lanes rounds as
 the vector code does), batches of two or more lanes are padded to whole vectors
-with frozen copies, and the lanes that go on to the next level run as a batch of
+with frozen copies (:func:`rotorkernel.lanes.padded_width`), and the lanes that go on to the next level run as a batch of
 their own.
 """
 
@@ -36,19 +36,12 @@ from numba import njit
 
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
 from .revolution import forcing_table
-from .lanes import lane_kernel_damped
+from .lanes import lane_kernel_damped, padded_width
 from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
 from .status import DIVERGED, OK
 from .vecmath import KERNEL_FLAGS
 
-#: Doubles per AVX-512 register: batches are padded to a multiple of it.
-LANE_WIDTH = 8
-#: Batches of fewer lanes are not padded: one lane alone runs in LLVM's scalar copy of the lane
-#: loop, measured 117 against 148 ns per lane-step padded to 8 (p = 0.5, 1200 steps per
-#: revolution, this Xeon), while two or more lanes are cheaper padded (76 against 106 ns). The bits
-#: are the same either way (no contraction: the scalar copy rounds as the vector code does).
-PAD_FROM = 2
 #: Components compared by the error estimate: positions and eps (clearance units).
 ERROR_COMPONENTS = np.array([IX0, IY0, IX2, IY2, IEPS])
 #: Flags of :func:`attempt_kernel`: the kernel's flags without numba's cache. Its
@@ -217,7 +210,7 @@ def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b):
     """One refinement level for the starts ``u0s`` (K, 10) sharing the coefficients ``coef``, lane k
     with the damping coefficient ``damps[k]``: (section, final, status, lyap, err), each with K rows."""
     k = u0s.shape[0]
-    width = k if k < PAD_FROM else -(-k // LANE_WIDTH) * LANE_WIDTH
+    width = padded_width(k)
     u = np.empty((N_STATE, width))
     u[:, :k] = u0s.T
     u[:, k:] = u0s[:1].T

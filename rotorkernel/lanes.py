@@ -3,8 +3,9 @@
 The state of L trajectories lives in one C-contiguous (10, L) array, each
 component contiguous over the lanes, and one RK4 step is a straight-line loop
 body over the lanes. With the branch-free sincos and power law of
-:mod:`rotorkernel.vecmath` LLVM compiles that loop to AVX-512 code, eight
-trajectories per register. The step is :func:`rotorkernel.model.rk4_terms`, the
+:mod:`rotorkernel.vecmath` LLVM compiles that loop to vector code: eight
+trajectories per register with AVX-512, four with AVX2 (batches are padded to
+whole registers, :func:`padded_width`). The step is :func:`rotorkernel.model.rk4_terms`, the
 scalar kernels' own: IEEE operations and explicit fused multiply-adds, which
 round the same in a vector register and in a scalar one, so a lane has the bits
 of the scalar kernel. Each lane has its own damping coefficient (``damp``), so
@@ -20,6 +21,7 @@ its neighbours, so its result is bitwise the same in any batch.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numba import njit, types
@@ -152,3 +154,17 @@ def vector_width() -> int:
     else:
         named = dict(binding.get_host_cpu_features())
     return next((w for name, w in _WIDTHS if named.get(name, False)), 1)
+
+
+@lru_cache(maxsize=None)
+def padded_width(k: int) -> int:
+    """Lanes a batch of ``k`` is padded to: a multiple of :func:`vector_width` (one register's lanes
+    cost what one lane costs, a second register's twice that: on AVX2, p = 2, 167 ns per step for one
+    lane, 191 for four, 369 for eight), except a batch of one lane, which runs in LLVM's scalar copy
+    of the loop unpadded (117 against 148 ns per lane-step padded on AVX-512). Every lane computes
+    the same bits whatever the batch around it."""
+    k = int(k)
+    if k < 2:
+        return k
+    w = vector_width()
+    return -(-k // w) * w

@@ -22,7 +22,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .lanes import lane_kernel_damped, vector_width
+from .lanes import lane_kernel_damped, padded_width
 from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IPHI, N_STATE, ModelParams
 from .ensemble import forcing_arrays
@@ -34,15 +34,6 @@ from .ensemble import forcing_arrays
 DELTA = 1e-5
 #: Lanes of one Jacobian: the centre and a +/- perturbation of each coordinate.
 N_LANES = 2 * N_STATE + 1
-
-
-@lru_cache(maxsize=None)
-def lane_width() -> int:
-    """Lanes a batch is padded to a multiple of: the doubles per SIMD register here
-    (:func:`rotorkernel.lanes.vector_width`; 4 with AVX2, 8 with AVX-512). One register's lanes cost
-    what one lane costs, two registers twice that (measured on AVX2: 160 ns per step for 1 or 4 lanes,
-    310 for 8), and every lane computes the same bits whatever the batch around it."""
-    return max(vector_width(), 1)
 
 
 @lru_cache(maxsize=16)
@@ -127,8 +118,7 @@ class RotorMap:
         if not np.all((u[:, IEPS] > 0.0) & (u[:, IEPS] < 1.0)):
             return None
         k = u.shape[0]
-        w = lane_width()
-        width = -(-k // w) * w
+        width = padded_width(k)
         lanes = np.empty((N_STATE, width))
         lanes[:, :k] = u.T
         lanes[:, k:] = u[:1].T

@@ -15,7 +15,6 @@ import zarr
 
 from rotorkernel import DIVERGED, NOT_RUN, ModelParams, ensemble
 from rotorkernel.attractors import group_attractors
-from rotorkernel.ensemble import LANE_WIDTH
 from rotorkernel.identify import PointIdentified, PointModel, identify_attractors
 from rotorkernel.classify import ClassifySettings, classify_section
 from rotorkernel.starts import ensemble_starts
@@ -114,11 +113,12 @@ def point_model(ctx: CensusContext, s: float, zeta0: float, p: float) -> PointMo
                       n.max_steps_per_rev or n.steps_per_rev, ctx.census.extend_revs)
 
 
-#: Random starts integrated first at every point (one vector of SIMD lanes,
-#: :data:`rotorkernel.ensemble.LANE_WIDTH`); the others only where these, the run-up and the
-#: coast-down do not all reach one group, or one of these diverged (sequential sampling: more
-#: starts only where the first ones disagree). The shares and their intervals are over the starts a point had.
-FIRST_STARTS = LANE_WIDTH
+#: Random starts integrated first at every point (one AVX-512 register of SIMD lanes, two with
+#: AVX2; a fixed number, so a census does not depend on the machine); the others only where these,
+#: the run-up and the coast-down do not all reach one group, or one of these diverged (sequential
+#: sampling: more starts only where the first ones disagree). The shares and their intervals are
+#: over the starts a point had.
+FIRST_STARTS = 8
 
 
 def _add_members(ctx: CensusContext, r, lists) -> None:

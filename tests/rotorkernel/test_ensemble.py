@@ -9,7 +9,10 @@ import pytest
 from numba import njit
 
 from rotorkernel import DIVERGED, OK, ensemble, static_state, sweep, trajectory
-from rotorkernel.ensemble import ERROR_COMPONENTS
+from rotorkernel.ensemble import ERROR_COMPONENTS, forcing_arrays
+from rotorkernel.lanes import lane_kernel_damped, padded_width, vector_width
+from rotorkernel.model import C_DAMP, N_COEF, coefficients, model_array, power_mode
+from rotorkernel.params import ModelParams
 from rotorkernel.vecmath import EXP_MIN, KERNEL_FLAGS, signed_power, sincos
 
 S, ZETA0 = 2.0, 0.05
@@ -114,6 +117,32 @@ def test_lane_results_do_not_depend_on_batch(p):
         part = ensemble(u0s[idx], S, ZETA0, p, **kw)
         for field in ("section", "final_state", "status", "lyapunov", "steps_per_rev", "error"):
             np.testing.assert_array_equal(getattr(part, field), getattr(full, field)[idx], err_msg=field)
+
+
+def test_padding_width_is_whole_registers_and_changes_no_bit():
+    """A batch is padded to whole registers of this machine (one lane alone: not at all); a lane's
+    bits are the same padded to 4, 8 or 16 lanes, so a result does not depend on the ISA's width."""
+    w = vector_width()
+    assert padded_width(1) == 1
+    for k in (2, 3, w, w + 1, 21):
+        assert padded_width(k) % w == 0 and k <= padded_width(k) < k + w
+    p = 3.0
+    u0s = _starts(p, 3, seed=11)
+    coef = np.empty(N_COEF)
+    coefficients(model_array(ModelParams()), S, ZETA0, p, coef)
+    fc, fs = forcing_arrays(ModelParams().b, 600)
+    kernel = lane_kernel_damped(power_mode(p))
+    ends = []
+    for width in (1, 3, 4, 8, 16):
+        u = np.empty((10, width))
+        u[:, :min(width, 3)] = u0s[:width].T
+        u[:, min(width, 3):] = u0s[:1].T
+        kernel(u, np.ones(width, dtype=np.bool_), 3, 600, fc, fs, coef, np.full(width, coef[C_DAMP]), p)
+        ends.append(u[:, :min(width, 3)].copy())
+    for got in ends[1:]:
+        np.testing.assert_array_equal(got[:, :1], ends[0])
+        if got.shape[1] == 3:
+            np.testing.assert_array_equal(got, ends[1])
 
 
 def test_lyapunov_and_record_equal_sweep_bit_for_bit():
