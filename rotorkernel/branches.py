@@ -157,15 +157,25 @@ def doubled_branch(parent: OrbitBranch, index: int, params: ModelParams, *, sett
     return None if two is None else dataclasses.replace(two, origin="doubling")
 
 
-def first_orbit(zeta0: float, p: float, params: ModelParams, s_grid: np.ndarray, steps_per_rev: int):
+def first_orbit(zeta0: float, p: float, params: ModelParams, s_grid: np.ndarray, steps_per_rev: int,
+                sweep_states=None):
     """The first s of ``s_grid`` where the study's sweep (from the static state, continued upward)
     has reached a converged period-1 orbit: (s, Orbit), or None.
 
-    The sweep is integrated one point at a time, and only up to that s: a chain of one-point
-    segments, each continued from the last by the sweep's own rule (from the final state, or after
-    a divergence from that point's start state, flagged), is bitwise the sweep of the whole grid
-    (the sweep's segments are chained by the same rule), and the points beyond the first orbit were never used.
+    ``sweep_states``: the sweep already computed, ``(s, final state or None where it diverged)`` per
+    grid point in s order (a study's stored sweep): Newton starts from those states, nothing is
+    integrated. None: the sweep is integrated one point at a time, and only up to that s: a chain
+    of one-point segments, each continued from the last by the sweep's own rule (from the final
+    state, or after a divergence from that point's start state, flagged), is bitwise the sweep of
+    the whole grid (the sweep's segments are chained by the same rule), and the points beyond the
+    first orbit were never used.
     """
+    if sweep_states is not None:
+        for s, u in sweep_states:
+            orbit = None if u is None else periodic_orbit(u, float(s), zeta0, p, params, steps_per_rev=steps_per_rev)
+            if orbit is not None and orbit.converged:
+                return float(s), orbit
+        return None
     u, restarted = static_state(), False
     for s in s_grid:
         start = sweep(u, [float(s)], zeta0, p, params, steps_per_rev=steps_per_rev,
@@ -186,19 +196,21 @@ def first_orbit(zeta0: float, p: float, params: ModelParams, s_grid: np.ndarray,
 def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *, s_start: float = 0.05,
                   s_end: float = 6.0, periods: tuple[int, ...] = (1, 2), steps_per_rev: int = 600,
                   settings: ContinuationSettings | None = None,
-                  max_steps_per_rev: int = BRANCH_MAX_STEPS_PER_REV) -> list[OrbitBranch]:
+                  max_steps_per_rev: int = BRANCH_MAX_STEPS_PER_REV, sweep_states=None) -> list[OrbitBranch]:
     """The period-1 branch of a cell from its low-s orbit, and the period-2 branches of its doublings.
 
     The first orbit is the attractor the study's sweep reaches from the static
     state at the first s of s_start, s_start + START_STEP, ... (at most
     START_TRIES of them) where Newton converges: at p = 0.5 and the lowest s the
     housing velocity stays near 0, where |v|^0.5 makes the RK4 map non-smooth and
-    the residual stalls above the tolerance. The branch's first stretch is continued at the level
-    the first orbit passed at, the rest at ``steps_per_rev`` with its failing stretches refined.
-    Returns [] if none is found.
+    the residual stalls above the tolerance. ``sweep_states``: the study's stored sweep at its
+    first grid points instead (:func:`first_orbit`; at p = 0.5 the refined sweep of the lowest
+    speeds is most of a cell's cost when integrated again). The branch's first stretch is continued
+    at the level the first orbit passed at, the rest at ``steps_per_rev`` with its failing
+    stretches refined. Returns [] if none is found.
     """
     s_grid = np.round(s_start + START_STEP * np.arange(START_TRIES), 10)
-    found = first_orbit(zeta0, p, params, s_grid, steps_per_rev)
+    found = first_orbit(zeta0, p, params, s_grid, steps_per_rev, sweep_states)
     if found is None:
         return []
     s0, orbit = found

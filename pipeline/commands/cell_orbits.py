@@ -2,7 +2,8 @@
 
 The branches come from the store's ``orbits`` group when it holds the cell (``source``
 "store"), else from :func:`pipeline.stages.orbits.compute_cell` in-process ("computed": the branch of
-the low-s orbit and those of its doublings; the seeded branches need the sweep's store). Every
+the low-s orbit, found from the study's sweep integrated up to it, and those of its doublings; the
+seeded branches need the sweep's store). Every
 crossing of s by a branch gives a guess, its point nearest s, which
 :func:`rotorkernel.orbits.periodic_orbit` solves at s exactly (period and step count of the branch).
 """
@@ -17,7 +18,9 @@ import numpy as np
 from rotorkernel.orbits import periodic_orbit
 
 from ..errors import UserError
-from ..stages.orbits import compute_cell, orbits_context
+from ..stages.chain import Continuation
+from ..stages.orbits import compute_cell, first_orbit_indices, orbits_context, sweep_states
+from ..stages.sweep import sweep_points
 from ..store.layout import open_store, require_identity, store_path
 from ..store.orbits import GROUP
 from .cell import on_grid
@@ -57,8 +60,19 @@ def _stored_branches(store: Path, study, iz: int, ip: int):
 
 
 def _computed_branches(study, zeta0: float, p: float):
+    """The stage's branches of the cell without seeds, its first orbit from the study's sweep integrated
+    here up to the points the stage reads from the store (the same bits: the sweep does not depend
+    on its segmentation)."""
+    ctx = orbits_context(study)
+    idx = first_orbit_indices(ctx)
+    states = None
+    if idx is not None:
+        start = Continuation(tuple(float(x) for x in study.initial_state), False)
+        r = sweep_points(study.model.params, study.numerics, start, study.s[:idx[-1] + 1], zeta0, p,
+                         study.initial_state)
+        states = sweep_states(ctx, r.final_state, r.status)
     return [(ob.period, ob.steps_per_rev, ob.branch.s, np.array([pt.state for pt in ob.branch.points]))
-            for ob in compute_cell(orbits_context(study), zeta0, p).branches]
+            for ob in compute_cell(ctx, zeta0, p, sweep_states=states).branches]
 
 
 def _guesses(s_pts: np.ndarray, s: float) -> list[int]:

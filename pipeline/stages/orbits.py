@@ -9,7 +9,7 @@ One task per cell rather than per cell and branch: a cell's period-2 branches ar
 at its period-1 branch's doublings, a doubling already reached by an earlier period-2 branch (a
 closed loop joining two doublings) is skipped, and a seed is followed only if no branch found
 before it passes through it, so the branches of a cell depend on one another in order. The task
-reads the cell's stored sweep (section, status, Lyapunov exponent, steps), its stored census
+reads the cell's stored sweep (section, final state, status, Lyapunov exponent, steps), its stored census
 attractors and the study only, so its result does not depend on the worker count or the
 segmentation (the sweep's and the census's stored arrays do not).
 """
@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rotorkernel import ModelParams
+from rotorkernel import DIVERGED, ModelParams
 from rotorkernel.branch_data import ContinuationSettings
-from rotorkernel.branches import cell_branches
+from rotorkernel.branches import START_TRIES, cell_branches
 from rotorkernel.orbit_shape import branch_shapes
 from rotorkernel.classify import ClassifySettings, Label, classify_cell
 from rotorkernel.kinds import KIND_ORBIT
@@ -35,6 +35,7 @@ from ..plan.sweep import Cell, cells
 from ..store.census import census_group
 from ..store.layout import open_store
 from ..store.orbits import MAX_BRANCHES, ORBITS_SEGMENTS, orbits_group, write_cell
+from ..study.grid import grid_index
 from ..study.orbits import Orbits
 from .base import Pending, PlanRows, Task
 
@@ -141,14 +142,16 @@ def cell_name(cell: Cell) -> str:
 
 
 def compute_cell(ctx: OrbitsContext, zeta0: float, p: float, seeds: tuple[Seed, ...] = (),
-                 census: tuple[Seed, ...] | None = None) -> CellOrbits:
-    """The cell's branches (:func:`rotorkernel.branches.cell_branches` with the study's settings), then
+                 census: tuple[Seed, ...] | None = None, sweep_states=None) -> CellOrbits:
+    """The cell's branches (:func:`rotorkernel.branches.cell_branches` with the study's settings, its
+    first orbit from ``sweep_states``, :func:`cell_sweep_states`), then
     those of its sweep ``seeds``, then those of its ``census`` seeds off every branch found before
     them (:func:`rotorkernel.seeds.seed_branches`, origins "seed" and "census", up to the store's
     MAX_BRANCHES). ``census`` None: the study has none (the result's ``census`` is None)."""
     o = ctx.orbits
     branches = cell_branches(zeta0, p, ctx.model, s_start=ctx.s_range[0], s_end=ctx.s_range[1], periods=o.periods,
-                             steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev)
+                             steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev,
+                             sweep_states=sweep_states)
     settings = ContinuationSettings(s_min=ctx.s_range[0], s_max=ctx.s_range[1])
 
     def seeded(these, followed, origin):
@@ -163,6 +166,39 @@ def compute_cell(ctx: OrbitsContext, zeta0: float, p: float, seeds: tuple[Seed, 
     got = seeded(census, branches, "census")
     return CellOrbits(branches + list(got.branches), len(sweep.branches), sweep.left,
                       CensusSeeds(len(census), len(got.branches), got.on_branch, got.not_solved, got.left))
+
+
+def first_orbit_indices(ctx: OrbitsContext) -> list[int] | None:
+    """Grid indices where a cell's first orbit is looked for in the study's sweep: the first
+    START_TRIES inside the s-range. None where the s-range does not start at a grid speed (the
+    sweep has no point there): the first orbit is then integrated from the static state at the
+    range's start and above it (:func:`rotorkernel.branches.first_orbit`)."""
+    lo, hi = ctx.s_range
+    first = grid_index(ctx.s, lo)
+    if first is None:
+        return None
+    return [i for i in range(first, len(ctx.s)) if i == first or ctx.s[i] <= hi][:START_TRIES]
+
+
+def sweep_states(ctx: OrbitsContext, final_state: np.ndarray, status: np.ndarray) -> tuple:
+    """``(s, final state)`` at :func:`first_orbit_indices` from a cell's sweep (``final_state`` (n, 10)
+    and ``status`` (n,) over the grid's first n >= the last index points), the state None where the
+    point diverged (:func:`rotorkernel.branches.first_orbit`)."""
+    return tuple((float(ctx.s[i]), None if status[i] == DIVERGED or not np.all(np.isfinite(final_state[i]))
+                  else np.array(final_state[i], dtype=np.float64)) for i in first_orbit_indices(ctx))
+
+
+def cell_sweep_states(store: str, ctx: OrbitsContext, cell: Cell) -> tuple | None:
+    """:func:`sweep_states` of the cell's stored sweep: where its first orbit is looked for (None:
+    integrated, :func:`first_orbit_indices`). The stored sweep is the study's own (its initial state,
+    its continuation in s, its refinement), so the first orbit is the attractor the study reached,
+    and nothing is integrated again."""
+    idx = first_orbit_indices(ctx)
+    if idx is None:
+        return None
+    g, n = open_store(store), idx[-1] + 1
+    return sweep_states(ctx, np.asarray(g["final_state"][cell.iz, cell.ip, :n]),
+                        np.asarray(g["status"][cell.iz, cell.ip, :n]))
 
 
 def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:
@@ -223,7 +259,8 @@ def run_orbit_cell(store: str, ctx: OrbitsContext, cell: Cell) -> OrbitsResult:
     """Compute and store one cell's orbits, seeded by the stored sweep and census (idempotent: the
     same chunks each time)."""
     t0 = time.perf_counter()
-    got = compute_cell(ctx, cell.zeta0, cell.p, cell_seeds(store, ctx, cell), census_seeds(store, ctx, cell))
+    got = compute_cell(ctx, cell.zeta0, cell.p, cell_seeds(store, ctx, cell), census_seeds(store, ctx, cell),
+                       cell_sweep_states(store, ctx, cell))
     shapes = branch_shapes(got.branches, ctx.model)
     seconds = time.perf_counter() - t0
     write_cell(store, cell.iz, cell.ip, got.branches, seconds, shapes)

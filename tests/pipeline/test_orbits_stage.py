@@ -13,15 +13,16 @@ import pytest
 from pipeline.plan.sweep import cells, plan
 from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
 from pipeline.stages.base import After
-from pipeline.stages.orbits import (OrbitsStage, cell_seeds, compute_cell, longest_first, orbits_context,
-                                   run_orbit_cell)
+from pipeline.stages.orbits import (OrbitsStage, cell_seeds, cell_sweep_states, compute_cell, longest_first,
+                                   orbits_context, run_orbit_cell)
 from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import DONE, GROUP, ORBITS_SEGMENTS
 from pipeline.study.study import load_study
 from tests.pipeline.conftest import group_arrays, group_chunk_bytes
-from rotorkernel.branches import bifurcation_rows, cell_branches
+from rotorkernel.branches import START_STEP, START_TRIES, bifurcation_rows, cell_branches, first_orbit
+from rotorkernel.orbits import ORBIT_TOLERANCE
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
 DEMO = JOBS / "orbits-demo.yaml"
@@ -129,10 +130,11 @@ def test_bifurcations_json_matches_cell_branches(serial, tmp_path):
     ctx = orbits_context(study)
     for cell in cells(study):
         z, p = cell.zeta0, cell.p
+        states = cell_sweep_states(str(path), ctx, cell)
         branches = cell_branches(z, p, study.model.params, s_start=lo, s_end=hi, periods=study.orbits.periods,
                                  steps_per_rev=study.orbits.steps_per_rev,
-                                 max_steps_per_rev=study.orbits.max_steps_per_rev)
-        got_cell = compute_cell(ctx, z, p, cell_seeds(str(path), ctx, cell))
+                                 max_steps_per_rev=study.orbits.max_steps_per_rev, sweep_states=states)
+        got_cell = compute_cell(ctx, z, p, cell_seeds(str(path), ctx, cell), sweep_states=states)
         seeded, n_seeded = got_cell.branches, got_cell.seed_branches
         assert got_cell.census is None  # the demo has no census
         # the seeds only add branches after those of the low-s orbit and its doublings
@@ -288,3 +290,30 @@ def test_bifurcation_figures_draw_the_stored_branches(serial, tmp_path):
     plain = bifurcation_figure(s, sec, status, ("x2", "y2"), "t")
     assert not any(ln.get_label().startswith(("_orbit", "_bifurcation")) for ax in plain.axes for ln in ax.lines)
     assert not plain.legends
+
+
+def test_first_orbit_from_the_stored_sweep_is_the_integrated_ones(serial):
+    """The stage's first orbit starts from the stored sweep's final states (nothing integrated
+    again): the same first speed and the same orbit, to the solver's tolerance, as the sweep
+    integrated from the static state; a diverged point is skipped, and no converged state: None."""
+    study, path, _, _ = serial
+    ctx = orbits_context(study)
+    lo, _ = ctx.s_range
+    for cell in cells(study):
+        states = cell_sweep_states(str(path), ctx, cell)
+        g = open_store(path)
+        want_s = [s for s in study.s if s >= lo][:START_TRIES]
+        assert [s for s, _ in states] == want_s
+        i0 = list(study.s).index(want_s[0])
+        np.testing.assert_array_equal(states[0][1], np.asarray(g["final_state"][cell.iz, cell.ip, i0]))
+        n = study.orbits.steps_per_rev
+        grid = np.round(lo + START_STEP * np.arange(START_TRIES), 10)
+        integrated = first_orbit(cell.zeta0, cell.p, study.model.params, grid, n)
+        stored = first_orbit(cell.zeta0, cell.p, study.model.params, grid, n, states)
+        assert stored is not None and integrated is not None
+        assert stored[0] == integrated[0]
+        assert np.max(np.abs(stored[1].state[:9] - integrated[1].state[:9])) < 100 * ORBIT_TOLERANCE
+        skipped = first_orbit(cell.zeta0, cell.p, study.model.params, grid, n,
+                              ((states[0][0], None),) + tuple(states[1:]))
+        assert skipped is not None and skipped[0] > stored[0]
+        assert first_orbit(cell.zeta0, cell.p, study.model.params, grid, n, ((lo, None),)) is None
