@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rotorkernel import DIVERGED, ModelParams
+from rotorkernel import DIVERGED, NOT_RUN, ModelParams
 from rotorkernel.branch_data import ContinuationSettings
 from rotorkernel.branches import START_TRIES, cell_branches
 from rotorkernel.orbit_shape import branch_shapes
@@ -197,8 +197,11 @@ def cell_sweep_states(store: str, ctx: OrbitsContext, cell: Cell) -> tuple | Non
     if idx is None:
         return None
     g, n = open_store(store), idx[-1] + 1
-    return sweep_states(ctx, np.asarray(g["final_state"][cell.iz, cell.ip, :n]),
-                        np.asarray(g["status"][cell.iz, cell.ip, :n]))
+    status = np.asarray(g["status"][cell.iz, cell.ip, :n])
+    if np.any(status[idx] == NOT_RUN):
+        raise RuntimeError(f"orbits {cell_name(cell)}: the sweep of zeta0 = {cell.zeta0:g}, p = {cell.p:g} is not "
+                           f"in the store up to s = {ctx.s[idx[-1]]:g} (the sweep stage runs before the orbits stage)")
+    return sweep_states(ctx, np.asarray(g["final_state"][cell.iz, cell.ip, :n]), status)
 
 
 def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:

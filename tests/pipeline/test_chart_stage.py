@@ -18,6 +18,7 @@ from pipeline.report.figures.chart import chart_figure
 from pipeline.stages.base import Pending
 from pipeline.stages.chart import ChartStage, run_chart_p
 from pipeline.stages.orbits import orbits_context, run_orbit_cell
+from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.chart import CHART_SEGMENTS, DONE, GROUP, read_curves
 from pipeline.store.checksums import for_writing
@@ -25,6 +26,7 @@ from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import orbits_group
 from pipeline.study.study import load_study
 from tests.pipeline.conftest import group_arrays, group_chunk_bytes
+from tests.pipeline.test_orbits_stage import run_in_process
 from rotorkernel import periodic_orbit
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
@@ -35,10 +37,11 @@ STEP_ERROR = 1e-3
 
 
 def fresh_store(tmp: Path):
-    """A new store of the demo with its orbits computed (the chart stage's input)."""
+    """A new store of the demo with its sweep and orbits computed (the chart stage's input)."""
     study = load_study(DEMO)
     path = store_path(tmp)
     prepare_store(path, study, plan(study))
+    run_in_process(SweepStage(), study, path)
     ctx = orbits_context(study)
     for cell in cells(study):
         run_orbit_cell(str(path), ctx, cell)

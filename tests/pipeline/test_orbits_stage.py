@@ -317,3 +317,12 @@ def test_first_orbit_from_the_stored_sweep_is_the_integrated_ones(serial):
                               ((states[0][0], None),) + tuple(states[1:]))
         assert skipped is not None and skipped[0] > stored[0]
         assert first_orbit(cell.zeta0, cell.p, study.model.params, grid, n, ((lo, None),)) is None
+
+
+def test_a_cell_whose_sweep_is_not_stored_is_refused(tmp_path):
+    """The first orbit is read from the stored sweep: without it the task names what is missing."""
+    study = load_study(DEMO)
+    path = store_path(tmp_path)
+    prepare_store(path, study, plan(study))
+    with pytest.raises(RuntimeError, match=r"the sweep of zeta0 = 0.05, p = 1 is not in the store up to s = 0.6"):
+        cell_sweep_states(str(path), orbits_context(study), cells(study)[0])
