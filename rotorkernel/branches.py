@@ -201,7 +201,7 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
 
     The first orbit is the attractor the study's sweep reaches from the static
     state at the first s of s_start, s_start + START_STEP, ... (at most
-    START_TRIES of them) where Newton converges: at p = 0.5 and the lowest s the
+    START_TRIES of them, none beyond s_end) where Newton converges: at p = 0.5 and the lowest s the
     housing velocity stays near 0, where |v|^0.5 makes the RK4 map non-smooth and
     the residual stalls above the tolerance. ``sweep_states``: the study's stored sweep at its
     first grid points instead (:func:`first_orbit`; at p = 0.5 the refined sweep of the lowest
@@ -210,6 +210,7 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
     stretches refined. Returns [] if none is found.
     """
     s_grid = np.round(s_start + START_STEP * np.arange(START_TRIES), 10)
+    s_grid = s_grid[s_grid <= s_end]  # a branch starts inside its range
     found = first_orbit(zeta0, p, params, s_grid, steps_per_rev, sweep_states)
     if found is None:
         return []

@@ -116,11 +116,19 @@ def lane_kernel_damped(mode: int):
     literal ``revs`` would otherwise compile a second, constant-folded kernel
     (the same bits, since nothing is contracted, but another compilation).
     """
-    kernel = _KERNELS[mode]
-    if not kernel.signatures:
-        kernel.compile(ADVANCE_SIGNATURE)
-        kernel.disable_compile()
+    kernel = _READY.get(mode)
+    if kernel is None:
+        kernel = _KERNELS[mode]
+        if not kernel.signatures:
+            kernel.compile(ADVANCE_SIGNATURE)
+            kernel.disable_compile()
+        _READY[mode] = kernel
     return kernel
+
+
+#: The kernels compiled (or loaded) in this process, by mode: asking a dispatcher for its signatures
+#: hashes their types, 8 us a call, as much as a map evaluation's other work at 600 steps.
+_READY: dict = {}
 
 
 class SharedCoefficients:

@@ -43,6 +43,20 @@ def _forcing(b: float, steps_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
     return forcing_arrays(b, steps_per_rev)
 
 
+#: The Jacobian's perturbed starts in a batch: row 1 + j has coordinate j plus DELTA, row 1 + N_STATE + j minus.
+_AXES = np.arange(N_STATE)
+_PLUS, _MINUS = 1 + _AXES, 1 + N_STATE + _AXES
+
+
+@lru_cache(maxsize=64)
+def _coefficients(params: ModelParams, s: float, zeta0: float, p: float) -> np.ndarray:
+    """The model's coefficients at (s, zeta0, p) (:func:`rotorkernel.model.coefficients`), kept for the
+    next evaluations at the same s (a corrector's chord iterations, a check's steps; nothing writes them)."""
+    coef = np.empty(N_COEF)
+    coefficients(model_array(params), s, zeta0, p, coef)
+    return coef
+
+
 def to_solver(u: np.ndarray) -> np.ndarray:
     """Model state(s) ``u`` (..., 10) -> solver coordinates (xi, eta in place of eps, phi)."""
     z = np.array(u, dtype=np.float64, copy=True)
@@ -97,13 +111,12 @@ class RotorMap:
         being finite: the map is not defined there.
         """
         z = np.asarray(z, dtype=np.float64)
-        if not (np.all(np.isfinite(z)) and 0.0 < journal_eps(z) < 1.0):
+        if not (np.isfinite(z).all() and 0.0 < journal_eps(z) < 1.0):
             return None
         starts = np.repeat(z[None, :], N_LANES if jacobian else 1, axis=0)
         if jacobian:
-            for j in range(N_STATE):
-                starts[1 + j, j] += DELTA
-                starts[1 + N_STATE + j, j] -= DELTA
+            starts[_PLUS, _AXES] += DELTA
+            starts[_MINUS, _AXES] -= DELTA
         ends = self._advance(starts, s, period)
         if ends is None:
             return None
@@ -114,21 +127,27 @@ class RotorMap:
 
     def _advance(self, starts: np.ndarray, s: float, period: int):
         """``period`` revolutions of every row of ``starts`` (solver coordinates) in lanes."""
-        u = to_state(starts)
-        if not np.all((u[:, IEPS] > 0.0) & (u[:, IEPS] < 1.0)):
-            return None
-        k = u.shape[0]
+        k = starts.shape[0]
         width = padded_width(k)
         lanes = np.empty((N_STATE, width))
-        lanes[:, :k] = u.T
-        lanes[:, k:] = u[:1].T
+        lanes[:, :k] = starts.T
+        xi, eta = starts[:, IEPS].copy(), starts[:, IPHI].copy()  # contiguous, as numpy's loops had them before
+        eps = np.hypot(xi, eta)
+        if not ((eps > 0.0).all() and (eps < 1.0).all()):
+            return None
+        lanes[IEPS, :k] = eps
+        lanes[IPHI, :k] = np.arctan2(xi, -eta)
+        lanes[:, k:] = lanes[:, :1]
         alive = np.ones(width, dtype=np.bool_)
         n = int(self.steps_per_rev)
         fc, fs = _forcing(float(self.params.b), n)
-        coef = np.empty(N_COEF)
-        coefficients(model_array(self.params), float(s), float(self.zeta0), float(self.p), coef)
+        coef = _coefficients(self.params, float(s), float(self.zeta0), float(self.p))
         kernel = lane_kernel_damped(power_mode(self.p))
         kernel(lanes, alive, int(period), n, fc, fs, coef, np.full(width, coef[C_DAMP]), float(self.p))
-        if not np.all(alive[:k]):
+        if not alive[:k].all():
             return None
-        return to_solver(lanes[:, :k].T)
+        out = lanes[:, :k].T.copy()
+        eps, phi = out[:, IEPS].copy(), out[:, IPHI].copy()
+        out[:, IEPS] = eps * np.sin(phi)
+        out[:, IPHI] = -eps * np.cos(phi)
+        return out
