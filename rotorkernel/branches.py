@@ -32,7 +32,8 @@ from .status import DIVERGED
 
 #: Revolutions of the sweep that finds the first orbit of a cell from the static state.
 START_TRANSIENT_REVS = 1000
-#: Grid step and number of the speed ratios tried for a cell's first orbit (the study's s-grid).
+#: Grid step and number of the speed ratios tried for a cell's first orbit (the paper's s-grid; the
+#: orbits stage tries the study's grid speeds over the same span, pipeline.stages.orbits).
 START_STEP = 0.05
 START_TRIES = 10
 #: A doubling counts as reached by a period-2 branch found before when a point of
@@ -163,8 +164,9 @@ def first_orbit(zeta0: float, p: float, params: ModelParams, s_grid: np.ndarray,
     has reached a converged period-1 orbit: (s, Orbit), or None.
 
     ``sweep_states``: the sweep already computed, ``(s, final state or None where it diverged)`` per
-    grid point in s order (a study's stored sweep): Newton starts from those states, nothing is
-    integrated. None: the sweep is integrated one point at a time, and only up to that s: a chain
+    grid point in s order (a study's stored sweep, with the study's initial state, transient and
+    refinement, continued from its grid's first speed): Newton starts from those states at their
+    speeds, ``s_grid`` is not used and nothing is integrated. None: the sweep is integrated one point at a time, and only up to that s: a chain
     of one-point segments, each continued from the last by the sweep's own rule (from the final
     state, or after a divergence from that point's start state, flagged), is bitwise the sweep of
     the whole grid (the sweep's segments are chained by the same rule), and the points beyond the
@@ -203,8 +205,8 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
     state at the first s of s_start, s_start + START_STEP, ... (at most
     START_TRIES of them, none beyond s_end) where Newton converges: at p = 0.5 and the lowest s the
     housing velocity stays near 0, where |v|^0.5 makes the RK4 map non-smooth and
-    the residual stalls above the tolerance. ``sweep_states``: the study's stored sweep at its
-    first grid points instead (:func:`first_orbit`; at p = 0.5 the refined sweep of the lowest
+    the residual stalls above the tolerance. ``sweep_states``: the study's stored sweep at its grid
+    speeds of that span instead (:func:`first_orbit`; at p = 0.5 the refined sweep of the lowest
     speeds is most of a cell's cost when integrated again). The branch's first stretch is continued
     at the level the first orbit passed at, the rest at ``steps_per_rev`` with its failing
     stretches refined. Returns [] if none is found.

@@ -22,8 +22,8 @@ A lane's result is bitwise independent of M, of its position in the batch and
 of its neighbours: every lane runs the same instruction sequence on its own
 data (the scalar copy of the loop that LLVM runs for leftover lanes rounds as
 the vector code does), batches of two or more lanes are padded to whole vectors
-with frozen copies (:func:`rotorkernel.lanes.padded_width`), and the lanes that go on to the next level run as a batch of
-their own.
+with frozen copies (:func:`rotorkernel.lanes.padded_width`), and the lanes that go
+on to the next level run as a batch of their own.
 """
 
 from __future__ import annotations

@@ -100,6 +100,11 @@ _KERNELS = {mode: _make_advance(mode) for mode in
             (POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE)}
 
 
+#: The kernels compiled (or loaded) in this process, by mode: asking a dispatcher for its signatures
+#: hashes their types, 8 us a call, as much as a map evaluation's other work at 600 steps.
+_READY: dict = {}
+
+
 def lane_kernel_damped(mode: int):
     """The lane kernel of power-law ``mode`` (:func:`rotorkernel.model.power_mode`),
     ``kernel(u, alive, revs, n, fc, fs, coef, damp, p)`` running :func:`_lane_revs`
@@ -125,10 +130,6 @@ def lane_kernel_damped(mode: int):
         _READY[mode] = kernel
     return kernel
 
-
-#: The kernels compiled (or loaded) in this process, by mode: asking a dispatcher for its signatures
-#: hashes their types, 8 us a call, as much as a map evaluation's other work at 600 steps.
-_READY: dict = {}
 
 
 class SharedCoefficients:

@@ -122,7 +122,7 @@ class RotorMap:
             return None
         if not jacobian:
             return ends[0], None
-        jac = (ends[1:1 + N_STATE] - ends[1 + N_STATE:]).T / (2.0 * DELTA)
+        jac = np.ascontiguousarray((ends[1:1 + N_STATE] - ends[1 + N_STATE:]).T / (2.0 * DELTA))
         return ends[0], jac
 
     def _advance(self, starts: np.ndarray, s: float, period: int):

@@ -19,7 +19,7 @@ from rotorkernel.orbits import periodic_orbit
 
 from ..errors import UserError
 from ..stages.chain import Continuation
-from ..stages.orbits import compute_cell, first_orbit_indices, orbits_context, sweep_states
+from ..stages.orbits import compute_cell, first_orbit_indices, first_orbit_states, orbits_context
 from ..stages.sweep import sweep_points
 from ..store.layout import open_store, require_identity, store_path
 from ..store.orbits import GROUP
@@ -61,8 +61,9 @@ def _stored_branches(store: Path, study, iz: int, ip: int):
 
 def _computed_branches(study, zeta0: float, p: float):
     """The stage's branches of the cell without seeds, its first orbit from the study's sweep integrated
-    here up to the points the stage reads from the store (the same bits: the sweep does not depend
-    on its segmentation)."""
+    here from the grid's first speed up to the points the stage reads from the store (the same bits:
+    the sweep does not depend on its segmentation; for an s-range that starts high on the grid, that
+    is most of the cell's sweep)."""
     ctx = orbits_context(study)
     idx = first_orbit_indices(ctx)
     states = None
@@ -70,7 +71,7 @@ def _computed_branches(study, zeta0: float, p: float):
         start = Continuation(tuple(float(x) for x in study.initial_state), False)
         r = sweep_points(study.model.params, study.numerics, start, study.s[:idx[-1] + 1], zeta0, p,
                          study.initial_state)
-        states = sweep_states(ctx, r.final_state, r.status)
+        states = first_orbit_states(ctx, r.final_state, r.status)
     return [(ob.period, ob.steps_per_rev, ob.branch.s, np.array([pt.state for pt in ob.branch.points]))
             for ob in compute_cell(ctx, zeta0, p, sweep_states=states).branches]
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from rotorkernel import DIVERGED, NOT_RUN, ModelParams
 from rotorkernel.branch_data import ContinuationSettings
-from rotorkernel.branches import START_TRIES, cell_branches
+from rotorkernel.branches import START_STEP, START_TRIES, cell_branches
 from rotorkernel.orbit_shape import branch_shapes
 from rotorkernel.classify import ClassifySettings, Label, classify_cell
 from rotorkernel.kinds import KIND_ORBIT
@@ -35,13 +35,14 @@ from ..plan.sweep import Cell, cells
 from ..store.census import census_group
 from ..store.layout import open_store
 from ..store.orbits import MAX_BRANCHES, ORBITS_SEGMENTS, orbits_group, write_cell
-from ..study.grid import grid_index
+from ..study.grid import EDGE_RTOL, grid_index
 from ..study.orbits import Orbits
 from .base import Pending, PlanRows, Task
 
 #: Wall seconds per cell and per unit of s of the continued range, for the estimate: the paper's
-#: 20 cells over s 0.05 to 6 took 4.1 to 61.3 s per cell, 346.6 s of tasks in all, on a quiet 2-core
-#: AMD EPYC with AVX2, numba's cache empty (docs/orbits.md, "Measured"), i.e. 2.9 s per unit s.
+#: 20 cells over s 0.05 to 6 took 295.8 to 370.4 s of tasks in all (two runs of this code, quiet and
+#: loaded) on a 2-core AMD EPYC with AVX2, numba's cache empty (docs/orbits.md, "Measured"), i.e.
+#: 2.5 to 3.1 s per unit s.
 SECONDS_PER_CELL_PER_S = 2.9
 
 
@@ -169,27 +170,29 @@ def compute_cell(ctx: OrbitsContext, zeta0: float, p: float, seeds: tuple[Seed, 
 
 
 def first_orbit_indices(ctx: OrbitsContext) -> list[int] | None:
-    """Grid indices where a cell's first orbit is looked for in the study's sweep: the first
-    START_TRIES inside the s-range. None where the s-range does not start at a grid speed (the
-    sweep has no point there): the first orbit is then integrated from the static state at the
-    range's start and above it (:func:`rotorkernel.branches.first_orbit`)."""
+    """Grid indices where a cell's first orbit is looked for in the study's sweep: the grid speeds of
+    the integrated search's span, s_start to s_start + (START_TRIES - 1) START_STEP, inside the
+    s-range (the paper's grid: the same 10 speeds). None where the s-range does not start at a grid
+    speed (the sweep has no point there): the first orbit is then integrated from the static state
+    at the range's start and above it (:func:`rotorkernel.branches.first_orbit`)."""
     lo, hi = ctx.s_range
     first = grid_index(ctx.s, lo)
     if first is None:
         return None
-    return [i for i in range(first, len(ctx.s)) if i == first or ctx.s[i] <= hi][:START_TRIES]
+    last = min(hi, lo + (START_TRIES - 1) * START_STEP) * (1.0 + EDGE_RTOL)
+    return [i for i in range(first, len(ctx.s)) if i == first or ctx.s[i] <= last]
 
 
-def sweep_states(ctx: OrbitsContext, final_state: np.ndarray, status: np.ndarray) -> tuple:
-    """``(s, final state)`` at :func:`first_orbit_indices` from a cell's sweep (``final_state`` (n, 10)
-    and ``status`` (n,) over the grid's first n >= the last index points), the state None where the
-    point diverged (:func:`rotorkernel.branches.first_orbit`)."""
+def first_orbit_states(ctx: OrbitsContext, final_state: np.ndarray, status: np.ndarray) -> tuple:
+    """``(s, final state)`` at :func:`first_orbit_indices` (not None) from a cell's sweep
+    (``final_state`` (n, 10) and ``status`` (n,) over the grid's first n > the last index points),
+    the state None where the point diverged or is not finite (:func:`rotorkernel.branches.first_orbit`)."""
     return tuple((float(ctx.s[i]), None if status[i] == DIVERGED or not np.all(np.isfinite(final_state[i]))
                   else np.array(final_state[i], dtype=np.float64)) for i in first_orbit_indices(ctx))
 
 
 def cell_sweep_states(store: str, ctx: OrbitsContext, cell: Cell) -> tuple | None:
-    """:func:`sweep_states` of the cell's stored sweep: where its first orbit is looked for (None:
+    """:func:`first_orbit_states` of the cell's stored sweep: where its first orbit is looked for (None:
     integrated, :func:`first_orbit_indices`). The stored sweep is the study's own (its initial state,
     its continuation in s, its refinement), so the first orbit is the attractor the study reached,
     and nothing is integrated again."""
@@ -201,7 +204,7 @@ def cell_sweep_states(store: str, ctx: OrbitsContext, cell: Cell) -> tuple | Non
     if np.any(status[idx] == NOT_RUN):
         raise RuntimeError(f"orbits {cell_name(cell)}: the sweep of zeta0 = {cell.zeta0:g}, p = {cell.p:g} is not "
                            f"in the store up to s = {ctx.s[idx[-1]]:g} (the sweep stage runs before the orbits stage)")
-    return sweep_states(ctx, np.asarray(g["final_state"][cell.iz, cell.ip, :n]), status)
+    return first_orbit_states(ctx, np.asarray(g["final_state"][cell.iz, cell.ip, :n]), status)
 
 
 def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:

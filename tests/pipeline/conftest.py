@@ -32,6 +32,7 @@ from pipeline.execute.cluster import connect
 from pipeline.plan.sweep import plan
 from pipeline.stages.chain import pending_chains
 from pipeline.commands.run import RunOptions, run_study
+from pipeline.stages.base import After
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.study.study import Study, load_study, study_from_data
 
@@ -112,6 +113,14 @@ LONGER: dict[str, Any] = study_data(LONG, name="longer", numerics={"transient_re
 
 #: Arrays of a store group that hold wall times: they differ between two runs of one computation.
 TIMING = ("seconds",)
+
+
+def run_in_process(stage, study, path: Path) -> list:
+    """Every pending task of ``stage`` in this process, in order (an After argument is that task's result)."""
+    results: dict = {}
+    for task in stage.tasks(study, path, stage.pending(study, path)):
+        results[task.key] = task.fn(*(results[a.key] if isinstance(a, After) else a for a in task.args))
+    return list(results.values())
 
 
 def group_arrays(store: Path, group: str) -> dict[str, np.ndarray]:

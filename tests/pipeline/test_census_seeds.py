@@ -34,8 +34,7 @@ from rotorkernel.integrate import trajectory
 from rotorkernel.kinds import KIND_ORBIT
 from rotorkernel.seeds import orbit_seed
 from rotorkernel.shooting import to_solver
-from tests.pipeline.conftest import group_arrays
-from tests.pipeline.test_orbits_stage import run_in_process
+from tests.pipeline.conftest import group_arrays, run_in_process
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
 DEMO = JOBS / "census-orbits-demo.yaml"

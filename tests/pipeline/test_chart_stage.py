@@ -25,8 +25,7 @@ from pipeline.store.checksums import for_writing
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import orbits_group
 from pipeline.study.study import load_study
-from tests.pipeline.conftest import group_arrays, group_chunk_bytes
-from tests.pipeline.test_orbits_stage import run_in_process
+from tests.pipeline.conftest import group_arrays, group_chunk_bytes, run_in_process
 from rotorkernel import periodic_orbit
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"

@@ -9,31 +9,24 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from pipeline.plan.sweep import cells, plan
 from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
-from pipeline.stages.base import After
-from pipeline.stages.orbits import (OrbitsStage, cell_seeds, cell_sweep_states, compute_cell, longest_first,
-                                   orbits_context, run_orbit_cell)
+from pipeline.stages.orbits import (OrbitsStage, cell_seeds, cell_sweep_states, compute_cell, first_orbit_indices,
+                                   first_orbit_states, longest_first, orbits_context, run_orbit_cell)
 from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import DONE, GROUP, ORBITS_SEGMENTS
-from pipeline.study.study import load_study
-from tests.pipeline.conftest import group_arrays, group_chunk_bytes
+from pipeline.study.study import load_study, study_from_data
+from tests.pipeline.conftest import group_arrays, group_chunk_bytes, run_in_process
 from rotorkernel.branches import START_STEP, START_TRIES, bifurcation_rows, cell_branches, first_orbit
+from rotorkernel import DIVERGED, OK
 from rotorkernel.orbits import ORBIT_TOLERANCE
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
 DEMO = JOBS / "orbits-demo.yaml"
-
-
-def run_in_process(stage, study, path: Path) -> list:
-    """Every pending task of ``stage`` in this process, in order (an After argument is that task's result)."""
-    results: dict = {}
-    for task in stage.tasks(study, path, stage.pending(study, path)):
-        results[task.key] = task.fn(*(results[a.key] if isinstance(a, After) else a for a in task.args))
-    return list(results.values())
 
 
 def fresh_store(tmp: Path, segment_points: int | None = None):
@@ -298,14 +291,11 @@ def test_first_orbit_from_the_stored_sweep_is_the_integrated_ones(serial):
     integrated from the static state; a diverged point is skipped, and no converged state: None."""
     study, path, _, _ = serial
     ctx = orbits_context(study)
-    lo, _ = ctx.s_range
+    lo, hi = ctx.s_range
     for cell in cells(study):
         states = cell_sweep_states(str(path), ctx, cell)
-        g = open_store(path)
-        want_s = [s for s in study.s if s >= lo][:START_TRIES]
+        want_s = [s for s in study.s if lo <= s <= hi][:START_TRIES]  # the demo's range is inside the span
         assert [s for s, _ in states] == want_s
-        i0 = list(study.s).index(want_s[0])
-        np.testing.assert_array_equal(states[0][1], np.asarray(g["final_state"][cell.iz, cell.ip, i0]))
         n = study.orbits.steps_per_rev
         grid = np.round(lo + START_STEP * np.arange(START_TRIES), 10)
         integrated = first_orbit(cell.zeta0, cell.p, study.model.params, grid, n)
@@ -326,3 +316,27 @@ def test_a_cell_whose_sweep_is_not_stored_is_refused(tmp_path):
     prepare_store(path, study, plan(study))
     with pytest.raises(RuntimeError, match=r"the sweep of zeta0 = 0.05, p = 1 is not in the store up to s = 0.6"):
         cell_sweep_states(str(path), orbits_context(study), cells(study)[0])
+
+
+def _fine_demo(s_range):
+    """The demo study on a 0.01 grid from 0.05 to 1, its orbits over ``s_range``."""
+    data = yaml.safe_load(DEMO.read_text())
+    data["grid"]["s"] = {"start": 0.05, "stop": 1.0, "step": 0.01}
+    data["orbits"]["s_range"] = list(s_range)
+    return orbits_context(study_from_data(data))
+
+
+def test_first_orbit_states_span_the_search_and_skip_diverged_points():
+    """The grid speeds of the integrated search's span (0.45 from the range's start), at most to the
+    range's end; a diverged or non-finite point gives None; a range starting off the grid: None."""
+    ctx = _fine_demo((0.1, 1.0))
+    idx = first_orbit_indices(ctx)
+    assert [round(ctx.s[i], 10) for i in (idx[0], idx[-1])] == [0.1, 0.55] and len(idx) == 46
+    n = idx[-1] + 1
+    final, status = np.ones((n, 10)), np.full(n, OK, dtype=np.int8)
+    status[idx[1]], final[idx[2], 3] = DIVERGED, np.nan
+    got = first_orbit_states(ctx, final, status)
+    assert [s for s, _ in got] == [ctx.s[i] for i in idx]
+    assert got[1][1] is None and got[2][1] is None and got[0][1] is not None and got[3][1] is not None
+    assert len(first_orbit_indices(_fine_demo((0.1, 0.2)))) == 11
+    assert first_orbit_indices(_fine_demo((0.105, 0.2))) is None

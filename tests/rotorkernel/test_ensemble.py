@@ -119,14 +119,15 @@ def test_lane_results_do_not_depend_on_batch(p):
             np.testing.assert_array_equal(getattr(part, field), getattr(full, field)[idx], err_msg=field)
 
 
-def test_padding_width_is_whole_registers_and_changes_no_bit():
+@pytest.mark.parametrize("p", [0.5, 1.0, 2.0, 3.0, 1.7])
+def test_padding_width_is_whole_registers_and_changes_no_bit(p):
     """A batch is padded to whole registers of this machine (one lane alone: not at all); a lane's
-    bits are the same padded to 4, 8 or 16 lanes, so a result does not depend on the ISA's width."""
+    bits are the same alone and padded to 4, 8 or 16 lanes, so a result does not depend on the
+    padding width (AVX2 pads to 4, AVX-512 to 8)."""
     w = vector_width()
     assert padded_width(1) == 1
     for k in (2, 3, w, w + 1, 21):
         assert padded_width(k) % w == 0 and k <= padded_width(k) < k + w
-    p = 3.0
     u0s = _starts(p, 3, seed=11)
     coef = np.empty(N_COEF)
     coefficients(model_array(ModelParams()), S, ZETA0, p, coef)
