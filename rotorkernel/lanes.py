@@ -131,7 +131,6 @@ def lane_kernel_damped(mode: int):
     return kernel
 
 
-
 class SharedCoefficients:
     """A lane kernel called with one coefficient array (N_COEF,) for all lanes: ``kernel(u, alive,
     revs, n, fc, fs, coef, p)``, the damping ``coef[C_DAMP]`` repeated over the lanes of ``u``."""

@@ -122,22 +122,19 @@ class RotorMap:
             return None
         if not jacobian:
             return ends[0], None
-        jac = np.ascontiguousarray((ends[1:1 + N_STATE] - ends[1 + N_STATE:]).T / (2.0 * DELTA))
+        jac = (ends[1:1 + N_STATE] - ends[1 + N_STATE:]).T / (2.0 * DELTA)
         return ends[0], jac
 
     def _advance(self, starts: np.ndarray, s: float, period: int):
         """``period`` revolutions of every row of ``starts`` (solver coordinates) in lanes."""
-        k = starts.shape[0]
+        u = to_state(starts)
+        if not np.all((u[:, IEPS] > 0.0) & (u[:, IEPS] < 1.0)):
+            return None
+        k = u.shape[0]
         width = padded_width(k)
         lanes = np.empty((N_STATE, width))
-        lanes[:, :k] = starts.T
-        xi, eta = starts[:, IEPS].copy(), starts[:, IPHI].copy()  # contiguous, as numpy's loops had them before
-        eps = np.hypot(xi, eta)
-        if not ((eps > 0.0).all() and (eps < 1.0).all()):
-            return None
-        lanes[IEPS, :k] = eps
-        lanes[IPHI, :k] = np.arctan2(xi, -eta)
-        lanes[:, k:] = lanes[:, :1]
+        lanes[:, :k] = u.T
+        lanes[:, k:] = u[:1].T
         alive = np.ones(width, dtype=np.bool_)
         n = int(self.steps_per_rev)
         fc, fs = _forcing(float(self.params.b), n)
@@ -146,8 +143,4 @@ class RotorMap:
         kernel(lanes, alive, int(period), n, fc, fs, coef, np.full(width, coef[C_DAMP]), float(self.p))
         if not alive[:k].all():
             return None
-        out = lanes[:, :k].T.copy()
-        eps, phi = out[:, IEPS].copy(), out[:, IPHI].copy()
-        out[:, IEPS] = eps * np.sin(phi)
-        out[:, IPHI] = -eps * np.cos(phi)
-        return out
+        return to_solver(lanes[:, :k].T)

@@ -71,7 +71,7 @@ def _computed_branches(study, zeta0: float, p: float):
         start = Continuation(tuple(float(x) for x in study.initial_state), False)
         r = sweep_points(study.model.params, study.numerics, start, study.s[:idx[-1] + 1], zeta0, p,
                          study.initial_state)
-        states = first_orbit_states(ctx, r.final_state, r.status)
+        states = first_orbit_states(ctx, idx, r.final_state, r.status)
     return [(ob.period, ob.steps_per_rev, ob.branch.s, np.array([pt.state for pt in ob.branch.points]))
             for ob in compute_cell(ctx, zeta0, p, sweep_states=states).branches]
 

@@ -183,12 +183,12 @@ def first_orbit_indices(ctx: OrbitsContext) -> list[int] | None:
     return [i for i in range(first, len(ctx.s)) if i == first or ctx.s[i] <= last]
 
 
-def first_orbit_states(ctx: OrbitsContext, final_state: np.ndarray, status: np.ndarray) -> tuple:
-    """``(s, final state)`` at :func:`first_orbit_indices` (not None) from a cell's sweep
-    (``final_state`` (n, 10) and ``status`` (n,) over the grid's first n > the last index points),
-    the state None where the point diverged or is not finite (:func:`rotorkernel.branches.first_orbit`)."""
+def first_orbit_states(ctx: OrbitsContext, idx: list[int], final_state: np.ndarray, status: np.ndarray) -> tuple:
+    """``(s, final state)`` at the grid indices ``idx`` (:func:`first_orbit_indices`) from a cell's sweep
+    (``final_state`` (n, 10) and ``status`` (n,) over the grid's first n > max(idx) points), the
+    state None where the point diverged or is not finite (:func:`rotorkernel.branches.first_orbit`)."""
     return tuple((float(ctx.s[i]), None if status[i] == DIVERGED or not np.all(np.isfinite(final_state[i]))
-                  else np.array(final_state[i], dtype=np.float64)) for i in first_orbit_indices(ctx))
+                  else np.array(final_state[i], dtype=np.float64)) for i in idx)
 
 
 def cell_sweep_states(store: str, ctx: OrbitsContext, cell: Cell) -> tuple | None:
@@ -204,7 +204,7 @@ def cell_sweep_states(store: str, ctx: OrbitsContext, cell: Cell) -> tuple | Non
     if np.any(status[idx] == NOT_RUN):
         raise RuntimeError(f"orbits {cell_name(cell)}: the sweep of zeta0 = {cell.zeta0:g}, p = {cell.p:g} is not "
                            f"in the store up to s = {ctx.s[idx[-1]]:g} (the sweep stage runs before the orbits stage)")
-    return first_orbit_states(ctx, np.asarray(g["final_state"][cell.iz, cell.ip, :n]), status)
+    return first_orbit_states(ctx, idx, np.asarray(g["final_state"][cell.iz, cell.ip, :n]), status)
 
 
 def cell_seeds(store: str, ctx: OrbitsContext, cell: Cell) -> tuple[Seed, ...]:

@@ -335,7 +335,7 @@ def test_first_orbit_states_span_the_search_and_skip_diverged_points():
     n = idx[-1] + 1
     final, status = np.ones((n, 10)), np.full(n, OK, dtype=np.int8)
     status[idx[1]], final[idx[2], 3] = DIVERGED, np.nan
-    got = first_orbit_states(ctx, final, status)
+    got = first_orbit_states(ctx, idx, final, status)
     assert [s for s, _ in got] == [ctx.s[i] for i in idx]
     assert got[1][1] is None and got[2][1] is None and got[0][1] is not None and got[3][1] is not None
     assert len(first_orbit_indices(_fine_demo((0.1, 0.2)))) == 11
