@@ -36,7 +36,7 @@ from numba import njit
 
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
 from .revolution import forcing_table
-from .lanes import lane_kernel_damped, padded_width
+from .lanes import advance_lanes, padded_width
 from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
 from .status import DIVERGED, OK
@@ -44,23 +44,14 @@ from .vecmath import KERNEL_FLAGS
 
 #: Components compared by the error estimate: positions and eps (clearance units).
 ERROR_COMPONENTS = np.array([IX0, IY0, IX2, IY2, IEPS])
-#: Flags of :func:`attempt_kernel`: the kernel's flags without numba's cache. Its
-#: first argument is typed by the lane kernel's dispatcher, whose type names the
-#: dispatcher's address, so an entry cached by one process is never found by
-#: another while each adds one to the index. It is small (the lane kernels it
-#: calls are cached and never inlined, see ``vecmath.NOINLINE``) and compiles in
-#: about a second per power-law mode.
-ATTEMPT_FLAGS = {**KERNEL_FLAGS, "cache": False}
-
-
-@njit(**ATTEMPT_FLAGS)
-def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, warmup,
-                   direction, fc, fs, fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err):
+@njit(**KERNEL_FLAGS)
+def attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
+                   fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err, mode):
     """One refinement level for the K = section.shape[0] lanes loaded in ``u`` (10, L).
 
-    ``advance`` is the lane kernel of the power-law mode (``lanes.lane_kernel_damped``), passed as a
-    compiled function like the map of ``lyapunov.map_lyapunov`` (the contract's exception);
-    ``v`` (10, L) holds the companions; ``coef`` (N_COEF,) the lanes' shared coefficients
+    ``mode`` is the power-law mode, a compile-time constant (called through
+    :func:`attempt_for`), so the lane kernel of that mode alone is linked
+    (``lanes.advance_lanes``); ``v`` (10, L) holds the companions; ``coef`` (N_COEF,) the lanes' shared coefficients
     and ``damp`` (L,) each lane's damping coefficient (its companion's too); ``alive`` is True for the K real
     lanes, False for padding. Fills the NaN-initialised outputs (section,
     final, lyap, err) and ``status``; returns the number of diverged lanes.
@@ -68,7 +59,7 @@ def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, 
     n_lanes = section.shape[0]
     lok = lyap_d0 > 0.0
     warm = min(warmup, transient) if lok else 0
-    advance(u, alive, transient - warm, n, fc, fs, coef, damp, p)
+    advance_lanes(u, alive, transient - warm, n, fc, fs, coef, damp, p, mode)
     for m in range(u.shape[1]):
         valive[m] = alive[m] and lok
         for i in range(10):
@@ -76,9 +67,9 @@ def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, 
     for m in range(n_lanes):
         lyap[m] = 0.0
     for r in range(warm + record):
-        advance(u, alive, 1, n, fc, fs, coef, damp, p)
+        advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
         if lok:
-            advance(v, valive, 1, n, fc, fs, coef, damp, p)
+            advance_lanes(v, valive, 1, n, fc, fs, coef, damp, p, mode)
         for m in range(n_lanes):
             if not alive[m]:
                 valive[m] = False
@@ -117,8 +108,8 @@ def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, 
         valive[m] = alive[m]
         for i in range(10):
             v[i, m] = u[i, m]
-    advance(u, alive, 1, n, fc, fs, coef, damp, p)
-    advance(v, valive, 1, 2 * n, fc2, fs2, coef, damp, p)
+    advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
+    advance_lanes(v, valive, 1, 2 * n, fc2, fs2, coef, damp, p, mode)
     for m in range(n_lanes):
         if status[m] != OK:
             continue
@@ -130,6 +121,31 @@ def attempt_kernel(advance, u, v, alive, valive, n, transient, record, lyap_d0, 
             e = max(e, abs(u[i, m] - v[i, m]))
         err[m] = e
     return n_div
+
+
+def _make_attempt(mode):
+    """:func:`attempt_kernel` with the power-law ``mode`` a free variable (a constant to numba)."""
+
+    @njit(**KERNEL_FLAGS)
+    def attempt(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
+                fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err):
+        return attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction,
+                              fc, fs, fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err, mode)
+
+    return attempt
+
+
+_ATTEMPTS: dict = {}
+
+
+def attempt_for(mode: int):
+    """The attempt kernel of power-law ``mode``: ``attempt(u, v, ..., err)``, the arguments of
+    :func:`attempt_kernel` but ``mode``. It is in numba's cache (its closure holds an int, its
+    signature plain arrays) and links the lane kernel of ``mode`` alone."""
+    attempt = _ATTEMPTS.get(mode)
+    if attempt is None:
+        attempt = _ATTEMPTS[mode] = _make_attempt(mode)
+    return attempt
 
 
 @dataclass(frozen=True)
@@ -226,10 +242,9 @@ def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b):
     err = np.full(k, np.nan)
     fc, fs = forcing_arrays(b, n)
     fc2, fs2 = forcing_arrays(b, 2 * n)
-    attempt_kernel(lane_kernel_damped(mode), u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
-                   n, transient, record, LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS,
-                   LYAPUNOV_DIRECTION, fc, fs, fc2, fs2, coef, damp, float(p), ERROR_COMPONENTS,
-                   section, final, status, lyap, err)
+    attempt_for(mode)(u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_), n, transient, record,
+                      LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS, LYAPUNOV_DIRECTION, fc, fs,
+                      fc2, fs2, coef, damp, float(p), ERROR_COMPONENTS, section, final, status, lyap, err)
     return section, final, status, lyap, err
 
 

@@ -25,6 +25,8 @@ from functools import lru_cache
 
 import numpy as np
 from numba import njit, types
+from numba.core import errors
+from numba.extending import overload
 
 from .model import (C_AS, C_D2, C_DAMP, C_G0, C_K0, C_K2, C_PR, POWER_GENERAL, POWER_HALF,
                     POWER_ONE, POWER_THREE, POWER_TWO, rk4_terms)
@@ -98,8 +100,6 @@ ADVANCE_SIGNATURE = types.int64(types.float64[:, ::1], types.boolean[::1], types
 
 _KERNELS = {mode: _make_advance(mode) for mode in
             (POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE)}
-
-
 #: The kernels compiled (or loaded) in this process, by mode: asking a dispatcher for its signatures
 #: hashes their types, 8 us a call, as much as a map evaluation's other work at 600 steps.
 _READY: dict = {}
@@ -129,6 +129,31 @@ def lane_kernel_damped(mode: int):
             kernel.disable_compile()
         _READY[mode] = kernel
     return kernel
+
+
+def advance_lanes(u, alive, revs, n, fc, fs, coef, damp, p, mode):
+    """The lane kernel of power-law ``mode`` called from another kernel (only there).
+
+    ``mode`` must be a compile-time constant (a closure's free variable, or an argument
+    that is one): the call is typed as a call of that mode's kernel alone, made ready
+    first (:func:`lane_kernel_damped`), so the caller links that kernel and nothing else,
+    and it names no dispatcher in its signature or closure. A dispatcher passed as an
+    argument is typed by its address, unique to the process, so such a caller is never
+    found in numba's cache; this one is.
+    """
+    raise TypeError("advance_lanes is called from compiled code only; use lane_kernel_damped(mode)")
+
+
+@overload(advance_lanes)
+def _advance_lanes_typed(u, alive, revs, n, fc, fs, coef, damp, p, mode):
+    if not isinstance(mode, types.IntegerLiteral):
+        raise errors.TypingError(f"advance_lanes: mode must be a compile-time constant, got {mode}")
+    kernel = lane_kernel_damped(mode.literal_value)
+
+    def impl(u, alive, revs, n, fc, fs, coef, damp, p, mode):
+        return kernel(u, alive, revs, n, fc, fs, coef, damp, p)
+
+    return impl
 
 
 class SharedCoefficients:
