@@ -36,7 +36,7 @@ from numba import njit
 
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
 from .revolution import forcing_table
-from .lanes import advance_lanes, padded_width
+from .lanes import advance_lanes, named_for_mode, padded_width
 from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
 from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
 from .status import DIVERGED, OK
@@ -127,6 +127,7 @@ def _make_attempt(mode):
     """:func:`attempt_kernel` with the power-law ``mode`` a free variable (a constant to numba)."""
 
     @njit(**KERNEL_FLAGS)
+    @named_for_mode(mode)
     def attempt(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
                 fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err):
         return attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction,

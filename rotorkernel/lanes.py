@@ -76,6 +76,24 @@ def _lane_revs(u, alive, revs, n, fc, fs, coef, damp, p, mode):
                     alive[m] = False
 
 
+def named_for_mode(mode: int):
+    """Decorator: the function renamed after the power-law ``mode``, to be applied before ``njit``.
+
+    numba names a compiled function by its qualified name and a counter of the process. The
+    closures of one factory share the qualified name, so two of them compiled in two processes
+    can get one symbol name, and once both are loaded from numba's cache into a third process
+    one name resolves to one of them: a call of one mode's kernel runs another's. A name per
+    mode keeps them apart.
+    """
+
+    def rename(fn):
+        fn.__qualname__ = f"{fn.__qualname__}_mode{mode}"
+        fn.__name__ = f"{fn.__name__}_mode{mode}"
+        return fn
+
+    return rename
+
+
 def _make_advance(mode):
     """:func:`_lane_revs` compiled with the power-law ``mode`` fixed.
 
@@ -84,6 +102,7 @@ def _make_advance(mode):
     """
 
     @njit(**KERNEL_FLAGS)
+    @named_for_mode(mode)
     def advance(u, alive, revs, n, fc, fs, coef, damp, p):
         lane_kernel_attributes()
         _lane_revs(u, alive, revs, n, fc, fs, coef, damp, p, mode)

@@ -117,3 +117,37 @@ def test_a_fresh_cache_process_gives_the_bits_of_a_cache_loaded_one(tmp_path):
     here: dict = {}
     exec(_BITS, here)  # and in this process, whatever its cache held
     assert here["bits"] == fresh
+
+
+_MODE_BITS = textwrap.dedent("""
+    import hashlib, sys, numpy as np
+    from rotorkernel import static_state
+    from rotorkernel.lane_sweep import sweep_lanes
+    u0 = static_state()
+    kw = dict(steps_per_rev=60, transient_revs=30, record_revs=5, max_steps_per_rev=120)
+    for p in map(float, sys.argv[1:]):
+        h = hashlib.sha256()
+        for r in sweep_lanes(np.array([u0, u0]), [0.5, 2.0], [0.01, 0.2], p, **kw):
+            for a in (r.section, r.final_state, r.lyapunov, r.error_estimate):
+                h.update(np.ascontiguousarray(a).tobytes())
+        print(p, h.hexdigest())
+""")
+
+
+def _mode_bits(env, *p: float) -> dict[str, str]:
+    out = subprocess.run([sys.executable, "-c", _MODE_BITS, *map(str, p)], env=env, check=True,
+                         capture_output=True, text=True)
+    return dict(line.split() for line in out.stdout.strip().splitlines())
+
+
+def test_kernels_of_each_mode_compiled_in_their_own_process_keep_their_bits_when_loaded_together(tmp_path):
+    """Each power-law mode's lane and attempt kernels compiled alone, in processes that do the same
+    things in the same order (so numba's per-process counters agree), into one cache; a process that
+    loads them all must run each mode's own code. (With one name for the closures of every mode, the
+    kernels of two modes got one symbol, and the loading process ran one mode's code for both.)"""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    alone = {}
+    for p in (2.0, 3.0, 1.0):
+        alone.update(_mode_bits(env, p))
+    assert len(set(alone.values())) == 3
+    assert _mode_bits(env, 2.0, 3.0, 1.0) == alone
