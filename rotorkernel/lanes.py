@@ -30,7 +30,7 @@ from numba.extending import overload
 
 from .model import (C_AS, C_D2, C_DAMP, C_G0, C_K0, C_K2, C_PR, POWER_GENERAL, POWER_HALF,
                     POWER_ONE, POWER_THREE, POWER_TWO, rk4_terms)
-from .vecmath import KERNEL_FLAGS, always_inline, lane_kernel_attributes
+from .vecmath import KERNEL_FLAGS, always_inline, lane_kernel_attributes, named_after
 
 
 @njit(**KERNEL_FLAGS)
@@ -77,21 +77,8 @@ def _lane_revs(u, alive, revs, n, fc, fs, coef, damp, p, mode):
 
 
 def named_for_mode(mode: int):
-    """Decorator: the function renamed after the power-law ``mode``, to be applied before ``njit``.
-
-    numba names a compiled function by its qualified name and a counter of the process. The
-    closures of one factory share the qualified name, so two of them compiled in two processes
-    can get one symbol name, and once both are loaded from numba's cache into a third process
-    one name resolves to one of them: a call of one mode's kernel runs another's. A name per
-    mode keeps them apart.
-    """
-
-    def rename(fn):
-        fn.__qualname__ = f"{fn.__qualname__}_mode{mode}"
-        fn.__name__ = f"{fn.__name__}_mode{mode}"
-        return fn
-
-    return rename
+    """Decorator: the closure renamed after the power-law ``mode`` (:func:`vecmath.named_after`)."""
+    return named_after(f"mode{mode}")
 
 
 def _make_advance(mode):

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from .status import OK
+from .vecmath import named_after
 
 #: Initial separation of Benettin's companion (state-vector norm). Small enough
 #: to stay in the linear regime over one revolution of the rotor, large enough
@@ -61,6 +62,7 @@ def benettin_for(step):
     """
 
     @njit(cache=True, nogil=True, error_model="numpy")
+    @named_after(step.__name__)
     def benettin(ctx, x, n_warm, n_iter, d0, direction, orbit, y, fx, fy):
         dim = x.shape[0]
         track = d0 > 0.0
@@ -103,6 +105,7 @@ def _map_lyapunov_for(step):
     benettin = benettin_for(step)
 
     @njit(cache=True, nogil=True, error_model="numpy")
+    @named_after(step.__name__)
     def run(ctx, x, n_discard, n_warm, n_iter, d0, direction, orbit, y, fx, fy):
         for _ in range(n_discard):
             st = step(ctx, x, fx)

@@ -143,6 +143,24 @@ def lane_kernel_attributes(typingctx):
     return types.none(), codegen
 
 
+def named_after(suffix: str):
+    """Decorator for a kernel closure, applied before ``njit``: the function renamed with ``suffix``.
+
+    numba names a compiled function by its qualified name and a counter of the process. The
+    closures of one factory share the qualified name, so two of them compiled in two processes
+    can get one symbol name, and once both are loaded from numba's cache into a third process
+    one name resolves to one of them: a call of one closure runs the other's code. A suffix per
+    closure (the power-law mode of a lane kernel, the map of a Lyapunov kernel) keeps them apart.
+    """
+
+    def rename(fn):
+        fn.__qualname__ = f"{fn.__qualname__}_{suffix}"
+        fn.__name__ = f"{fn.__name__}_{suffix}"
+        return fn
+
+    return rename
+
+
 @intrinsic
 def always_inline(typingctx):
     """Call first in a lane helper: its LLVM function gets ``alwaysinline``.
