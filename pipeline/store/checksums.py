@@ -15,13 +15,17 @@ that should exist and does not is detectable (:mod:`pipeline.store.verify`).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
+import google_crc32c
 import zarr
 from zarr.codecs import Crc32cCodec, ZstdCodec
 
 #: Codec name of the checksum in an array's ``zarr.json`` (zarr v3 core codec "crc32c").
 CHECKSUM_CODEC = "crc32c"
+#: Bytes of the checksum at the end of a chunk file (the zarr v3 crc32c codec: a little-endian uint32).
+CHECKSUM_BYTES = 4
 #: zarr 3's default compressor settings (zarr.codecs.ZstdCodec defaults as of zarr 3.0: level 0,
 #: no frame checksum), stated so the compressed bytes never change with zarr's defaults.
 ZSTD_LEVEL = 0
@@ -49,3 +53,13 @@ def for_writing(array: zarr.Array) -> zarr.Array:
 def has_checksum(codecs: list[dict[str, Any]]) -> bool:
     """True if an array's ``codecs`` (its ``zarr.json`` entry) end with the CRC32C codec."""
     return bool(codecs) and codecs[-1].get("name") == CHECKSUM_CODEC
+
+
+def checksum_holds(chunk_file: Path) -> bool:
+    """Whether the chunk file's last :data:`CHECKSUM_BYTES` are the CRC32C of the bytes before them,
+    as zarr's ``Crc32cCodec`` writes and checks them; the same test a read makes, without decoding."""
+    data = Path(chunk_file).read_bytes()
+    if len(data) < CHECKSUM_BYTES:
+        return False
+    body, stored = data[:-CHECKSUM_BYTES], data[-CHECKSUM_BYTES:]
+    return google_crc32c.value(body).to_bytes(CHECKSUM_BYTES, "little") == stored

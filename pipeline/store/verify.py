@@ -3,8 +3,11 @@
 What counts as bad:
 
 - a ``zarr.json`` that is not valid JSON (truncated, overwritten);
-- a chunk whose CRC32C does not match (:mod:`pipeline.store.checksums`), or that
-  does not decode;
+- a chunk whose CRC32C does not match (:mod:`pipeline.store.checksums`), checked on its
+  stored bytes; a chunk of an array without the checksum that does not decode. A chunk that
+  zarr wrote with its checksum is as it was written when the checksum holds, so it is not
+  decoded as well (which would find only a chunk written bad, or a valid chunk of another
+  array copied over it);
 - a chunk file that is missing although it was written: every chunk of a
   segment marked done, every done flag (all are written when the store is
   created), every chunk of any other array. zarr itself reads the
@@ -31,7 +34,7 @@ from typing import Any
 import numpy as np
 import zarr
 
-from .checksums import has_checksum
+from .checksums import checksum_holds, has_checksum
 from .segments import SEGMENT_DIMS, SegmentFlags, owner_of
 
 #: Name of a zarr v3 node's metadata document.
@@ -178,6 +181,16 @@ def _decodes(array: zarr.Array) -> bool:
     return True
 
 
+def _intact(store: Path, array: zarr.Array, meta: dict[str, Any], found: list) -> bool:
+    """Whether every chunk on disk of a checksummed array passes its CRC32C, checked on the stored
+    bytes (:func:`checksums.checksum_holds`, a sixth of decoding the paper store's chunks: 0.7 against
+    3.0 s); an array without the checksum must decode (:func:`_decodes`). A chunk that fails is then
+    read through zarr, which names its problem."""
+    if not has_checksum(meta.get("codecs", [])):
+        return _decodes(array)
+    return all(checksum_holds(store / key) for _, key, _ in found)
+
+
 def _check_array(store: Path, node: str, meta: dict[str, Any], done: dict[str, np.ndarray | None],
                  owners: tuple[SegmentFlags, ...]) -> _ArrayCheck:
     array = zarr.open_array(str(store / node), mode="r", zarr_format=3)
@@ -192,7 +205,7 @@ def _check_array(store: Path, node: str, meta: dict[str, Any], done: dict[str, n
             found.append((idx, key, segment))
         elif _expected(node, owner, segment, done):
             bad[idx] = BadChunk(node, key, "missing (written, now gone)", segment)
-    if found and not (array.ndim and _decodes(array)):
+    if found and not (array.ndim and _intact(store, array, meta, found)):
         for idx, key, segment in found:
             problem = _chunk_problem(array, idx)
             if problem:

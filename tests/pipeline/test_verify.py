@@ -13,7 +13,7 @@ import zarr
 from numcodecs import Zstd
 
 from conftest import TINY, study_data, sweep_only, write_study
-from pipeline.store.checksums import for_writing
+from pipeline.store.checksums import checksum_holds, for_writing
 from pipeline.execute.cluster import connect
 from pipeline.plan.sweep import plan
 from pipeline.store.layout import SWEEP_ARRAYS
@@ -68,6 +68,27 @@ def test_each_chunk_is_the_zstd_frame_followed_by_its_crc32c(store):
     values = np.frombuffer(Zstd().decode(body), dtype="<f8")
     want = np.asarray(zarr.open_array(str(store / "section"), mode="r")[0, 1, 6:9]).ravel()
     assert values.tobytes() == want.tobytes()
+
+
+def test_the_checksum_on_the_stored_bytes_agrees_with_a_read_through_zarr(store):
+    """checksum_holds (the verification's check, no decoding) against zarr's own read of the chunk: intact,
+    a byte flipped at random places, truncated, empty."""
+    rng = np.random.default_rng(SEED)
+    path = _chunk(store, "final_state", 0, 1, 1)
+    intact = path.read_bytes()
+    variants = [intact, b"", intact[:3], intact[:-1], intact[:-7]]
+    for pos in rng.integers(0, len(intact), 6):
+        flipped = bytearray(intact)
+        flipped[int(pos)] ^= 1 << int(rng.integers(0, 8))
+        variants.append(bytes(flipped))
+    for k, data in enumerate(variants):
+        path.write_bytes(data)
+        try:
+            zarr.open_array(str(store / "final_state"), mode="r").blocks[0, 1, 1]
+            reads = True
+        except Exception:
+            reads = False
+        assert checksum_holds(path) == reads == (k == 0), k
 
 
 def test_a_flipped_byte_is_named_with_its_cell_and_segment(swept, store):
