@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -51,9 +52,9 @@ def attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, d
 
     ``mode`` is the power-law mode, a compile-time constant (called through
     :func:`attempt_for`), so the lane kernel of that mode alone is linked
-    (``lanes.advance_lanes``); ``v`` (10, L) holds the companions; ``coef`` (N_COEF,) the lanes' shared coefficients
-    and ``damp`` (L,) each lane's damping coefficient (its companion's too); ``alive`` is True for the K real
-    lanes, False for padding. Fills the NaN-initialised outputs (section,
+    (``lanes.advance_lanes``); ``v`` (10, L) holds the companions; ``coef`` (N_COEF,)
+    the lanes' shared coefficients and ``damp`` (L,) each lane's damping coefficient
+    (its companion's too); ``alive`` is True for the K real lanes, False for padding. Fills the NaN-initialised outputs (section,
     final, lyap, err) and ``status``; returns the number of diverged lanes.
     """
     n_lanes = section.shape[0]
@@ -136,17 +137,12 @@ def _make_attempt(mode):
     return attempt
 
 
-_ATTEMPTS: dict = {}
-
-
+@lru_cache(maxsize=None)
 def attempt_for(mode: int):
     """The attempt kernel of power-law ``mode``: ``attempt(u, v, ..., err)``, the arguments of
     :func:`attempt_kernel` but ``mode``. It is in numba's cache (its closure holds an int, its
     signature plain arrays) and links the lane kernel of ``mode`` alone."""
-    attempt = _ATTEMPTS.get(mode)
-    if attempt is None:
-        attempt = _ATTEMPTS[mode] = _make_attempt(mode)
-    return attempt
+    return _make_attempt(mode)
 
 
 @dataclass(frozen=True)

@@ -106,6 +106,8 @@ ADVANCE_SIGNATURE = types.int64(types.float64[:, ::1], types.boolean[::1], types
 
 _KERNELS = {mode: _make_advance(mode) for mode in
             (POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE)}
+
+
 #: The kernels compiled (or loaded) in this process, by mode: asking a dispatcher for its signatures
 #: hashes their types, 8 us a call, as much as a map evaluation's other work at 600 steps.
 _READY: dict = {}

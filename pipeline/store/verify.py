@@ -183,9 +183,9 @@ def _decodes(array: zarr.Array) -> bool:
 
 def _intact(store: Path, array: zarr.Array, meta: dict[str, Any], found: list) -> bool:
     """Whether every chunk on disk of a checksummed array passes its CRC32C, checked on the stored
-    bytes (:func:`checksums.checksum_holds`, a sixth of decoding the paper store's chunks: 0.7 against
-    3.0 s); an array without the checksum must decode (:func:`_decodes`). A chunk that fails is then
-    read through zarr, which names its problem."""
+    bytes (:func:`checksums.checksum_holds`: a quarter of the time of decoding the paper store's
+    chunks, 0.6-0.8 against 2.4 s); an array without the checksum must decode (:func:`_decodes`).
+    A chunk that fails is then read through zarr, which names its problem."""
     if not has_checksum(meta.get("codecs", [])):
         return _decodes(array)
     return all(checksum_holds(store / key) for _, key, _ in found)
