@@ -10,6 +10,8 @@ the groups are inert and only the order changes.
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 #: Modules by their tests' total time on a clean clone (``.ci/run``'s durations, slowest first);
@@ -43,6 +45,18 @@ def _shares_a_module_fixture(item: pytest.Item) -> bool:
     if info is None:
         return False
     return any(defs and defs[-1].scope in SHARED_SCOPES for defs in info.name2fixturedefs.values())
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile every kernel into numba's cache first, once, in one process per core
+    (:func:`rotorkernel.warmup.compile_kernels`), before xdist starts its workers (its own hook runs
+    last): otherwise every test process that starts while the cache is empty compiles the same
+    kernels at once. Tests of the compiling itself use caches of their own."""
+    if hasattr(session.config, "workerinput"):  # an xdist worker: the controller compiled them
+        return
+    from rotorkernel.warmup import MODE_P, compile_kernels
+
+    compile_kernels(MODE_P.values(), processes=len(os.sched_getaffinity(0)))
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import tempfile
 import time
 from dataclasses import dataclass
@@ -11,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from rotorkernel import DIVERGED, sweep
-from rotorkernel.lane_sweep import sweep_lanes
+from rotorkernel.warmup import compile_kernels
 
 from ..errors import UserError
 from ..execute.cluster import Connection, connect
@@ -74,17 +75,19 @@ def remove_empty(dirs: list[Path]) -> None:
 
 
 def calibrate_ns_per_step(study: Study) -> float:
-    """Time the scalar kernel (compiling it and the lane kernels first, in this process) on a short
-    run; ns per RK4 step."""
+    """Time the scalar kernel on a short run; ns per RK4 step.
+
+    First every kernel of the study's exponents that numba's cache lacks is compiled into it, in
+    parallel processes on this machine's cores (:func:`rotorkernel.warmup.compile_kernels`), so
+    that no worker compiles one; then this process loads the sweep's.
+    """
+    compile_kernels(study.p, processes=len(os.sched_getaffinity(0)), params=study.model.params)
     n = study.numerics.steps_per_rev
     u0 = np.array(study.initial_state)
     s = study.s[len(study.s) // 2]
     times = []
     for p in study.p:
         sweep(u0, [s], study.zeta0[0], p, study.model.params, steps_per_rev=n, transient_revs=1, record_revs=1)
-        # the lane kernel of this p too (batched sweep tasks), so the workers load it from the cache
-        sweep_lanes(u0[None, :], [s], [study.zeta0[0]], p, study.model.params, steps_per_rev=n,
-                    transient_revs=1, record_revs=1)
         t0 = time.perf_counter()
         sweep(u0, [s], study.zeta0[0], p, study.model.params, steps_per_rev=n, transient_revs=CALIBRATION_REVS,
               record_revs=1, lyapunov=False)
