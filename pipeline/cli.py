@@ -203,13 +203,15 @@ def report_cmd(
     """Redo classification, Table 1 and every figure from an existing store, without integrating."""
 
     def body():
-        from .report.workers import figure_workers, start_fork_server
+        from .report.workers import figure_workers, start_fork_server, stored_study_or_none
 
-        if figure_workers() > 1:  # the figure workers' imports run beside this process's (report.workers)
+        the_study = _load(study) if study else None
+        # the figure workers' imports run beside this process's (report.workers)
+        if figure_workers(the_study or stored_study_or_none(output)) > 1:
             start_fork_server()
         from .report.write import report_study
 
-        manifest = report_study(output, _load(study) if study else None)
+        manifest = report_study(output, the_study)
         out.print(f"report written: {manifest.parent} (manifest {manifest.name})")
 
     _guard(body, lambda: ": the previous artefacts may be incomplete; run the same command again",

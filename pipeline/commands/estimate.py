@@ -124,7 +124,7 @@ def detail_steps(study) -> int:
 
 def study_estimate(study, *, sweep: float, census: float, ns_per_step: float, cached: bool) -> RunEstimate:
     """The estimate of a whole run of ``study`` whose sweep and census take the given seconds."""
-    from ..report.figures.catalogue import figure_count
+    from ..report.workers import figure_count
 
     local = study.execution.cluster.kind == "local"
     return run_estimate(sweep=sweep, census=census, detail=detail_steps(study) * ns_per_step * 1e-9,

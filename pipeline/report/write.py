@@ -49,7 +49,7 @@ def write_report(group: zarr.Group, study: Study, out: Path, pool: FigurePool | 
     """
     out = Path(out)
     if pool is None:
-        with FigurePool(store_path(out), figure_workers()) as own:
+        with FigurePool(store_path(out), figure_workers(study)) as own:
             return write_report(group, study, out, own, verification)
     rows = check_details(group, study)  # refuse before anything is rewritten
     reads = StoreReads(group)
@@ -112,18 +112,24 @@ def report_study(output: Path | str, study: Study | None = None) -> Path:
     output = Path(output)
     path = store_path(output)
     open_store(path, mode="r")  # "not a store" before a lock file is made in a directory without one
-    with output_lock(output), FigurePool(path, figure_workers()) as pool:
-        # verified in a worker while the others draw (once this process has classified); nothing is
-        # written before it passes, and a damaged store is refused in its own words first
-        verification = Verification(pool, path, f"rotorpipe run STUDY.yaml --out {output}")
+    repair_command = f"rotorpipe run STUDY.yaml --out {output}"
+    with output_lock(output):
         try:
             group = open_store(path, mode="r+")
             study = study or study_from_canonical(stored_study(group), output)
             require_identity(group, study, where=path,
                              remedy="pass a study file that describes the store's computation")
-            manifest = write_report(group, study, output, pool, verification.submit)
         except Exception:
-            verification.refuse()  # raises the store's refusal where it is damaged
+            verify(path, repair_command)  # a damaged store is refused in its own words first
             raise
+        with FigurePool(path, figure_workers(study)) as pool:
+            # verified in a worker while the others draw (once this process has classified); nothing
+            # is written before it passes, and a damaged store is refused in its own words first
+            verification = Verification(pool, path, repair_command)
+            try:
+                manifest = write_report(group, study, output, pool, verification.submit)
+            except Exception:
+                verification.refuse()  # raises the store's refusal where it is damaged
+                raise
         record_study(group, study)  # only once the report is complete
     return manifest

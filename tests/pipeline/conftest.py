@@ -41,6 +41,7 @@ BIN = Path(sys.executable).parent
 ROTORPIPE = BIN / "rotorpipe"
 DASK = BIN / "dask"
 SMOKE = REPO / "jobs" / "smoke.yaml"
+CHART_DEMO = REPO / "jobs" / "chart-demo.yaml"
 
 #: The arrays the sweep computes; equal studies must give them bit for bit.
 RESULT_ARRAYS = ("section", "final_state", "start_state", "status", "lyapunov", "steps_per_rev",
@@ -163,6 +164,21 @@ def smoke_run(tmp_path_factory) -> Path:
     root = built_once(tmp_path_factory, "smoke",
                       lambda d: run_study(load_study(SMOKE), RunOptions(d / "smoke", workers=2)))
     return root / "smoke"
+
+
+@pytest.fixture(scope="session")
+def chart_demo_run(tmp_path_factory) -> tuple[Path, str]:
+    """``rotorpipe run jobs/chart-demo.yaml --workers 2`` once for the whole session (:func:`built_once`):
+    its output directory and what it printed on stdout; read-only. Its report has more figures
+    than ``pipeline.report.workers.SERIAL_FIGURES``, so they were drawn by the report's workers."""
+
+    def build(root: Path) -> None:
+        proc = run_cli("run", CHART_DEMO, "--out", root / "out", "--workers", "2", timeout=900)
+        assert proc.returncode == 0, describe(proc)
+        (root / "stdout.txt").write_text(proc.stdout, encoding="utf-8")
+
+    root = built_once(tmp_path_factory, "chart-demo", build)
+    return root / "out", (root / "stdout.txt").read_text(encoding="utf-8")
 
 
 def write_study(path: Path, data: dict[str, Any]) -> Path:

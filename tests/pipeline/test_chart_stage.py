@@ -191,15 +191,13 @@ def test_without_every_p_done_the_chart_is_not_in_the_report(serial, tmp_path):
     assert [c["p"] for c in data["curves"]] == [r["p"] for r in data["regions"]] == [study.p[0]]
 
 
-def test_a_run_of_the_demo_writes_the_chart_into_the_report(tmp_path):
+def test_a_run_of_the_demo_writes_the_chart_into_the_report(chart_demo_run):
     """``rotorpipe run``: the chart stage's line, stability_chart.json in the manifest and linked from
     index.html, and the chart figure last in the catalogue (a PNG drawn by matplotlib)."""
-    from tests.pipeline.conftest import describe, flat, run_cli
+    from tests.pipeline.conftest import flat
 
-    out = tmp_path / "out"
-    proc = run_cli("run", DEMO, "--out", out, "--workers", "2", timeout=900)
-    assert proc.returncode == 0, describe(proc)
-    assert "chart: 2 p values, 2 bifurcation curves" in flat(proc.stdout)
+    out, stdout = chart_demo_run
+    assert "chart: 2 p values, 2 bifurcation curves" in flat(stdout)
     manifest = (out / "manifest.json").read_text()
     assert CHART_JSON in manifest
     page = (out / "index.html").read_text()
@@ -208,7 +206,7 @@ def test_a_run_of_the_demo_writes_the_chart_into_the_report(tmp_path):
     last = figures[-1].stem
     assert f"{last}.png" in page.rsplit("Stability chart: where a stable period-1", 1)[0].rsplit("<figure", 1)[-1]
     assert figures[-1].stat().st_size > 10_000
-    from pipeline.report.figures.catalogue import figure_count
+    from pipeline.report.workers import figure_count
 
     assert figure_count(load_study(DEMO)) == len(figures)
 

@@ -80,6 +80,6 @@ def test_a_short_study_is_not_estimated_at_zero():
 
 
 def test_figure_count_is_what_the_report_draws(smoke_run):
-    from pipeline.report.figures.catalogue import figure_count
+    from pipeline.report.workers import figure_count
 
     assert figure_count(load_study(SMOKE)) == len(list((smoke_run / "figures").glob("fig*.png")))

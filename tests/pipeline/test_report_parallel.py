@@ -13,6 +13,7 @@ import pytest
 
 from pipeline.report.figures.catalogue import figure_jobs
 from pipeline.report.figures.pool import FigurePool
+from pipeline.report.workers import SERIAL_FIGURES, figure_count, figure_workers
 from pipeline.stages.classify import classify_points, classify_store
 from pipeline.stages.detail import check_details
 from pipeline.store.layout import open_store, store_path, stored_study
@@ -45,7 +46,7 @@ def test_figures_drawn_in_parallel_are_byte_identical_to_serial_ones(smoke_run, 
         assert a.caption == b.caption, number
         assert a.png == b.png, f"fig{number:02d}.png differs"
         assert a.svg == b.svg, f"fig{number:02d}.svg differs"
-        # and the files the run wrote (drawn by its report's pool) are these bytes
+        # and the files the run wrote are these bytes
         assert (smoke_run / "figures" / f"fig{number:02d}.png").read_bytes() == a.png
         assert (smoke_run / "figures" / f"fig{number:02d}.svg").read_bytes() == a.svg
 
@@ -95,10 +96,16 @@ def test_classify_points_writes_nothing_and_matches_classify_store(smoke_run, tm
     np.testing.assert_array_equal(np.asarray(group["band_width"][...]), pure.band_width)
 
 
-def test_report_drawn_from_a_directory_holding_another_pipeline_package(smoke_run, tmp_path):
-    """The workers import this rotorpipe, not a ``pipeline`` package in the working directory."""
-    copy = tmp_path / "smoke"
-    shutil.copytree(smoke_run, copy)
+def test_report_drawn_from_a_directory_holding_another_pipeline_package(chart_demo_run, tmp_path):
+    """The workers import this rotorpipe, not a ``pipeline`` package in the working directory. (The
+    chart demo's report has more figures than a report draws in its own process.)"""
+    demo, _ = chart_demo_run
+    study = study_from_canonical(stored_study(open_store(store_path(demo), mode="r")), demo)
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one core here: every report is drawn in the command's own process, without workers")
+    assert figure_workers(study) > 1
+    copy = tmp_path / "demo"
+    shutil.copytree(demo, copy)
     shutil.rmtree(copy / "figures")
     elsewhere = tmp_path / "elsewhere"
     for package in ("pipeline", "pipeline/report", "pipeline/report/figures"):  # an older checkout, say
@@ -108,5 +115,16 @@ def test_report_drawn_from_a_directory_holding_another_pipeline_package(smoke_ru
     res = subprocess.run([ROTORPIPE, "report", str(copy)], cwd=elsewhere, capture_output=True, text=True,
                          timeout=300)
     assert res.returncode == 0, res.stderr
-    for png in sorted((smoke_run / "figures").glob("fig*.*")):
+    for png in sorted((demo / "figures").glob("fig*.*")):
         assert (copy / "figures" / png.name).read_bytes() == png.read_bytes(), png.name
+
+
+def test_small_reports_are_drawn_in_the_commands_process_and_large_ones_by_workers(smoke_run):
+    from pipeline.study.study import load_study
+
+    smoke = study_from_canonical(stored_study(open_store(store_path(smoke_run), mode="r")), smoke_run)
+    assert figure_count(smoke) <= SERIAL_FIGURES and figure_workers(smoke) == 1
+    assert figure_workers(None) == 1
+    paper = load_study(Path(__file__).resolve().parents[2] / "jobs" / "paper.yaml")
+    assert figure_count(paper) > SERIAL_FIGURES
+    assert figure_workers(paper) == len(os.sched_getaffinity(0))

@@ -138,17 +138,6 @@ def _chart_figure(data: FigureData, study: Study, labels: Labels):
                  "a bar with a diamond there. Dotted: the study's zeta0 values.")
 
 
-def figure_count(study: Study) -> int:
-    """How many figures a report of ``study`` draws (census figures where the census has them)."""
-    pts = detail_points(study)
-    n = 1 + sum(p.kind == "orbit" for p in pts) + len(study.zeta0) + sum(p.kind == "forces" for p in pts)
-    if study.census is not None:
-        n += (len(study.zeta0) * len(study.p) if study.census.down else 0) + 1
-    if study.orbits is not None and study.orbits.chart is not None:
-        n += 1
-    return n
-
-
 def write_figures(drawn: list[Future], out: Path) -> list[FigureEntry]:
     """Write every drawn figure (futures of :class:`Drawn` or None, in catalogue order) into
     ``out/figures``, numbered in order; returns them in order.
