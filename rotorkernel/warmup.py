@@ -16,6 +16,7 @@ a sweep, a census, an orbit task or a detail trajectory loads.
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -103,6 +104,12 @@ def compile_group(group: KernelGroup, params: ModelParams = ModelParams()) -> fl
     return time.perf_counter() - t0
 
 
+def _interrupts_to_the_caller() -> None:
+    """In a compiling process: ignore Ctrl-C, which a terminal sends to the whole process group; the
+    calling process answers it (and waits for the compilations under way, which end in seconds)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def compile_kernels(p_values, processes: int = 1, params: ModelParams = ModelParams()) -> dict[KernelGroup, float]:
     """Compile every kernel the exponents ``p_values`` need into numba's cache, if it is not there.
 
@@ -116,6 +123,10 @@ def compile_kernels(p_values, processes: int = 1, params: ModelParams = ModelPar
         groups = tuple(g for g in groups if not g.cached())
     if processes <= 1 or not groups:
         return {g: compile_group(g, params) for g in groups}
-    with ProcessPoolExecutor(min(processes, len(groups)), mp_context=multiprocessing.get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(min(processes, len(groups)), mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_interrupts_to_the_caller)
+    try:
         futures = {g: pool.submit(compile_group, g, params) for g in groups}
         return {g: f.result() for g, f in futures.items()}
+    finally:  # interrupted: the groups not started are dropped, those under way end first
+        pool.shutdown(wait=True, cancel_futures=True)
