@@ -64,7 +64,13 @@ class KernelGroup:
     def cached(self) -> bool:
         """Whether numba's cache holds every kernel of the group for the current sources (looked up
         without compiling: an index written for other sources does not count)."""
-        return all(bool(d._cache._cache_file._load_index()) for d in self.dispatchers())
+        return all(in_cache(d) for d in self.dispatchers())
+
+
+def in_cache(dispatcher) -> bool:
+    """Whether numba's cache holds a compilation of ``dispatcher`` (a ``cache=True`` kernel) for the
+    current sources: its cache index, read without compiling (an index of other sources reads empty)."""
+    return bool(dispatcher._cache._cache_file._load_index())
 
 
 def kernel_groups(p_values) -> tuple[KernelGroup, ...]:

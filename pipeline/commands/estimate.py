@@ -95,11 +95,12 @@ def kernels_cached() -> bool:
     from numba.core.registry import CPUDispatcher
 
     from rotorkernel import integrate
+    from rotorkernel.warmup import in_cache
 
     kernels = [f for f in vars(integrate).values()
                if isinstance(f, CPUDispatcher) and isinstance(f._cache, FunctionCache)
                and f.py_func.__module__ == integrate.__name__]
-    return bool(kernels) and all(bool(k._cache._cache_file._load_index()) for k in kernels)
+    return bool(kernels) and all(in_cache(k) for k in kernels)
 
 
 def report_seconds(n_points: int, n_figures: int) -> float:
