@@ -105,7 +105,8 @@ def _p_arrays(curves, starts, errors) -> dict[str, np.ndarray]:
         out["curve_steps_per_rev"][k], out["curve_step_error"][k] = steps, error
         out["point_zeta0"][k, :n] = [q.zeta0 for q in curve.points]
         out["point_s"][k, :n] = [q.s for q in curve.points]
-        out["point_multiplier"][k, :n] = [(q.multiplier.real, q.multiplier.imag) for q in curve.points]
+        out["point_multiplier"][k, :n] = np.array([(q.multiplier.real, q.multiplier.imag) for q in curve.points]
+                                                  ).reshape(n, 2)
     return out
 
 

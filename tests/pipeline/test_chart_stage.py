@@ -20,13 +20,14 @@ from pipeline.stages.chart import ChartStage, run_chart_p
 from pipeline.stages.orbits import orbits_context, run_orbit_cell
 from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
-from pipeline.store.chart import CHART_SEGMENTS, DONE, GROUP, read_curves
+from pipeline.store.chart import CHART_SEGMENTS, DONE, GROUP, read_curves, write_p
 from pipeline.store.checksums import for_writing
 from pipeline.store.layout import open_store, prepare_store, store_path
 from pipeline.store.orbits import orbits_group
 from pipeline.study.study import load_study
 from tests.pipeline.conftest import group_arrays, group_chunk_bytes, run_in_process
 from rotorkernel import periodic_orbit
+from rotorkernel.bifurcation_curves import CROSSING_LOST, BifurcationCurve, CurvePoint
 
 JOBS = Path(__file__).resolve().parents[2] / "jobs"
 DEMO = JOBS / "chart-demo.yaml"
@@ -80,6 +81,32 @@ def test_rewriting_a_p_writes_the_same_bytes(serial):
     task = ChartStage().tasks(study, path, Pending([0], 1, 2))[0]
     run_chart_p(*task.args)
     assert chunk_bytes(path) == before
+
+
+def test_a_curve_whose_start_was_not_located_is_stored_without_points(serial, tmp_path):
+    """continue_curve gives a curve without points (its two stops the reason) where its start is not
+    located; the p's chunks hold it beside the located ones, and the report reads it back and draws
+    no region from it."""
+    study, path, _, _ = serial
+    copy = tmp_path / "store.zarr"
+    shutil.copytree(path, copy)
+    stored = [c for c in read_curves(open_store(copy)) if c["ip"] == 0]
+    located = [BifurcationCurve(c["type"], c["period"], tuple(CurvePoint(float(z), float(s), np.zeros(10),
+                                                                         complex(*mu), (float(s), float(s)))
+                                                             for z, s, mu in zip(c["zeta0"], c["s"], c["multiplier"])),
+                                c["stop_low"], c["stop_high"]) for c in stored]
+    lost = BifurcationCurve("period-doubling", 2, (), CROSSING_LOST, CROSSING_LOST)
+    starts = [(c["start"][0], c["start"][1], c["steps_per_rev"]) for c in stored] + [(0.05, 0.52, 600)]
+    write_p(copy, 0, located + [lost], starts, [c["step_error"] for c in stored] + [np.nan], 1.0)
+    got = [c for c in read_curves(open_store(copy)) if c["ip"] == 0]
+    assert len(got) == len(stored) + 1
+    for a, b in zip(got, stored):
+        np.testing.assert_array_equal(a["s"], b["s"])
+    assert (got[-1]["type"], got[-1]["period"], got[-1]["stop_low"], got[-1]["stop_high"]) == \
+        ("period-doubling", 2, CROSSING_LOST, CROSSING_LOST)
+    assert got[-1]["zeta0"].size == got[-1]["s"].size == got[-1]["multiplier"].shape[0] == 0
+    data = chart_data(open_store(copy), study)
+    assert [c["points"] for c in data["curves"] if c["p"] == study.p[0]][-1] == []
 
 
 def test_dask_run_equals_the_serial_run_and_resumes(serial, tmp_path):
