@@ -21,16 +21,18 @@ class ContinuationSettings:
     Attributes
     ----------
     s_min, s_max : the branch stops where s leaves [s_min, s_max] (the end point is solved at the bound).
-    ds, ds_min, ds_max : first, smallest and largest arclength step in (x, s). ds_max 0.1 (twice the
-        paper's s-grid step): 80 % of the paper's steps at 0.05 were at that bound; at 0.1 the
-        branches of (0.05, 0.5), (0.05, 2) and (0.2, 3) have 0.64 of the points and the same 24
-        bifurcations (p >= 1 within 1e-3 of those at 0.05; docs/orbits.md, "Measured").
+    ds, ds_min, ds_max : first, smallest and largest arclength step in (x, s). The default ds_max 0.1
+        (twice the paper's s-grid step) is the rotor's at p < 1; for its smooth exponents
+        :func:`rotorkernel.branches.continuation_settings` allows more (docs/orbits.md, "Measured").
     max_points : most points on one branch.
     tolerance : max-norm of f^k(x) - x a point must meet.
     s_tolerance : |s_hi - s_lo| of the bracket a bifurcation is located to.
     max_turn : largest angle (radians) between consecutive tangents.
     unstable_span : stop a branch ("left-stable") once it has run this far in s (summed |ds|)
         since its last stable point, or since its first point if none was stable; None: never.
+    s_step_max : largest advance in s of one step's predictor (the arclength is shortened to it along
+        the tangent; the corrector then moves normal to the tangent, by second order in the step);
+        None: only ds_max bounds it.
     """
 
     s_min: float
@@ -43,6 +45,7 @@ class ContinuationSettings:
     s_tolerance: float = 1e-3
     max_turn: float = 0.3
     unstable_span: float | None = None
+    s_step_max: float | None = None
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,21 @@ START_TRIES = 10
 #: that branch is this close to it in s and in the positions and velocities
 #: (max norm): the switch amplitude is 0.02, the doubled orbit O(sqrt(ds)) from it.
 COVERED_DISTANCE = 0.1
+#: Largest arclength step in (x, s) of the rotor's branches where the map is smooth in the state
+#: (p >= SMOOTH_P); below it ContinuationSettings' 0.1. On the paper's branches the state moves far
+#: more than s (median step in s 0.004 at arclength 0.1, (0.05, 3)), so steps were held at the bound
+#: where the corrector would have taken longer ones. Measured at (0.05, 3), (0.01, 2), (0.1, 1):
+#: period-1 points 387, 405, 161 -> 224, 230, 117 with the same 24 bifurcations (each within 2.5e-5 of
+#: its place at 0.1) and stable stretches; at p = 0.5 longer steps cost more than they save, since a
+#: locally refined stretch (LOCAL_POINTS points at up to 76800 steps) then spans more s
+#: (docs/orbits.md, "Measured").
+SMOOTH_DS_MAX = 0.3
+#: ... and at p < SMOOTH_P, where longer steps cost more than they save (above).
+ROUGH_DS_MAX = 0.1
+#: Largest advance in s of one step on every rotor branch: the paper's s-grid step times two, the
+#: bound ds_max 0.1 gave, so that every grid speed lies within S_STEP_MAX / 2 of a branch point
+#: (pipeline.report.orbit_evidence takes the nearest point within S_STEP_MAX).
+S_STEP_MAX = 0.1
 #: Why a branch may stop and be complete: at the end of its s-range, closed on itself, at
 #: the lower-period branch it doubled from (a period-2 loop at its second doubling), or
 #: unstable for settings.unstable_span (a seed's branch).
@@ -77,6 +92,14 @@ class OrbitBranch:
     def all_converged(self) -> bool:
         """Every point passed and the branch is complete (:data:`COMPLETE_STOPS`)."""
         return bool(self.converged.all()) and self.branch.stop in COMPLETE_STOPS
+
+
+def continuation_settings(p: float, s_min: float, s_max: float) -> ContinuationSettings:
+    """The continuation numerics of a rotor branch over [s_min, s_max] at exponent ``p``:
+    :data:`SMOOTH_DS_MAX` where p >= SMOOTH_P, and the advance in s bounded by :data:`S_STEP_MAX`."""
+    smooth = float(p) >= SMOOTH_P
+    return ContinuationSettings(s_min=float(s_min), s_max=float(s_max), ds_max=SMOOTH_DS_MAX if smooth else ROUGH_DS_MAX,
+                                s_step_max=S_STEP_MAX)
 
 
 def _to_model(branch: Branch) -> Branch:
@@ -217,7 +240,7 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
     if found is None:
         return []
     s0, orbit = found
-    settings = settings or ContinuationSettings(s_min=s0, s_max=s_end)
+    settings = settings or continuation_settings(p, s0, s_end)
     one = continue_orbit(orbit.state, s0, +1, zeta0, p, params, settings=settings, steps_per_rev=steps_per_rev,
                          max_steps_per_rev=max_steps_per_rev, start_steps_per_rev=orbit.steps_per_rev)
     out = [one] if one is not None else []

@@ -4,7 +4,7 @@ The map is the callable of :mod:`rotorkernel.newton` (``evaluate(x, s, period,
 jacobian)``). A branch is followed from a solved point along its tangent in
 (x, s): predictor ``y + ds t``, corrector on the hyperplane through the
 predictor orthogonal to t (:func:`rotorkernel.newton.correct`), so folds in s
-are passed. Step control: a step is halved when the corrector fails or the
+are passed. Step control: a step is halved when the corrector fails, the
 tangent turns by more than ``max_turn`` radians, and grown by
 ``GROWTH`` after an easy step, within [ds_min, ds_max]. Between consecutive
 points the bifurcation tests of :mod:`rotorkernel.bifurcations` run and every
@@ -76,6 +76,15 @@ def _passes(refs: list[np.ndarray], a: BranchPoint, b: BranchPoint) -> bool:
     return False
 
 
+def _step(ds: float, tangent: np.ndarray, s_step_max: float | None) -> float:
+    """The arclength of the next step: ``ds``, shortened so that it advances s by at most ``s_step_max``
+    along the unit ``tangent`` (whose last component is its s-part; None: no bound in s)."""
+    if s_step_max is None:
+        return ds
+    t_s = abs(float(tangent[-1]))
+    return ds if ds * t_s <= s_step_max else s_step_max / t_s
+
+
 def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationSettings,
            admissible=_always, skip_first_step: bool = False, origin: BranchPoint | None = None) -> Branch:
     """Continue the branch from ``first`` along its tangent until s leaves [s_min, s_max] or the steps fail.
@@ -100,11 +109,12 @@ def follow(evaluate, first: BranchPoint, *, period: int, settings: ContinuationS
     while len(points) < settings.max_points:
         a = points[-1]
         y_a = np.append(a.state, a.s)
-        c = correct(evaluate, y_a + ds * a.tangent, a.tangent, period=period, tolerance=settings.tolerance,
-                    max_step=max(ds, settings.ds_min), admissible=admissible, chord=a.bordered)
+        step = _step(ds, a.tangent, settings.s_step_max)
+        c = correct(evaluate, y_a + step * a.tangent, a.tangent, period=period, tolerance=settings.tolerance,
+                    max_step=max(step, settings.ds_min), admissible=admissible, chord=a.bordered)
         b = None if c is None else make_point(c.x, c.s, c.jacobian, c.g_s, a.tangent)
         if b is None or math.acos(min(1.0, abs(float(b.tangent @ a.tangent)))) > settings.max_turn:
-            ds *= 0.5
+            ds = 0.5 * step
             if ds < settings.ds_min:
                 stop = "step-too-small"
                 break

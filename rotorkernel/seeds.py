@@ -32,8 +32,8 @@ from .shooting import RotorMap, to_solver, to_state
 
 #: A seed lies on a branch when one of its points is within this max-norm distance (solver
 #: coordinates, clearance units and their tau-derivatives) of the branch interpolated at its s.
-#: It covers the linear interpolation between branch points (arclength steps <= 0.05, O(1e-3)
-#: off the curve) and a converged sweep's remaining transient (its n/2n tolerance is 1e-4);
+#: It covers the interpolation between branch points (a cubic with their tangents, fourth order
+#: in arclength steps of up to 0.3) and a converged sweep's remaining transient (its n/2n tolerance is 1e-4);
 #: distinct coexisting orbits of the study lie O(0.1) and more apart.
 SEED_DISTANCE = 0.02
 #: A seed's branch is followed in each direction until it has been unstable for this far in s
@@ -96,23 +96,46 @@ def orbit_seed(state, s: float, period: int, zeta0: float, p: float, params: Mod
     return Seed(float(s), int(period), points, int(steps_per_rev))
 
 
-def track(branch: OrbitBranch) -> tuple[np.ndarray, np.ndarray]:
-    """The branch's points as (s, solver coordinates), what :func:`near_track` compares with."""
+def track(branch: OrbitBranch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The branch's points as (s, solver coordinates, unit tangents in (z, s)), what :func:`near_track`
+    compares with."""
     pts = branch.branch.points
-    return np.array([pt.s for pt in pts]), to_solver(np.array([pt.state for pt in pts]))
+    return (np.array([pt.s for pt in pts]), to_solver(np.array([pt.state for pt in pts])),
+            np.array([pt.tangent for pt in pts]))
 
 
-def near_track(points_z: np.ndarray, s: float, tracked: tuple[np.ndarray, np.ndarray]) -> bool:
-    """One of ``points_z`` (solver coordinates) is within SEED_DISTANCE of the tracked branch at ``s``."""
-    s_pts, z_pts = tracked
+def _hermite_at(y_a: np.ndarray, y_b: np.ndarray, t_a: np.ndarray, t_b: np.ndarray, s: float) -> list[np.ndarray]:
+    """The points of the cubic Hermite curve from y_a to y_b (tangents t_a, t_b, scaled by the chord
+    length) whose s (last component) is ``s``: its error is fourth order in the step, where the
+    straight chord's is second order and reached SEED_DISTANCE at the smooth exponents' steps."""
+    h = float(np.linalg.norm(y_b - y_a))
+    d = y_b - y_a
+    t_a = t_a if t_a @ d >= 0 else -t_a  # both along the chord: the branch's direction of travel
+    t_b = t_b if t_b @ d >= 0 else -t_b
+    # y(r) = y_a + r h t_a + r^2 (3 d - h (2 t_a + t_b)) + r^3 (h (t_a + t_b) - 2 d), r in [0, 1]
+    c1, c2, c3 = h * t_a, 3.0 * d - h * (2.0 * t_a + t_b), h * (t_a + t_b) - 2.0 * d
+    roots = np.roots([c3[-1], c2[-1], c1[-1], y_a[-1] - s]) if h > 0 else np.array([0.0])
+    out = []
+    for r in roots:
+        if abs(r.imag) <= 1e-9 and -1e-9 <= r.real <= 1.0 + 1e-9:
+            r = min(max(r.real, 0.0), 1.0)
+            out.append(y_a + r * c1 + r * r * c2 + r ** 3 * c3)
+    return out
+
+
+def near_track(points_z: np.ndarray, s: float, tracked: tuple[np.ndarray, np.ndarray, np.ndarray]) -> bool:
+    """One of ``points_z`` (solver coordinates) is within SEED_DISTANCE of the tracked branch at ``s``
+    (the branch between its points: the cubic through them with their tangents, :func:`_hermite_at`)."""
+    s_pts, z_pts, t_pts = tracked
     if len(s_pts) == 1:
         z = z_pts if s_pts[0] == s else z_pts[:0]
     else:
         lo, hi = s_pts[:-1], s_pts[1:]
-        i = np.flatnonzero((lo - s) * (hi - s) <= 0)
-        span = hi[i] - lo[i]
-        w = np.divide(s - lo[i], span, out=np.zeros(i.size), where=span != 0)
-        z = z_pts[i] + w[:, None] * (z_pts[i + 1] - z_pts[i])
+        found = []
+        for i in np.flatnonzero((lo - s) * (hi - s) <= 0):
+            y_a, y_b = np.append(z_pts[i], s_pts[i]), np.append(z_pts[i + 1], s_pts[i + 1])
+            found += [y[:-1] for y in _hermite_at(y_a, y_b, t_pts[i], t_pts[i + 1], s)]
+        z = np.array(found).reshape(-1, z_pts.shape[1])
     if not len(z):
         return False
     return bool(np.min(np.max(np.abs(points_z[None, :, :] - z[:, None, :]), axis=2)) <= SEED_DISTANCE)

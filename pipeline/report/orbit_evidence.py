@@ -30,15 +30,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotorkernel.branch_data import ContinuationSettings
+from rotorkernel.branches import S_STEP_MAX
 from rotorkernel.classify import Label
 from rotorkernel.params import IX2
 
 from .orbit_data import CellOrbits
 
 #: Farthest a branch point may lie from a grid point in s and still speak for it: the
-#: continuation's largest step (ContinuationSettings.ds_max).
-NEAREST_DS = ContinuationSettings.__dataclass_fields__["ds_max"].default
+#: continuation's largest advance in s of one step (rotorkernel.branches.S_STEP_MAX).
+NEAREST_DS = S_STEP_MAX
 #: The state variable of the attractor's spread and the orbit's size (module docstring), and its
 #: column in the store's ``point_size``.
 SIZE_VAR, SIZE_STATE_INDEX, SIZE_COLUMN = "x2", IX2, 0

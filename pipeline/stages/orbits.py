@@ -23,8 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from rotorkernel import DIVERGED, NOT_RUN, ModelParams
-from rotorkernel.branch_data import ContinuationSettings
-from rotorkernel.branches import START_STEP, START_TRIES, cell_branches
+from rotorkernel.branches import START_STEP, START_TRIES, cell_branches, continuation_settings
 from rotorkernel.orbit_shape import branch_shapes
 from rotorkernel.classify import ClassifySettings, Label, classify_cell
 from rotorkernel.kinds import KIND_ORBIT
@@ -153,7 +152,7 @@ def compute_cell(ctx: OrbitsContext, zeta0: float, p: float, seeds: tuple[Seed, 
     branches = cell_branches(zeta0, p, ctx.model, s_start=ctx.s_range[0], s_end=ctx.s_range[1], periods=o.periods,
                              steps_per_rev=o.steps_per_rev, max_steps_per_rev=o.max_steps_per_rev,
                              sweep_states=sweep_states)
-    settings = ContinuationSettings(s_min=ctx.s_range[0], s_max=ctx.s_range[1])
+    settings = continuation_settings(p, ctx.s_range[0], ctx.s_range[1])
 
     def seeded(these, followed, origin):
         return seed_branches(these, followed, zeta0, p, ctx.model, settings=settings, steps_per_rev=o.steps_per_rev,

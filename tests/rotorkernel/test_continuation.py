@@ -57,6 +57,24 @@ def test_logistic_period_doubling_and_switch_to_period_two():
     assert abs(two.bifurcations[0].s - (1.0 + math.sqrt(6.0))) <= S_TOL
 
 
+def test_s_step_max_bounds_the_advance_in_s_but_not_the_branch():
+    """With a large ds_max the logistic branch runs in long steps; s_step_max 0.02 bounds every step's
+    predicted advance in s (the corrector then moves normal to the tangent, by second order in the
+    step: 2e-4 of it here), and the doubling is found where it is."""
+    f = iterated(logistic)
+    free = continue_branch(f, np.array([0.55]), 2.5, +1,
+                           settings=ContinuationSettings(s_min=2.5, s_max=3.6, ds=0.05, ds_max=0.5))
+    bounded = continue_branch(f, np.array([0.55]), 2.5, +1,
+                              settings=ContinuationSettings(s_min=2.5, s_max=3.6, ds=0.05, ds_max=0.5, s_step_max=0.02))
+    gaps = lambda b: np.diff([pt.s for pt in b.points])
+    assert gaps(free).max() > 0.1  # the bound is what holds the steps below
+    assert gaps(bounded).max() <= 0.02 * 1.01 and gaps(bounded).min() > 0
+    assert len(bounded.points) >= 1.1 / 0.02
+    for b in (free, bounded):
+        assert [x.type for x in b.bifurcations] == [PERIOD_DOUBLING] and abs(b.bifurcations[0].s - 3.0) <= S_TOL
+        assert b.stop == "s-bound"
+
+
 def test_fold_passed_by_pseudo_arclength():
     """The branch x = sqrt(s) is followed down through the fold at s = 0 onto x = -sqrt(s)."""
     f = iterated(fold_map)

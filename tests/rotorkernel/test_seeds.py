@@ -14,7 +14,7 @@ import pytest
 from rotorkernel import ModelParams, static_state, sweep
 from rotorkernel.branch_data import ContinuationSettings
 from rotorkernel.orbits import periodic_orbit
-from rotorkernel.seeds import SEED_DISTANCE, Seed, seed_branches
+from rotorkernel.seeds import SEED_DISTANCE, Seed, near_track, seed_branches
 
 PARAMS = ModelParams()
 ZETA0, P, S = 0.05, 3.0, 0.3
@@ -67,3 +67,31 @@ def test_a_seed_farther_than_the_distance_is_off_the_branch(seeded, section):
     moved[0, 0] += 2 * SEED_DISTANCE
     out = run([Seed(S, 1, moved)], seeded.branches)
     assert (len(out.branches), out.on_branch, out.not_solved) == (0, 1, 0)
+
+
+def _helix(theta):
+    """A curve in (z, s) with z0 = cos, z1 = sin of theta and s = 0.1 theta (others 0), its unit tangents."""
+    z = np.zeros((theta.size, 10))
+    z[:, 0], z[:, 1] = np.cos(theta), np.sin(theta)
+    t = np.zeros((theta.size, 11))
+    t[:, 0], t[:, 1], t[:, 10] = -np.sin(theta), np.cos(theta), 0.1
+    return 0.1 * theta, z, t / np.linalg.norm(t, axis=1, keepdims=True)
+
+
+def test_a_branch_is_tracked_between_its_points_by_their_tangents():
+    """Points half a radian apart on a helix: the chord between two passes 0.031 from the curve,
+    beyond SEED_DISTANCE, so a straight interpolation would miss a seed lying on it. The curve with
+    the points' tangents finds it at every s between them, and still refuses one moved off by
+    twice the distance; a reversed tangent (the branch's orientation) changes nothing."""
+    tracked = _helix(np.arange(0.0, 3.01, 0.5))
+    between = np.linspace(0.0, 3.0, 61)
+    s_mid, z_mid, _ = _helix(between)
+    chord = 0.5 * (tracked[1][0] + tracked[1][1])
+    assert np.max(np.abs(chord - _helix(np.array([0.25]))[1][0])) > SEED_DISTANCE
+    for s, z in zip(s_mid, z_mid):
+        assert near_track(z[None, :], s, tracked)
+        off = z.copy()
+        off[2] += 2 * SEED_DISTANCE
+        assert not near_track(off[None, :], s, tracked)
+    flipped = (tracked[0], tracked[1], tracked[2] * np.where(np.arange(7) % 2, -1.0, 1.0)[:, None])
+    assert all(near_track(z[None, :], s, flipped) for s, z in zip(s_mid, z_mid))
