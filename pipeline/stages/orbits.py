@@ -39,10 +39,10 @@ from ..study.orbits import Orbits
 from .base import Pending, PlanRows, Task
 
 #: Wall seconds per cell and per unit of s of the continued range, for the estimate: the paper's
-#: 20 cells over s 0.05 to 6 took 295.8 to 370.4 s of tasks in all (two runs of this code, quiet and
-#: loaded) on a 2-core AMD EPYC with AVX2, numba's cache empty (docs/orbits.md, "Measured"), i.e.
-#: 2.5 to 3.1 s per unit s.
-SECONDS_PER_CELL_PER_S = 2.9
+#: 20 cells over s 0.05 to 6 took 224.9 s of tasks in all on a quiet 2-core AMD EPYC with AVX2,
+#: numba's cache empty (docs/orbits.md, "Measured"), i.e. 1.9 s per unit s; 2.2 for the code before
+#: (258.5 s), and up to 3.1 in a loaded hour.
+SECONDS_PER_CELL_PER_S = 1.9
 
 
 @dataclass(frozen=True)
