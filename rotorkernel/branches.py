@@ -37,8 +37,9 @@ START_TRANSIENT_REVS = 1000
 START_STEP = 0.05
 START_TRIES = 10
 #: A doubling counts as reached by a period-2 branch found before when a point of
-#: that branch is this close to it in s and in the positions and velocities
-#: (max norm): the switch amplitude is 0.02, the doubled orbit O(sqrt(ds)) from it.
+#: that branch, or the point of one of its steps nearest to it, is this close to it in s
+#: and in the positions and velocities (max norm): the switch amplitude is 0.02, the
+#: doubled orbit O(sqrt(ds)) from it.
 COVERED_DISTANCE = 0.1
 #: Largest arclength step in (x, s) of the rotor's branches where the map is smooth in the state
 #: (p >= SMOOTH_P); below it ContinuationSettings' 0.1. On the paper's branches the state moves far
@@ -256,11 +257,19 @@ def cell_branches(zeta0: float, p: float, params: ModelParams = ModelParams(), *
 
 
 def _passes_near(branch: OrbitBranch, bif) -> bool:
-    """A period-2 branch already found reaches the doubling ``bif`` (a closed loop joining two doublings)."""
-    for pt in branch.branch.points:
-        if abs(pt.s - bif.s) <= COVERED_DISTANCE and np.max(np.abs(pt.state[:8] - bif.state[:8])) <= COVERED_DISTANCE:
-            return True
-    return False
+    """A period-2 branch already found reaches the doubling ``bif`` (a closed loop joining two doublings):
+    one of its points, or the point of one of its steps nearest to the doubling (the steps reach
+    0.3 in arclength where p >= 1, three times COVERED_DISTANCE), is within COVERED_DISTANCE of it
+    in s and in the positions and velocities."""
+    q = np.append(bif.state[:8], bif.s)
+    ys = np.array([np.append(pt.state[:8], pt.s) for pt in branch.branch.points])
+    near = [ys]
+    if len(ys) > 1:
+        a, d = ys[:-1], np.diff(ys, axis=0)
+        length2 = np.sum(d * d, axis=1)
+        w = np.clip(np.divide(np.sum((q - a) * d, axis=1), length2, out=np.zeros(len(d)), where=length2 > 0), 0.0, 1.0)
+        near.append(a + w[:, None] * d)
+    return any(bool(np.any(np.max(np.abs(y - q), axis=1) <= COVERED_DISTANCE)) for y in near)
 
 
 def bifurcation_rows(branches: list[OrbitBranch]) -> list[dict]:

@@ -4,9 +4,10 @@ The map is the callable of :mod:`rotorkernel.newton` (``evaluate(x, s, period,
 jacobian)``). A branch is followed from a solved point along its tangent in
 (x, s): predictor ``y + ds t``, corrector on the hyperplane through the
 predictor orthogonal to t (:func:`rotorkernel.newton.correct`), so folds in s
-are passed. Step control: a step is halved when the corrector fails, the
-tangent turns by more than ``max_turn`` radians, and grown by
-``GROWTH`` after an easy step, within [ds_min, ds_max]. Between consecutive
+are passed. Step control: a step is halved when the corrector fails or the
+tangent turns by more than ``max_turn`` radians, and grown by ``GROWTH`` after an easy
+step, within [ds_min, ds_max]; with ``s_step_max`` a step is shortened so that its
+predictor advances s by at most that. Between consecutive
 points the bifurcation tests of :mod:`rotorkernel.bifurcations` run and every
 crossing is located. Nothing here knows about the rotor.
 """

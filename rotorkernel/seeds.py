@@ -6,8 +6,8 @@ last k section points of its record), or a stable period-k orbit the attractor c
 identified (:func:`orbit_seed`: the cycle through the census's orbit point). It starts a new
 branch when the orbit is on none of the branches already followed in its cell: its points are
 compared, in solver coordinates (phi modulo 2 pi is automatic there), with each branch of a
-period dividing k, interpolated linearly in s on every stretch of the branch that crosses the
-seed's s. A seed off every branch is solved by Newton at its s
+period dividing k, between the branch points of every stretch of the branch that crosses the
+seed's s, along the cubic through them with their tangents (:func:`near_track`). A seed off every branch is solved by Newton at its s
 (:func:`rotorkernel.newton.solve_fixed_point`, P^k, at the step count the seed was computed at
 if above the branches': near the wall the sweep refines), compared again as a solved orbit, and continued in both directions
 (:func:`rotorkernel.branches.continue_orbit`); later seeds are compared with these branches
@@ -96,6 +96,11 @@ def orbit_seed(state, s: float, period: int, zeta0: float, p: float, params: Mod
     return Seed(float(s), int(period), points, int(steps_per_rev))
 
 
+#: Largest imaginary part of a root of the cubic's s taken as real (:func:`_hermite_at`): a double
+#: root, where the branch turns in s at a point, is found to about the square root of rounding.
+ROOT_IMAG = 1e-6
+
+
 def track(branch: OrbitBranch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The branch's points as (s, solver coordinates, unit tangents in (z, s)), what :func:`near_track`
     compares with."""
@@ -114,10 +119,10 @@ def _hermite_at(y_a: np.ndarray, y_b: np.ndarray, t_a: np.ndarray, t_b: np.ndarr
     t_b = t_b if t_b @ d >= 0 else -t_b
     # y(r) = y_a + r h t_a + r^2 (3 d - h (2 t_a + t_b)) + r^3 (h (t_a + t_b) - 2 d), r in [0, 1]
     c1, c2, c3 = h * t_a, 3.0 * d - h * (2.0 * t_a + t_b), h * (t_a + t_b) - 2.0 * d
-    roots = np.roots([c3[-1], c2[-1], c1[-1], y_a[-1] - s]) if h > 0 else np.array([0.0])
-    out = []
-    for r in roots:
-        if abs(r.imag) <= 1e-9 and -1e-9 <= r.real <= 1.0 + 1e-9:
+    out = [y for y in (y_a, y_b) if y[-1] == s]  # an end at s (np.roots of a zero cubic gives none)
+    roots = np.roots([c3[-1], c2[-1], c1[-1], y_a[-1] - s]) if h > 0 else np.array([])
+    for r in roots:  # a double root (a fold at an end) comes back with a small imaginary part
+        if abs(r.imag) <= ROOT_IMAG and -ROOT_IMAG <= r.real <= 1.0 + ROOT_IMAG:
             r = min(max(r.real, 0.0), 1.0)
             out.append(y_a + r * c1 + r * r * c2 + r ** 3 * c3)
     return out

@@ -3,8 +3,8 @@
 Evidence at a grid point s of a cell, from the store only (:mod:`pipeline.report.orbit_data`):
 
 - the nearest point in s of each stored branch; a branch speaks for s when that point is within
-  :data:`NEAREST_DS` (the continuation's largest step, so a branch that passes s has one that
-  near). Of those, a stable orbit is named first, then the lowest period, then the nearest;
+  :data:`NEAREST_DS` (the largest advance in s of one continuation step, so a branch that passes
+  s has one that near). Of those, a stable orbit is named first, then the lowest period, then the nearest;
 - its largest multiplier modulus, and for a stable orbit whether the sweep's transient was too
   short to reach it: an offset of the orbit's size decays over the transient to
   ``max|mu| ** transient_revs * size``; the transient is slow when that is above the classifier's

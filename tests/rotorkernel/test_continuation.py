@@ -9,7 +9,7 @@ import pytest
 from scipy.linalg import expm
 
 from rotorkernel.bifurcations import FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, iterated
-from rotorkernel.continuation import ContinuationSettings, continue_branch
+from rotorkernel.continuation import ContinuationSettings, _step, continue_branch
 from rotorkernel.switching import switch_period_doubling
 from rotorkernel.newton import solve_fixed_point
 
@@ -73,6 +73,20 @@ def test_s_step_max_bounds_the_advance_in_s_but_not_the_branch():
     for b in (free, bounded):
         assert [x.type for x in b.bifurcations] == [PERIOD_DOUBLING] and abs(b.bifurcations[0].s - 3.0) <= S_TOL
         assert b.stop == "s-bound"
+
+
+def test_s_step_max_leaves_a_step_that_advances_s_less_untouched():
+    """_step returns ds itself (the same float) where ds |t_s| <= s_step_max, so branches whose
+    steps never reach the bound (ds_max <= s_step_max: the rotor at p < 1) keep their bits."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        t = rng.normal(size=11)
+        t /= np.linalg.norm(t)
+        ds = float(rng.uniform(1e-5, 0.1))
+        assert _step(ds, t, 0.1) is ds and _step(ds, t, None) is ds
+    t = np.zeros(11)
+    t[-1] = 1.0
+    assert _step(0.3, t, 0.1) == 0.1 and _step(0.3, -t, 0.1) == 0.1
 
 
 def test_fold_passed_by_pseudo_arclength():

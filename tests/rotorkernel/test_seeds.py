@@ -91,7 +91,20 @@ def test_a_branch_is_tracked_between_its_points_by_their_tangents():
     for s, z in zip(s_mid, z_mid):
         assert near_track(z[None, :], s, tracked)
         off = z.copy()
-        off[2] += 2 * SEED_DISTANCE
+        off[:2] *= 1.0 + 2 * SEED_DISTANCE  # outward in the helix's own plane, where the chord lies inside
         assert not near_track(off[None, :], s, tracked)
+        assert not near_track(z[None, :], s + 0.2, tracked)  # the same state 0.2 further in s is elsewhere
     flipped = (tracked[0], tracked[1], tracked[2] * np.where(np.arange(7) % 2, -1.0, 1.0)[:, None])
     assert all(near_track(z[None, :], s, flipped) for s, z in zip(s_mid, z_mid))
+
+
+def test_a_track_of_points_at_one_speed_and_a_seed_at_a_branch_point():
+    """Two points at the same s (a step along a fold's tangent) and a seed exactly at a branch point:
+    both are found, though the cubic's s is constant or has its root at an end."""
+    z = np.zeros((2, 10))
+    z[1, 0] = 0.5
+    t = np.zeros((2, 11))
+    t[:, 0] = 1.0
+    assert near_track(z[1:], 0.3, (np.array([0.3, 0.3]), z, t))
+    s_pts, z_pts, t_pts = _helix(np.arange(0.0, 3.01, 0.5))
+    assert near_track(z_pts[3:4], float(s_pts[3]), (s_pts, z_pts, t_pts))

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from pipeline.report.orbit_evidence import NEAREST_DS
 from rotorkernel.bifurcations import PERIOD_DOUBLING
+from rotorkernel.branches import ROUGH_DS_MAX, S_STEP_MAX, SMOOTH_DS_MAX, continuation_settings
 from rotorkernel.branch_data import ContinuationSettings
 from rotorkernel.continuation import continue_branch
 from rotorkernel.orbits import outside_wall
@@ -157,3 +159,13 @@ def _settled(rotor, s: float) -> np.ndarray:
     run = sweep(static_state(), [s], rotor.zeta0, rotor.p, rotor.params, steps_per_rev=600, transient_revs=300,
                 record_revs=1, lyapunov=False)
     return run.final_state[0]
+
+
+@pytest.mark.parametrize("p, ds_max", [(0.5, ROUGH_DS_MAX), (0.99, ROUGH_DS_MAX), (1.0, SMOOTH_DS_MAX),
+                                       (3.0, SMOOTH_DS_MAX)])
+def test_the_rotor_branches_take_longer_steps_where_the_map_is_smooth(p, ds_max):
+    """ds_max by exponent, the advance in s held to S_STEP_MAX everywhere; at p < 1 the arclength
+    bound is within S_STEP_MAX, so those branches' steps are those of the plain settings."""
+    got = continuation_settings(p, 0.05, 6.0)
+    assert (got.s_min, got.s_max, got.ds_max, got.s_step_max) == (0.05, 6.0, ds_max, S_STEP_MAX)
+    assert ROUGH_DS_MAX <= S_STEP_MAX == NEAREST_DS
