@@ -113,8 +113,8 @@ def _hermite_at(y_a: np.ndarray, y_b: np.ndarray, t_a: np.ndarray, t_b: np.ndarr
     """The points of the cubic Hermite curve from y_a to y_b (tangents t_a, t_b, scaled by the chord
     length) whose s (last component) is ``s``: its error is fourth order in the step, where the
     straight chord's is second order and reached SEED_DISTANCE at the smooth exponents' steps."""
-    h = float(np.linalg.norm(y_b - y_a))
     d = y_b - y_a
+    h = float(np.linalg.norm(d))
     t_a = t_a if t_a @ d >= 0 else -t_a  # both along the chord: the branch's direction of travel
     t_b = t_b if t_b @ d >= 0 else -t_b
     # y(r) = y_a + r h t_a + r^2 (3 d - h (2 t_a + t_b)) + r^3 (h (t_a + t_b) - 2 d), r in [0, 1]

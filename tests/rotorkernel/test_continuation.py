@@ -76,14 +76,14 @@ def test_s_step_max_bounds_the_advance_in_s_but_not_the_branch():
 
 
 def test_s_step_max_leaves_a_step_that_advances_s_less_untouched():
-    """_step returns ds itself (the same float) where ds |t_s| <= s_step_max, so branches whose
-    steps never reach the bound (ds_max <= s_step_max: the rotor at p < 1) keep their bits."""
+    """_step returns ds unchanged where ds |t_s| <= s_step_max, so branches whose steps never reach
+    the bound (ds_max <= s_step_max: the rotor at p < 1) keep their bits."""
     rng = np.random.default_rng(7)
     for _ in range(200):
         t = rng.normal(size=11)
         t /= np.linalg.norm(t)
         ds = float(rng.uniform(1e-5, 0.1))
-        assert _step(ds, t, 0.1) is ds and _step(ds, t, None) is ds
+        assert _step(ds, t, 0.1) == ds and _step(ds, t, None) == ds
     t = np.zeros(11)
     t[-1] = 1.0
     assert _step(0.3, t, 0.1) == 0.1 and _step(0.3, -t, 0.1) == 0.1

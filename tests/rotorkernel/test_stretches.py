@@ -10,6 +10,7 @@ n/2n state change is below 1e-4, keeps 600 elsewhere, and locates the doubling a
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,8 +18,9 @@ import pytest
 
 from pipeline.report.orbit_evidence import NEAREST_DS
 from rotorkernel.bifurcations import PERIOD_DOUBLING
-from rotorkernel.branches import ROUGH_DS_MAX, S_STEP_MAX, SMOOTH_DS_MAX, continuation_settings
-from rotorkernel.branch_data import ContinuationSettings
+from rotorkernel.branches import (ROUGH_DS_MAX, S_STEP_MAX, SMOOTH_DS_MAX, OrbitBranch, _passes_near,
+                                  continuation_settings)
+from rotorkernel.branch_data import Branch, BranchPoint, ContinuationSettings
 from rotorkernel.continuation import continue_branch
 from rotorkernel.orbits import outside_wall
 from rotorkernel.params import N_STATE
@@ -169,3 +171,19 @@ def test_the_rotor_branches_take_longer_steps_where_the_map_is_smooth(p, ds_max)
     got = continuation_settings(p, 0.05, 6.0)
     assert (got.s_min, got.s_max, got.ds_max, got.s_step_max) == (0.05, 6.0, ds_max, S_STEP_MAX)
     assert ROUGH_DS_MAX <= S_STEP_MAX == NEAREST_DS
+
+
+def _branch_through(states_s):
+    """An OrbitBranch of period 2 whose points are the given (state[:8] value, s) pairs."""
+    pts = tuple(BranchPoint(s, np.full(10, v), np.zeros(10, complex), True, np.zeros(11)) for v, s in states_s)
+    return OrbitBranch(0.05, 3.0, 2, 600, Branch(2, pts, (), "closed"), np.ones(len(pts), bool), np.full(len(pts), 600))
+
+
+def test_a_doubling_between_two_far_points_of_a_period_two_branch_is_reached():
+    """Points 0.3 apart in the state, the doubling halfway between them: no point is within
+    COVERED_DISTANCE of it, the step is; a doubling 0.15 off the step in s is not reached, nor one
+    next to a branch of a single point 0.15 from it."""
+    two = _branch_through([(0.0, 0.50), (0.3, 0.52)])
+    assert _passes_near(two, SimpleNamespace(s=0.51, state=np.full(10, 0.15)))
+    assert not _passes_near(two, SimpleNamespace(s=0.66, state=np.full(10, 0.15)))
+    assert not _passes_near(_branch_through([(0.0, 0.50)]), SimpleNamespace(s=0.51, state=np.full(10, 0.15)))
