@@ -38,7 +38,7 @@ from numba import njit
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
 from .revolution import forcing_table
 from .lanes import advance_lanes, named_for_mode, padded_width
-from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
+from .model import C_DAMP, N_COEF, POWER_MIXED, coefficients, model_array, power_mode
 from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
 from .status import DIVERGED, OK
 from .vecmath import KERNEL_FLAGS
@@ -219,11 +219,29 @@ def forcing_arrays(b: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     return fc, fs
 
 
+def lane_exponents(p, mode: int, width: int):
+    """The exponent argument and mode of a lane kernel for lanes of exponent ``p``, padded to
+    ``width``: ``(p, mode)`` itself unless ``mode`` is ``POWER_MIXED``, where ``p`` holds each lane's
+    exponent; then a (width,) array padded with the first, or, when every lane has one exponent,
+    that exponent with its own mode (the same bits, since the mixed mode keeps each lane's own
+    closed form)."""
+    if mode != POWER_MIXED:
+        return float(p), mode
+    ps = np.asarray(p, dtype=np.float64)
+    if np.all(ps == ps[0]):
+        return float(ps[0]), power_mode(float(ps[0]))
+    out = np.full(width, ps[0])
+    out[:ps.size] = ps
+    return out, mode
+
+
 def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b):
     """One refinement level for the starts ``u0s`` (K, 10) sharing the coefficients ``coef``, lane k
-    with the damping coefficient ``damps[k]``: (section, final, status, lyap, err), each with K rows."""
+    with the damping coefficient ``damps[k]`` and the exponent ``p`` (``p[k]`` with ``POWER_MIXED``):
+    (section, final, status, lyap, err), each with K rows."""
     k = u0s.shape[0]
     width = padded_width(k)
+    p, mode = lane_exponents(p, mode, width)
     u = np.empty((N_STATE, width))
     u[:, :k] = u0s.T
     u[:, k:] = u0s[:1].T
@@ -241,7 +259,7 @@ def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b):
     fc2, fs2 = forcing_arrays(b, 2 * n)
     attempt_for(mode)(u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_), n, transient, record,
                       LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS, LYAPUNOV_DIRECTION, fc, fs,
-                      fc2, fs2, coef, damp, float(p), ERROR_COMPONENTS, section, final, status, lyap, err)
+                      fc2, fs2, coef, damp, p, ERROR_COMPONENTS, section, final, status, lyap, err)
     return section, final, status, lyap, err
 
 
@@ -254,6 +272,7 @@ def refined_point(starts, coef, damps, n0: int, n_max: int, transient: int, reco
                   p: float, mode: int, b: float, tolerance: float):
     """Per-lane step refinement of one point: every lane runs level ``n0``; the lanes whose attempt
     diverged or missed ``tolerance`` run the next level (2n) as a batch of their own, up to ``n_max``.
+    ``p``: the exponent, or with ``mode`` ``POWER_MIXED`` one per lane (K,).
 
     Returns (section, final, status, lyap, err, steps_per_rev, steps): each lane's last attempt, the
     level it used, and the trajectory-steps of all attempts.
@@ -269,7 +288,8 @@ def refined_point(starts, coef, damps, n0: int, n_max: int, transient: int, reco
     steps = 0
     n = n0
     while todo.size and n <= n_max:
-        out = run_level(starts[todo], coef, damps[todo], n, transient, record, lyapunov, p, mode, b)
+        lane_p = p[todo] if mode == POWER_MIXED else p
+        out = run_level(starts[todo], coef, damps[todo], n, transient, record, lyapunov, lane_p, mode, b)
         section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
         spr[todo] = n
         steps += _level_steps(todo.size, n, transient, record, lyapunov)

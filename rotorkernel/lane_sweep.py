@@ -1,8 +1,10 @@
 """The sweep of :func:`rotorkernel.integrate.sweep` for several cells at once, in SIMD lanes.
 
-:func:`sweep_lanes` sweeps K cells that share a damping exponent p (so one
-lane kernel, :mod:`rotorkernel.lanes`) over one s-grid, each cell a lane with
-its own zeta0, its own start and its own continuation in s. At every s all
+:func:`sweep_lanes` sweeps K cells over one s-grid, each cell a lane with its
+own zeta0, its own start and its own continuation in s. The cells share a
+damping exponent p (one lane kernel, :mod:`rotorkernel.lanes`), or each has its
+own p among the closed forms 0.5, 1, 2, 3 (the mixed lane kernel, which gives
+each lane the bits of its own p's kernel). At every s all
 lanes run the first refinement level together (:func:`rotorkernel.ensemble.refined_point`:
 transient, Lyapunov companion, record and the error check); the lanes whose
 attempt does not pass redo the point at the next level as a smaller batch of
@@ -24,7 +26,7 @@ import numpy as np
 
 from .ensemble import refined_point
 from .integrate import SweepResult, _check_numerics, _check_refinement, _check_state, _s_values
-from .model import C_DAMP, N_COEF, coefficients, model_array, power_mode
+from .model import C_DAMP, N_COEF, POWER_MIXED, coefficients, mixable, model_array, power_mode
 from .params import N_STATE, ModelParams
 from .refine import TOLERANCE, step_levels
 from .status import CONTINUED, DIVERGED, NOT_RUN, OK, RESTARTED, Status
@@ -47,7 +49,29 @@ def _cells(u0s, zeta0s, restart_states, restarted):
     return starts, zetas, restart, flags
 
 
-def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelParams(), *,
+def _exponents(p, k_cells: int) -> np.ndarray:
+    """Each cell's exponent (K,), from one ``p`` or one per cell."""
+    ps = np.asarray(p, dtype=np.float64).reshape(-1)
+    if ps.size == 1:
+        ps = np.full(k_cells, ps[0])
+    if ps.size != k_cells:
+        raise ValueError(f"p has {ps.size} values for {k_cells} cells: give one p, or one per cell")
+    return ps
+
+
+def _lane_mode(ps: np.ndarray, specialise: bool) -> int:
+    """The power-law mode of the lane kernel for cells of exponents ``ps``."""
+    if np.all(ps == ps[0]):
+        return power_mode(float(ps[0]), specialise)
+    odd = [float(x) for x in ps if not (specialise and mixable(x))]
+    if odd:
+        raise ValueError(f"p = {odd[0]!r} in a batch of cells with different p: cells of different p share "
+                         "a batch only when every p is 0.5, 1, 2 or 3 (a closed-form power law, specialised); "
+                         "sweep the others in batches of one p")
+    return POWER_MIXED
+
+
+def sweep_lanes(u0s, s_values, zeta0s, p, params: ModelParams = ModelParams(), *,
                 steps_per_rev: int = 600, transient_revs: int = 1000, record_revs: int = 100,
                 lyapunov: bool = True, restart_states=None, restarted=None,
                 specialise: bool = True, max_steps_per_rev: int | None = None,
@@ -55,16 +79,19 @@ def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelPara
     """Sweep ``s_values`` upward for the K cells (``u0s[k]``, ``zeta0s[k]``), one SIMD lane each.
 
     Parameters are those of :func:`rotorkernel.integrate.sweep`, one per cell where they
-    differ: ``u0s`` (K, 10), ``zeta0s`` (K,), ``restart_states`` (K, 10) (default ``u0s``),
-    ``restarted`` (K,) bool (default all False). Returns one :class:`SweepResult` per cell,
+    differ: ``u0s`` (K, 10), ``zeta0s`` (K,), ``p`` one for all or (K,) (different ones only
+    among 0.5, 1, 2, 3), ``restart_states`` (K, 10) (default ``u0s``), ``restarted`` (K,) bool
+    (default all False). Returns one :class:`SweepResult` per cell,
     bitwise the one ``sweep`` gives for that cell alone.
     """
     starts, zetas, restart, flags = _cells(u0s, zeta0s, restart_states, restarted)
     k_cells = starts.shape[0]
     s_arr = _s_values(s_values)
-    for z in zetas:
-        _check_numerics(float(z), p, steps_per_rev, "record_revs", record_revs, 1)
-    _check_numerics(float(zetas[0]), p, steps_per_rev, "transient_revs", transient_revs, 0)
+    ps = _exponents(p, k_cells)
+    for z, pk in zip(zetas, ps):
+        _check_numerics(float(z), float(pk), steps_per_rev, "record_revs", record_revs, 1)
+    _check_numerics(float(zetas[0]), float(ps[0]), steps_per_rev, "transient_revs", transient_revs, 0)
+    mode = _lane_mode(ps, specialise)
     _check_refinement(tolerance, after_divergence)
     n0 = int(steps_per_rev)
     n_max = n0 << (step_levels(n0, n0 if max_steps_per_rev is None else max_steps_per_rev) - 1)
@@ -76,15 +103,16 @@ def sweep_lanes(u0s, s_values, zeta0s, p: float, params: ModelParams = ModelPara
     lyap = np.full((k_cells, n_s), np.nan)
     used = np.zeros((k_cells, n_s), dtype=np.int32)
     err = np.full((k_cells, n_s), np.nan)
-    model, mode = model_array(params), power_mode(p, specialise)
+    model = model_array(params)
+    lane_p = ps if mode == POWER_MIXED else float(ps[0])
     after = CONTINUED if after_divergence == "continue" else RESTARTED
     coefs = np.empty((k_cells, N_COEF))
     for i, s in enumerate(s_arr):
         for k in range(k_cells):  # only the damping depends on zeta0
-            coefficients(model, float(s), float(zetas[k]), float(p), coefs[k])
+            coefficients(model, float(s), float(zetas[k]), float(ps[k]), coefs[k])
         start[:, i] = starts
         sec, fin, st, lam, e, n_used, _ = refined_point(starts, coefs[0], coefs[:, C_DAMP].copy(), n0, n_max,
-                                                        int(transient_revs), record, lyapunov, float(p), mode,
+                                                        int(transient_revs), record, lyapunov, lane_p, mode,
                                                         float(params.b), float(tolerance))
         used[:, i], err[:, i] = n_used, e
         ok = st == OK

@@ -29,8 +29,20 @@ from numba.core import errors
 from numba.extending import overload
 
 from .model import (C_AS, C_D2, C_DAMP, C_G0, C_K0, C_K2, C_PR, POWER_GENERAL, POWER_HALF,
-                    POWER_ONE, POWER_THREE, POWER_TWO, rk4_terms)
+                    POWER_MIXED, POWER_ONE, POWER_THREE, POWER_TWO, rk4_terms)
 from .vecmath import KERNEL_FLAGS, always_inline, lane_kernel_attributes, named_after
+
+
+def lane_p(p, m):
+    """Lane ``m``'s exponent: ``p`` itself, or ``p[m]`` when ``p`` holds one per lane (compiled code only)."""
+    raise TypeError("lane_p is called from compiled code only")
+
+
+@overload(lane_p, inline="always")
+def _lane_p_typed(p, m):
+    if isinstance(p, types.Array):
+        return lambda p, m: p[m]
+    return lambda p, m: p
 
 
 @njit(**KERNEL_FLAGS)
@@ -41,8 +53,9 @@ def _lane_revs(u, alive, revs, n, fc, fs, coef, damp, p, mode):
     ``alive`` (L,) bool; ``fc``/``fs`` hold ``b cos tau``/``b sin tau`` at the
     2n + 1 half steps of one revolution, ``coef`` the coefficients the lanes
     share (:func:`rotorkernel.model.coefficients`: one s) except the damping,
-    ``damp`` (L,), each lane's own (its zeta0). Lanes with ``alive`` False are
-    computed but not updated; a lane that diverges drops its flag.
+    ``damp`` (L,), each lane's own (its zeta0); ``p`` the exponent, or (L,) one per lane
+    (mode ``POWER_MIXED``). Lanes with ``alive`` False are computed but not updated; a lane that
+    diverges drops its flag.
     """
     always_inline()
     k0, g0, pr = coef[C_K0], coef[C_G0], coef[C_PR]
@@ -56,7 +69,8 @@ def _lane_revs(u, alive, revs, n, fc, fs, coef, damp, p, mode):
             for m in range(u.shape[1]):
                 x = (u[0, m], u[1, m], u[2, m], u[3, m], u[4, m],
                      u[5, m], u[6, m], u[7, m], u[8, m], u[9, m])
-                y = rk4_terms(x, h, fx0, fy0, fxm, fym, fx1, fy1, damp[m], k0, g0, pr, k2, d2, a_s, p, mode)
+                y = rk4_terms(x, h, fx0, fy0, fxm, fym, fx1, fy1, damp[m], k0, g0, pr, k2, d2, a_s,
+                              lane_p(p, m), mode)
                 e = y[8]
                 ok = alive[m] & (e > 0.0) & (e < 1.0)
                 alive[m] = ok
@@ -98,14 +112,18 @@ def _make_advance(mode):
     return advance
 
 
+def _signature(p_type):
+    return types.int64(types.float64[:, ::1], types.boolean[::1], types.int64, types.int64,
+                       types.float64[::1], types.float64[::1], types.float64[::1], types.float64[::1], p_type)
+
+
 #: The lane kernels' one signature: u (10, L), alive (L,), revs, n, fc, fs, coef (N_COEF,),
-#: damp (L,), p.
-ADVANCE_SIGNATURE = types.int64(types.float64[:, ::1], types.boolean[::1], types.int64, types.int64,
-                                types.float64[::1], types.float64[::1], types.float64[::1],
-                                types.float64[::1], types.float64)
+#: damp (L,), p; for ``POWER_MIXED`` p is (L,), each lane's exponent.
+ADVANCE_SIGNATURE = _signature(types.float64)
+MIXED_SIGNATURE = _signature(types.float64[::1])
 
 _KERNELS = {mode: _make_advance(mode) for mode in
-            (POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE)}
+            (POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE, POWER_MIXED)}
 
 
 #: The kernels compiled (or loaded) in this process, by mode: asking a dispatcher for its signatures
@@ -133,7 +151,7 @@ def lane_kernel_damped(mode: int):
     if kernel is None:
         kernel = _KERNELS[mode]
         if not kernel.signatures:
-            kernel.compile(ADVANCE_SIGNATURE)
+            kernel.compile(MIXED_SIGNATURE if mode == POWER_MIXED else ADVANCE_SIGNATURE)
             kernel.disable_compile()
         _READY[mode] = kernel
     return kernel

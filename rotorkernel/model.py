@@ -52,8 +52,10 @@ PI = math.pi
 PI2 = math.pi * math.pi
 
 #: Power-law modes: the exponents the study uses get a closed form, any other
-#: p > 0 takes the general ``|v|**p`` path.
-POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE = 0, 1, 2, 3, 4
+#: p > 0 takes the general ``|v|**p`` path. ``POWER_MIXED`` is the lanes' mode for a batch whose
+#: lanes have different closed-form exponents: every lane computes the four closed forms and keeps
+#: its own p's, so it has the bits of that p's mode (:func:`power_law`).
+POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_TWO, POWER_THREE, POWER_MIXED = 0, 1, 2, 3, 4, 5
 _SPECIAL_POWERS = {0.5: POWER_HALF, 1.0: POWER_ONE, 2.0: POWER_TWO, 3.0: POWER_THREE}
 
 #: Layout of the per-s coefficient array built by :func:`coefficients`.
@@ -65,6 +67,12 @@ def power_mode(p: float, specialise: bool = True) -> int:
     if not specialise:
         return POWER_GENERAL
     return _SPECIAL_POWERS.get(float(p), POWER_GENERAL)
+
+
+def mixable(p: float) -> bool:
+    """Whether exponent ``p`` has a closed form, so that its lanes can share a batch
+    (``POWER_MIXED``) with lanes of another such p."""
+    return float(p) in _SPECIAL_POWERS
 
 
 def model_array(params: ModelParams) -> np.ndarray:
@@ -91,8 +99,17 @@ def coefficients(model, s, zeta0, p, out):
 
 @njit(**KERNEL_FLAGS)
 def power_law(v, p, mode):
-    """sgn(v) |v|^p, in closed form for the specialised exponents (else :func:`vecmath.signed_power`)."""
+    """sgn(v) |v|^p, in closed form for the specialised exponents (else :func:`vecmath.signed_power`).
+
+    ``POWER_MIXED``: ``p`` is the lane's own exponent, one of 0.5, 1, 2, 3; the four closed forms
+    are computed (branch-free, so the lane loop stays vector code) and p's is selected, the very
+    operations of p's own mode.
+    """
     always_inline()
+    if mode == POWER_MIXED:
+        a = abs(v)
+        half = math.copysign(math.sqrt(a), v)
+        return half if p == 0.5 else (v if p == 1.0 else (v * a if p == 2.0 else v * v * v))
     if mode == POWER_THREE:
         return v * v * v
     if mode == POWER_TWO:

@@ -3,8 +3,9 @@
 A process that finds a kernel missing from numba's cache compiles it, and processes started
 together with an empty cache (a run's dask workers, a test suite's workers, a batch job's nodes)
 all compile the same kernels at once. :func:`compile_kernels` compiles each kernel once instead:
-the kernels are split into independent groups (:func:`kernel_groups`), one for the scalar kernels
-and one per power-law mode for the lane kernels, and each group is compiled by calling the
+the kernels are split into independent groups (:func:`kernel_groups`), one for the scalar kernels,
+one per power-law mode for the lane kernels and one for the mixed lane kernel (a batched sweep of
+cells of different closed-form p), and each group is compiled by calling the
 kernels' own wrappers on a few revolutions in one of ``processes`` fresh processes. Distinct
 groups compile distinct numba functions, so no two processes write the same cache index. A group
 whose kernels are in the cache loads them (about 0.3 s) and compiles nothing.
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import POWER_GENERAL, power_mode
+from .model import POWER_GENERAL, POWER_MIXED, mixable, power_mode
 from .params import ModelParams, static_state
 
 #: Speed ratio, suspension damping and step counts of the compiling calls: any values work; a
@@ -38,13 +39,17 @@ MODE_P = {power_mode(p): p for p in (0.5, 1.0, 2.0, 3.0, 1.7)}
 class KernelGroup:
     """Kernels compiled together: ``"scalar"`` (the scalar sweep with its refinement and Lyapunov
     companion, the trajectory kernel, the census's distance kernels; one compilation serves every
-    exponent) or ``"lanes"`` at exponent ``p`` (the lane kernel of p's power-law mode and its
-    refinement attempt: the batched sweep, the census's ensembles, the orbits' stroboscopic map)."""
+    exponent), ``"lanes"`` at exponent ``p`` (the lane kernel of p's power-law mode and its
+    refinement attempt: the batched sweep, the census's ensembles, the orbits' stroboscopic map)
+    or ``"mixed"`` (the mixed lane kernel and its attempt: a batch of cells of different closed-form
+    p; ``p`` unused)."""
 
     kind: str
     p: float
 
     def describe(self) -> str:
+        if self.kind == "mixed":
+            return "lane kernels of mixed p"
         return "scalar kernels" if self.kind == "scalar" else f"lane kernels of p = {self.p:g}"
 
     def dispatchers(self) -> tuple:
@@ -58,7 +63,7 @@ class KernelGroup:
         from .ensemble import attempt_for
         from .lanes import _KERNELS
 
-        mode = power_mode(self.p)
+        mode = POWER_MIXED if self.kind == "mixed" else power_mode(self.p)
         return _KERNELS[mode], attempt_for(mode)
 
     def cached(self) -> bool:
@@ -75,11 +80,14 @@ def in_cache(dispatcher) -> bool:
 
 def kernel_groups(p_values) -> tuple[KernelGroup, ...]:
     """The groups that cover exponents ``p_values``: the scalar one, then one per power-law mode
-    (the largest first: general p compiles the most code)."""
+    (the largest first: general p compiles the most code), then the mixed one where two or more
+    closed-form p can share a sweep batch."""
+    p_values = [float(p) for p in p_values]
     modes = sorted({power_mode(p) for p in p_values}, key=lambda m: (m != POWER_GENERAL, m))
-    general = [float(p) for p in p_values if power_mode(p) == POWER_GENERAL]
-    return (KernelGroup("scalar", float(next(iter(p_values), 1.0))),
-            *(KernelGroup("lanes", general[0] if m == POWER_GENERAL else MODE_P[m]) for m in modes))
+    general = [p for p in p_values if power_mode(p) == POWER_GENERAL]
+    mixed = (KernelGroup("mixed", 0.0),) if len({p for p in p_values if mixable(p)}) > 1 else ()
+    return (KernelGroup("scalar", next(iter(p_values), 1.0)),
+            *(KernelGroup("lanes", general[0] if m == POWER_GENERAL else MODE_P[m]) for m in modes), *mixed)
 
 
 def compile_group(group: KernelGroup, params: ModelParams = ModelParams()) -> float:
@@ -97,6 +105,12 @@ def compile_group(group: KernelGroup, params: ModelParams = ModelParams()) -> fl
         points = np.zeros((2, 4))
         within_kernel(points, points, 1.0)
         gap_kernel(points)
+    elif group.kind == "mixed":  # two lanes of two p at one level (no refinement): the mixed kernels alone
+        from .lane_sweep import sweep_lanes
+
+        sweep_lanes(np.tile(u0, (2, 1)), [WARM_S], [WARM_ZETA0] * 2, [0.5, 1.0],
+                    params, steps_per_rev=WARM_STEPS, transient_revs=WARM_REVS, record_revs=WARM_REVS,
+                    max_steps_per_rev=WARM_STEPS)
     else:
         from .ensemble import ensemble
         from .lane_sweep import sweep_lanes

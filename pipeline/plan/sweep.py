@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rotorkernel import ModelParams
+from rotorkernel.model import mixable
 
 from ..study.schema import Numerics
 from ..study.study import Study
@@ -123,22 +124,56 @@ class Batching:
     reason: str
 
 
+def batches(cell_p, size: int) -> tuple[tuple[int, ...], ...]:
+    """The cells (indices into ``cell_p``, each cell's p) grouped into sweep tasks of <= ``size``.
+
+    The cells of one p fill whole batches first; the cells left over from every p with a closed
+    form (0.5, 1, 2, 3: one mixed lane kernel serves them, with each lane's own bits) then share
+    batches, in the order given; those left over from any other p form a batch of that p. So a
+    register is not spent on the one cell a p leaves over when another p leaves some too.
+    """
+    by_p: dict[float, list[int]] = {}
+    for i, p in enumerate(cell_p):
+        by_p.setdefault(float(p), []).append(i)
+    out, rest = [], []
+    for p, members in by_p.items():
+        full = len(members) - len(members) % size
+        out.extend(tuple(members[a:a + size]) for a in range(0, full, size))
+        if full < len(members):
+            if mixable(p):
+                rest.extend(members[full:])
+            else:
+                out.append(tuple(members[full:]))
+    out.extend(tuple(rest[a:a + size]) for a in range(0, len(rest), size))
+    return tuple(out)
+
+
 def choose_batch(study: Study, workers: int, vector_width: int) -> Batching:
-    """The batch of a sweep task: cells of one p (one lane kernel), one SIMD lane each.
+    """The batch of a sweep task: up to ``size`` cells, one SIMD lane each (:func:`batches`).
 
     The largest batch that is at most the vector width (a wider batch costs a second
-    register's work), at most the number of zeta0 (the cells of one p), and at most
+    register's work), at most the cells a batch can hold (the zeta0 of one p, or all the cells
+    when every p has a closed form and the leftovers of each p share a batch), and at most
     cells / workers, so that every worker still has a chain of its own (batch 1 when
     there are as many workers as cells). Results do not depend on it.
     """
     per_p = len(study.zeta0)
     n_cells = per_p * len(study.p)
+    mixed = len(study.p) > 1 and all(mixable(p) for p in study.p)
     workers = max(int(workers), 1)
     by_workers = max(1, n_cells // workers)
-    size = max(1, min(int(vector_width), per_p, by_workers))
-    chains = len(study.p) * -(-per_p // size)
-    bound = min((int(vector_width), f"the vector width ({vector_width} doubles)"),
-                (per_p, f"the {per_p} zeta0 of one p"),
+    holds = (n_cells, f"the {n_cells} cells") if mixed else (per_p, f"the {per_p} zeta0 of one p")
+    size = max(1, min(int(vector_width), holds[0], by_workers))
+    cell_p = [p for p in study.p for _ in study.zeta0]
+    groups = batches(cell_p, size)
+    n_mixed = sum(len({cell_p[i] for i in g}) > 1 for g in groups)
+    bound = min((int(vector_width), f"the vector width ({vector_width} doubles)"), holds,
                 (by_workers, f"{n_cells} cells / {workers} workers"), key=lambda x: x[0])[1]
-    what = f"{size} cells of one p per task (SIMD lanes)" if size > 1 else "1 cell per task (the scalar kernel)"
-    return Batching(size, chains, f"{what}, bounded by {bound}: {chains} chains")
+    if size == 1:
+        what = "1 cell per task (the scalar kernel)"
+    elif n_mixed:
+        what = (f"{size} cells per task (SIMD lanes; cells of one p, and those left over from every p "
+                f"together in {n_mixed} of the chains)")
+    else:
+        what = f"{size} cells of one p per task (SIMD lanes)"
+    return Batching(size, len(groups), f"{what}, bounded by {bound}: {len(groups)} chains")

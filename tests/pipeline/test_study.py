@@ -51,12 +51,15 @@ def test_shipped_studies_load():
 
 def _expected_batch(width: int) -> tuple[str, int]:
     """The batch line plan prints for the paper on 4 workers at vector width ``width``, and its chains."""
-    if width >= 5:  # the 5 zeta0 of one p, each p one chain
-        return "batch │ 5 cells of one p per task (SIMD lanes), bounded by the 5 zeta0 of one p: 4 chains", 4
-    if width >= 2:  # per p one batch of ``width`` cells and one of the rest
-        chains = 4 * -(-5 // width)
-        return (f"batch │ {width} cells of one p per task (SIMD lanes), bounded by the vector width ({width} doubles):"
-                f" {chains} chains"), chains
+    if width >= 5:  # 20 cells / 4 workers: the 5 zeta0 of each p, each p one chain
+        return "batch │ 5 cells of one p per task (SIMD lanes), bounded by 20 cells / 4 workers: 4 chains", 4
+    if width >= 2:  # per p whole batches of ``width`` cells; the cells left over from every p together
+        full, rest = divmod(5, width)
+        chains = 4 * full + -(-4 * rest // width)
+        mixed = -(-4 * rest // width)
+        return (f"batch │ {width} cells per task (SIMD lanes; cells of one p, and those left over from every p "
+                f"together in {mixed} of the chains), bounded by the vector width ({width} doubles): "
+                f"{chains} chains"), chains
     return "batch │ 1 cell per task (the scalar kernel)", 20
 
 
@@ -67,11 +70,12 @@ def test_plan_prints_the_plan_and_writes_nothing(tmp_path):
     assert res.returncode == 0, describe(res)
     text = flat(res.stdout)
     batch, chains = _expected_batch(vector_width())
+    unwrapped = text.replace(" │ │ │ ", " ")  # a value rich wrapped onto the next row, joined again
     for expected in ("20 = 5 x 4", "120 (0.05 ... 6)", "12 of <= 10 points", "tasks │ 240", "1.584e+09",
                      "ns per step", "on 4 workers",
                      "largest useful worker count │ 20 (20 independent chains, one cell each)", batch,
                      "refinement │ adds work, not in the estimate", "(up to 76800)"):
-        assert expected in text, text
+        assert expected in unwrapped, text
     assert list(tmp_path.iterdir()) == []
     critical = float(re.search(r"critical path │ ([0-9.]+) s", text).group(1))
     wall = float(re.search(r"sweep wall time │ ([0-9.]+) s on 4 workers", text).group(1))

@@ -71,6 +71,45 @@ def test_a_cell_alone_equals_the_cell_in_a_batch(batch):
             _assert_same(r, lanes[i], f"cells {idx}, zeta0 = {ZETAS[i]}")
 
 
+#: Cells of every closed-form p and two zeta0 in one batch (the mixed lane kernel); at the first s
+#: the p = 0.5 cell of zeta0 = 0.2 refines to 480 while others pass at 60 (found by running it).
+MIXED_CELLS = [(0.01, 0.5), (0.05, 3.0), (0.2, 1.0), (0.05, 2.0), (0.2, 0.5)]
+
+
+@pytest.fixture(scope="module")
+def mixed():
+    u0 = static_state()
+    lanes = sweep_lanes(np.tile(u0, (len(MIXED_CELLS), 1)), S, [z for z, _ in MIXED_CELLS],
+                        [p for _, p in MIXED_CELLS], **COARSE)
+    return lanes, [sweep(u0, S, z, p, **COARSE) for z, p in MIXED_CELLS]
+
+
+def test_cells_of_different_p_in_one_batch_equal_the_scalar_sweep_bit_for_bit(mixed):
+    lanes, scalar = mixed
+    used = np.array([r.steps_per_rev for r in lanes])
+    assert used[4, 0] > 120 and np.any(used[:, 0] == 60), used  # lanes refine on their own
+    for (z, p), a, b in zip(MIXED_CELLS, lanes, scalar):
+        _assert_same(a, b, f"zeta0 = {z}, p = {p}")
+
+
+def test_a_cell_of_a_mixed_batch_alone_and_with_one_p_has_the_same_bits(mixed):
+    lanes, _ = mixed
+    u0 = static_state()
+    pair = sweep_lanes(np.tile(u0, (2, 1)), S, [0.01, 0.2], 0.5, **COARSE)  # the two p = 0.5 cells
+    _assert_same(pair[0], lanes[0], "p = 0.5, zeta0 = 0.01")
+    _assert_same(pair[1], lanes[4], "p = 0.5, zeta0 = 0.2")
+
+
+@pytest.mark.parametrize(("p", "message"), [
+    ([1.0, 1.7], "p = 1.7 in a batch of cells with different p"),
+    ([1.0, 2.0, 3.0], "p has 3 values for 2 cells"),
+    ([1.0, float("nan")], "p = nan: the damping exponent must be a finite number > 0"),
+])
+def test_a_batch_of_different_p_refuses_what_the_mixed_kernel_cannot_do(p, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(")):
+        sweep_lanes(np.tile(static_state(), (2, 1)), S, [0.01, 0.05], p, **COARSE)
+
+
 @pytest.mark.parametrize("after", ["continue", "initial"])
 def test_divergence_and_restart_per_lane_equal_the_scalar_sweep(after):
     u0 = static_state()

@@ -15,20 +15,22 @@ import textwrap
 
 import pytest
 
-from rotorkernel.model import POWER_GENERAL, POWER_HALF, POWER_ONE, POWER_THREE, POWER_TWO, power_mode
+from rotorkernel.model import POWER_GENERAL, POWER_HALF, POWER_MIXED, POWER_ONE, POWER_THREE, POWER_TWO, power_mode
 from rotorkernel.warmup import kernel_groups
 
 
 @pytest.mark.parametrize("p_values, want", [
+    # two or more closed-form p: their cells can share a sweep batch, so the mixed kernels too
     ([0.5, 1, 2, 3], [("scalar", None), ("lanes", POWER_HALF), ("lanes", POWER_ONE), ("lanes", POWER_TWO),
-                      ("lanes", POWER_THREE)]),
+                      ("lanes", POWER_THREE), ("mixed", POWER_MIXED)]),
     ([3.0, 3], [("scalar", None), ("lanes", POWER_THREE)]),
     # general exponents share one kernel, compiled first (the largest); it is compiled at a p of the list
     ([2, 1.7, 2.5], [("scalar", None), ("lanes", POWER_GENERAL), ("lanes", POWER_TWO)]),
 ])
 def test_kernel_groups_are_the_scalar_one_and_one_per_power_law_mode(p_values, want):
     groups = kernel_groups(p_values)
-    assert [(g.kind, None if g.kind == "scalar" else power_mode(g.p)) for g in groups] == want
+    modes = {"scalar": lambda g: None, "mixed": lambda g: POWER_MIXED, "lanes": lambda g: power_mode(g.p)}
+    assert [(g.kind, modes[g.kind](g)) for g in groups] == want
     general = [g.p for g in groups if g.kind == "lanes" and power_mode(g.p) == POWER_GENERAL]
     assert all(p in [float(q) for q in p_values] for p in general)  # the general kernel at a p of the study
     assert groups[0].describe() == "scalar kernels"
