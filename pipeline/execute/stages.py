@@ -1,12 +1,19 @@
-"""Running a stage's tasks on dask.distributed: submit them in order, follow them, collect results.
+"""Running a stage's tasks on dask.distributed: one task per worker thread at a time, results collected.
 
 Nothing here names a stage: a stage hands out :class:`pipeline.stages.base.Task` objects (plain
-functions and their arguments), and each :class:`~pipeline.stages.base.After` argument becomes
-the future of the task it names, so a chain's continuation is exact while chains run in parallel.
+functions and their arguments). A task is submitted once the tasks it receives
+(:class:`~pipeline.stages.base.After` arguments) have finished, with their results as values, and
+only while a worker thread is free for it: the client does the list scheduling. Among the tasks
+ready at once the highest :attr:`~pipeline.stages.base.Task.priority` goes first, then the task
+handed out first. So a chain's continuation is exact while chains run in parallel, and the next
+segment of a chain goes to whichever worker is free. Left to dask, a chain's next task waited for
+the worker that held its predecessor's result, behind a long task of another chain, while the other
+worker had nothing else to do (the paper's sweep on 2 workers: 31 s of one chain's critical path).
 """
 
 from __future__ import annotations
 
+import heapq
 import time
 import uuid
 from collections.abc import Callable, Sequence
@@ -20,57 +27,105 @@ from ..stages.base import After, Pending, Stage, Task
 TASK_RETRIES = 3
 
 
-def submit_tasks(client, tasks: Sequence[Task]) -> list:
-    """Submit ``tasks`` in order (each after those it receives); returns (future, task) pairs."""
-    token = uuid.uuid4().hex[:8]
-    futures: dict[str, object] = {}
-    submitted = []
-    for task in tasks:
-        args = [futures[a.key] if isinstance(a, After) else a for a in task.args]
-        fut = client.submit(task.fn, *args, key=f"{task.key}-{token}", retries=TASK_RETRIES, pure=False)
-        futures[task.key] = fut
-        submitted.append((fut, task))
-    return submitted
+#: Seconds between looks for workers that joined (batch jobs start when the batch system lets them).
+POLL_S = 1.0
 
 
-def _culprit(submitted: list, failed) -> Task:
-    """The task that raised: follow the failed task back through the erred tasks it received."""
-    by_key = {t.key: (f, t) for f, t in submitted}
-    fut, task = next((f, t) for f, t in submitted if f.key == failed.key)
-    while True:
-        erred = [by_key[k] for k in task.after if k in by_key and by_key[k][0].status == "error"]
-        if not erred:
-            return task
-        fut, task = erred[0]
+def _threads(client) -> int:
+    """Worker threads the scheduler had at the client's last look (at least 1: a cluster that lost
+    its workers waits for new ones).
 
-
-def follow(submitted: list, on_result: Callable[[object], None]) -> list:
-    """Wait for every future of ``submitted`` (future, task) pairs, calling ``on_result`` as each finishes;
-    the results in the order of ``submitted``.
-
-    A task that fails beyond its retries raises :class:`SegmentFailed` naming the
-    task, with the worker's error as its cause; a lost scheduler's cancellation
-    is re-raised as it is.
+    The count is the client's own cache of the scheduler's identity, refreshed in the background
+    every ``distributed.client.scheduler-info-interval`` (2 s): asking the scheduler here would
+    block for the connect timeout (30 s) on a scheduler that has just died, before the run could
+    report it.
     """
-    from distributed import as_completed
+    return max(1, int(client._scheduler_identity.get("total_threads", 0) or 0))
 
-    futures = [f for f, _ in submitted]
-    results = {}
+
+class _Runner:
+    """The tasks of one stage: which are ready, which run, what they returned."""
+
+    def __init__(self, client, tasks: Sequence[Task]):
+        self.client, self.tasks = client, list(tasks)
+        self.token = uuid.uuid4().hex[:8]
+        self.inputs = {t.key: len(set(t.after)) for t in self.tasks}
+        self.receivers: dict[str, list[Task]] = {}
+        for t in self.tasks:
+            for key in set(t.after):
+                self.receivers.setdefault(key, []).append(t)
+        self.order = {t.key: i for i, t in enumerate(self.tasks)}
+        self.queue = [self._rank(t) for t in self.tasks if not self.inputs[t.key]]
+        heapq.heapify(self.queue)
+        self.results: dict[str, object] = {}
+        self.running: dict[str, Task] = {}  # dask key -> task
+        self.futures: list = []
+
+    def _rank(self, task: Task) -> tuple[int, int]:
+        return -task.priority, self.order[task.key]
+
+    def submit_ready(self, n: int) -> list:
+        """Submit up to ``n`` of the ready tasks, first to go first; their futures."""
+        out = []
+        while self.queue and len(out) < n:
+            task = self.tasks[heapq.heappop(self.queue)[1]]
+            args = [self.results[a.key] if isinstance(a, After) else a for a in task.args]
+            fut = self.client.submit(task.fn, *args, key=f"{task.key}-{self.token}", retries=TASK_RETRIES,
+                                     pure=False, priority=task.priority)
+            self.running[fut.key] = task
+            self.futures.append(fut)
+            out.append(fut)
+        return out
+
+    def finished(self, task: Task, result) -> None:
+        self.results[task.key] = result
+        for t in self.receivers.get(task.key, ()):
+            self.inputs[t.key] -= 1
+            if not self.inputs[t.key]:
+                heapq.heappush(self.queue, self._rank(t))
+
+
+def run_tasks(client, tasks: Sequence[Task], on_result: Callable[[object], None]) -> tuple[list, set[str]]:
+    """Run ``tasks`` (each after those it receives), calling ``on_result`` as each finishes; returns
+    their results in the order of ``tasks`` and the dask keys they ran under.
+
+    A task that fails beyond its retries raises :class:`SegmentFailed` naming the task, with the
+    worker's error as its cause; a lost scheduler's cancellation is re-raised as it is. Either way
+    the tasks still running are cancelled and no more are submitted.
+    """
+    from distributed import wait
+
+    run = _Runner(client, tasks)
+    client.scheduler_info(n_workers=0)  # the thread count fresh at the start
+    running: set = set()
     try:
-        for fut in as_completed(futures):
+        while True:
+            running.update(run.submit_ready(_threads(client) - len(running)))
+            if not running:
+                break
             try:
-                res = fut.result()
-            except CancelledError:
-                raise
-            except Exception as exc:
-                raise SegmentFailed(_culprit(submitted, fut).what, exc) from exc
-            results[fut.key] = res
-            on_result(res)
+                done = wait(list(running), timeout=POLL_S, return_when="FIRST_COMPLETED").done
+            except TimeoutError:  # nothing finished: look again for free threads
+                continue
+            for fut in done:
+                running.discard(fut)
+                task = run.running[fut.key]
+                try:
+                    res = fut.result()
+                except CancelledError:
+                    raise
+                except Exception as exc:
+                    raise SegmentFailed(task.what, exc) from exc
+                run.finished(task, res)
+                on_result(res)
     except BaseException:
-        for fut in futures:
+        for fut in run.futures:
             fut.cancel()
         raise
-    return [results[fut.key] for fut in futures]
+    missing = [t.key for t in run.tasks if t.key not in run.results]
+    if missing:  # a task that receives a task outside the list: a stage's bug, not a fault
+        raise ValueError(f"tasks {missing[:3]} wait for tasks that are not in the stage's list")
+    return [run.results[t.key] for t in run.tasks], set(run.running)
 
 
 def run_stage(client, store: Path, study, stage: Stage, pending: Pending, on_result: Callable[[object], None],
@@ -80,9 +135,7 @@ def run_stage(client, store: Path, study, stage: Stage, pending: Pending, on_res
 
     t0 = time.perf_counter()
     with get_task_stream(client) as stream:
-        submitted = submit_tasks(client, stage.tasks(study, store, pending))
-        results = follow(submitted, on_result)
+        results, keys = run_tasks(client, stage.tasks(study, store, pending), on_result)
     wall = time.perf_counter() - t0
-    keys = {fut.key for fut, _ in submitted}
     took_part = {rec["worker"] for rec in stream.data if rec.get("status") == "OK" and rec.get("key") in keys}
     return stage.stats(results, wall, len(took_part), requested)

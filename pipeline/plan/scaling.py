@@ -5,10 +5,11 @@ from segment k-1's final state), so a study never keeps more workers busy than
 it has chains: a finer s-grid makes the chains longer, not more numerous.
 Independent tasks (ensemble starts, say) are chains of length one.
 
-The simulation schedules the way dask.distributed does for rotorpipe's
-submissions: a task becomes ready when its predecessor finishes, and an idle
-worker takes the ready task that was submitted first (chains in plan order,
-each chain's tasks in order). Task costs are estimates in seconds (from the
+The simulation schedules the way :func:`pipeline.execute.stages.run_tasks` does:
+a task becomes ready when its predecessor finishes, and an idle worker takes
+the ready task of highest priority: the one whose chain has the most tasks
+left, the earlier chain first among equals (so the longest chains go first, and
+chains of equal length take their k-th step before any takes its (k+1)-th). Task costs are estimates in seconds (from the
 calibrated kernel speed); transfers, scheduler overhead and worker start-up
 are not modelled, so the prediction is a lower bound on a real run's sweep time.
 
@@ -81,11 +82,8 @@ def predicted_wall_seconds(chains: Chains, workers: int) -> float:
     if workers < 1:
         raise ValueError(f"workers = {workers}: must be >= 1")
     busy = _busy_chains(chains)
-    # a chain's priority is the submission index of its next task: earlier chains first
-    offsets = [0]
-    for chain in busy:
-        offsets.append(offsets[-1] + len(chain))
-    ready = [(offsets[k], k) for k in range(len(busy))]
+    # a ready task's rank: the tasks its chain has left (most first), then its chain's position
+    ready = [(-len(busy[k]), k) for k in range(len(busy))]
     heapq.heapify(ready)
     position = [0] * len(busy)
     running: list[tuple[float, int]] = []  # (finish time, chain)
@@ -99,7 +97,7 @@ def predicted_wall_seconds(chains: Chains, workers: int) -> float:
         idle += 1
         position[k] += 1
         if position[k] < len(busy[k]):
-            heapq.heappush(ready, (offsets[k] + position[k], k))
+            heapq.heappush(ready, (position[k] - len(busy[k]), k))
     return now
 
 

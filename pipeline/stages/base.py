@@ -38,12 +38,16 @@ class Task:
     fn : the function; it writes its result into the store itself and returns a small summary.
     args : its arguments; each :class:`After` is replaced by that task's result.
     what : the task in words, for a fault message (``z0-p1-seg2 (zeta0 = 0.05, p = 3, s = 1 to 1.5)``).
+    priority : among tasks ready at once, higher runs first (dask's priority); a chain's task gets
+        the number of tasks its chain has left, itself included, so the longest chains go first and
+        chains of equal length advance together.
     """
 
     key: str
     fn: Callable[..., Any]
     args: tuple
     what: str
+    priority: int = 0
 
     @property
     def after(self) -> tuple[str, ...]:

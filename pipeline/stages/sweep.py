@@ -99,8 +99,9 @@ def chain_tasks(store: Path | str, chains) -> list[Task]:
     out = []
     for tasks, start in chains:
         prev: object = start
-        for task in tasks:
-            out.append(Task(f"segment-{task.name}", run_segment, (str(store), task, prev), describe_segment(task)))
+        for k, task in enumerate(tasks):
+            out.append(Task(f"segment-{task.name}", run_segment, (str(store), task, prev), describe_segment(task),
+                            len(tasks) - k))
             prev = After(out[-1].key)
     return out
 

@@ -111,6 +111,6 @@ def batch_tasks(store, chains, batch: int) -> list[Task]:
         for k in range(len(cell_tasks[0])):
             tasks = tuple(t[k] for t in cell_tasks)
             out.append(Task(f"segment-{batch_name(tasks)}", run_batch, (str(store), tasks, prev),
-                            describe_batch(tasks)))
+                            describe_batch(tasks), len(cell_tasks[0]) - k))
             prev = After(out[-1].key)
     return out

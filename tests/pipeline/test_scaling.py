@@ -19,7 +19,9 @@ CASES = [
     ([[1.0, 1.0], [1.0, 1.0]], 2, 2.0, 2.0, 2),
     ([[1.0], [1.0], [1.0]], 2, 2.0, 1.0, 3),                   # independent tasks: ceil(3 / 2) rounds
     ([[3.0], [1.0], [1.0], [1.0]], 2, 3.0, 3.0, 2),            # the long chain first: the short ones fill in
-    ([[1.0], [1.0], [1.0], [3.0]], 2, 4.0, 3.0, 4),            # submission order, not longest first
+    ([[1.0], [1.0], [1.0], [3.0]], 2, 4.0, 3.0, 4),            # plan order, not longest first
+    ([[1.0], [1.0, 1.0, 1.0]], 2, 3.0, 3.0, 2),                # the chain with the most tasks left first
+    ([[1.0], [1.0], [1.0, 1.0, 1.0]], 2, 3.0, 3.0, 2),        # ... so the single tasks fill in beside it
     ([[1.0], [1.0], [1.0], [3.0]], 3, 4.0, 3.0, 4),
     ([[2.0, 2.0], [1.0]], 2, 4.0, 4.0, 2),                     # a worker idles while the chain's next task waits
     ([[2.0, 2.0], [1.0]], 1, 5.0, 4.0, 2),
@@ -39,12 +41,14 @@ def test_hand_computed_schedules(chains, workers, wall, critical, useful):
 
 
 def test_paper_shape_scales_to_its_chain_count_and_no_further():
-    """20 equal chains of 12 tasks: 20 workers reach the critical path; 19 need a second round for one chain."""
+    """20 equal chains of 12 tasks: 20 workers reach the critical path; on 19 every chain takes its
+    k-th step before any takes its (k+1)-th (the most tasks left first), so the 240 tasks take
+    ceil(240 / 19) = 13 rounds (a chain run ahead would leave the last one a second round of 12)."""
     chains = [[1.0] * 12 for _ in range(20)]
     assert useful_workers(chains) == 20
     assert predicted_wall_seconds(chains, 20) == pytest.approx(12.0)
     assert predicted_wall_seconds(chains, 1024) == pytest.approx(12.0)
-    assert predicted_wall_seconds(chains, 19) == pytest.approx(24.0)
+    assert predicted_wall_seconds(chains, 19) == pytest.approx(13.0)
     assert predicted_wall_seconds(chains, 10) == pytest.approx(24.0)
     assert predicted_wall_seconds(chains, 1) == pytest.approx(240.0)
 
