@@ -143,7 +143,8 @@ def lane_kernel_damped(mode: int):
     trajectory-step).
 
     Compiled (or loaded from numba's cache) on first use for
-    :data:`ADVANCE_SIGNATURE` only, and closed to other signatures: a call with a
+    :data:`ADVANCE_SIGNATURE` only (:data:`MIXED_SIGNATURE`, a (L,) ``p``, for
+    ``POWER_MIXED``), and closed to other signatures: a call with a
     literal ``revs`` would otherwise compile a second, constant-folded kernel
     (the same bits, since nothing is contracted, but another compilation).
     """
