@@ -94,6 +94,7 @@ def run_tasks(client, tasks: Sequence[Task], on_result: Callable[[object], None]
     the tasks still running are cancelled and no more are submitted.
     """
     from distributed import wait
+    from distributed.client import FuturesCancelledError
 
     run = _Runner(client, tasks)
     client.scheduler_info(n_workers=0)  # the thread count fresh at the start
@@ -107,6 +108,10 @@ def run_tasks(client, tasks: Sequence[Task], on_result: Callable[[object], None]
                 done = wait(list(running), timeout=POLL_S, return_when="FIRST_COMPLETED").done
             except TimeoutError:  # nothing finished: look again for free threads
                 continue
+            except FuturesCancelledError:  # each cancelled future's own error says why (a lost scheduler)
+                done = [f for f in running if f.cancelled()]
+                if not done:
+                    raise
             for fut in done:
                 running.discard(fut)
                 task = run.running[fut.key]
@@ -130,12 +135,19 @@ def run_tasks(client, tasks: Sequence[Task], on_result: Callable[[object], None]
 
 def run_stage(client, store: Path, study, stage: Stage, pending: Pending, on_result: Callable[[object], None],
               requested: int = 0):
-    """Run the ``pending`` tasks of ``stage``; returns the stage's statistics."""
+    """Run the ``pending`` tasks of ``stage``; returns the stage's statistics.
+
+    The workers that took part come from the scheduler's task stream, asked for once the tasks have
+    finished: asked on the way out of a failure (as ``distributed.get_task_stream`` does), a scheduler
+    that had died answered with a connect timeout, which then stood in for the failure itself.
+    """
     from distributed import get_task_stream
 
     t0 = time.perf_counter()
-    with get_task_stream(client) as stream:
-        results, keys = run_tasks(client, stage.tasks(study, store, pending), on_result)
+    stream = get_task_stream(client)
+    stream.__enter__()  # the scheduler's task-stream cursor, here
+    results, keys = run_tasks(client, stage.tasks(study, store, pending), on_result)
     wall = time.perf_counter() - t0
+    stream.__exit__(None, None, None)  # the records after the cursor, only after success
     took_part = {rec["worker"] for rec in stream.data if rec.get("status") == "OK" and rec.get("key") in keys}
     return stage.stats(results, wall, len(took_part), requested)
