@@ -58,8 +58,7 @@ class _Runner:
         self.queue = [self._rank(t) for t in self.tasks if not self.inputs[t.key]]
         heapq.heapify(self.queue)
         self.results: dict[str, object] = {}
-        self.running: dict[str, Task] = {}  # dask key -> task
-        self.futures: list = []
+        self.submitted: dict[str, tuple] = {}  # dask key -> (future, task)
 
     def _rank(self, task: Task) -> tuple[int, int]:
         return -task.priority, self.order[task.key]
@@ -72,8 +71,7 @@ class _Runner:
             args = [self.results[a.key] if isinstance(a, After) else a for a in task.args]
             fut = self.client.submit(task.fn, *args, key=f"{task.key}-{self.token}", retries=TASK_RETRIES,
                                      pure=False, priority=task.priority)
-            self.running[fut.key] = task
-            self.futures.append(fut)
+            self.submitted[fut.key] = (fut, task)
             out.append(fut)
         return out
 
@@ -114,7 +112,7 @@ def run_tasks(client, tasks: Sequence[Task], on_result: Callable[[object], None]
                     raise
             for fut in done:
                 running.discard(fut)
-                task = run.running[fut.key]
+                task = run.submitted[fut.key][1]
                 try:
                     res = fut.result()
                 except CancelledError:
@@ -124,13 +122,13 @@ def run_tasks(client, tasks: Sequence[Task], on_result: Callable[[object], None]
                 run.finished(task, res)
                 on_result(res)
     except BaseException:
-        for fut in run.futures:
+        for fut, _ in run.submitted.values():
             fut.cancel()
         raise
     missing = [t.key for t in run.tasks if t.key not in run.results]
     if missing:  # a task that receives a task outside the list: a stage's bug, not a fault
         raise ValueError(f"tasks {missing[:3]} wait for tasks that are not in the stage's list")
-    return [run.results[t.key] for t in run.tasks], set(run.running)
+    return [run.results[t.key] for t in run.tasks], set(run.submitted)
 
 
 def run_stage(client, store: Path, study, stage: Stage, pending: Pending, on_result: Callable[[object], None],
