@@ -170,6 +170,8 @@ def run_cmd(
             out.print(f"orbits: {o.cells} cells, {o.branches} branches ({o.seed_branches} from the sweep's periodic "
                       f"points), {o.bifurcations} bifurcations in "
                       f"{o.wall_seconds:.1f} s (tasks {o.kernel_seconds:.1f} s)"
+                      + (f"; {o.seeds_not_solved} of the sweep's periodic points off every branch not solved (no "
+                         "orbit of their period within Newton's reach)" if o.seeds_not_solved else "")
                       + (f"; {o.seeds_left} seeds off every branch left unfollowed (the store's branch slots are "
                          "full)" if o.seeds_left else "") + (f"; {o.census.describe()}" if o.census is not None else ""))
         if summary.chart is not None:

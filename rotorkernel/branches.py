@@ -27,7 +27,7 @@ from .integrate import sweep
 from .orbits import SMOOTH_P, multiplier_tolerance_for, outside_wall, periodic_orbit
 from .params import ModelParams, static_state
 from .refine import MAX_STEPS_PER_REV, TOLERANCE
-from .shooting import RotorMap, to_solver, to_state
+from .shooting import RotorMap, differences_for, to_solver, to_state
 from .status import DIVERGED
 
 #: Revolutions of the sweep that finds the first orbit of a cell from the static state.
@@ -153,7 +153,8 @@ def continue_orbit(state, s0: float, direction: int, zeta0: float, p: float, par
         return continue_branch(rotor.evaluate, z, s0, direction, period=period, settings=local,
                                admissible=outside_wall)
 
-    return refined_branch(run, RotorMap(float(zeta0), float(p), params, int(steps_per_rev)), settings=settings,
+    rotor = RotorMap(float(zeta0), float(p), params, int(steps_per_rev), differences_for(p))
+    return refined_branch(run, rotor, settings=settings,
                           max_steps_per_rev=max(max_steps_per_rev, int(steps_per_rev)), step_tolerance=step_tolerance,
                           multiplier_tolerance=_tolerance(multiplier_tolerance, p),
                           start_steps_per_rev=start_steps_per_rev)
@@ -171,7 +172,7 @@ def doubled_branch(parent: OrbitBranch, index: int, params: ModelParams, *, sett
         return switch_period_doubling(rotor.evaluate, bif_z, settings=local, admissible=outside_wall,
                                       doublings=doublings)
 
-    rotor = RotorMap(parent.zeta0, parent.p, params, parent.steps_per_rev)
+    rotor = RotorMap(parent.zeta0, parent.p, params, parent.steps_per_rev, differences_for(parent.p))
 
     def tidy(branch):  # the refined stretches' crossings where the branch meets its parent, and repeats
         return without_parent_doublings(rotor.evaluate, branch, bif.period, doublings, settings)

@@ -26,6 +26,10 @@ SHRINK_RATIO = 0.25
 DS_DIFF = 1e-6
 #: Smallest trust radius before the solve gives up (below it the step is noise).
 MIN_RADIUS = 1e-13
+#: A Newton iteration is slow when its residual falls by less than this factor: from a start within
+#: reach of a regular root the residual falls by orders of magnitude per iteration (quadratically),
+#: near no root it creeps (:func:`solve_fixed_point`'s ``slow_limit``).
+SLOW_FACTOR = 0.5
 #: Chord iterations of the corrector (a nearby point's Jacobian reused, one map evaluation
 #: without Jacobian each: a third of the lanes of one with it, and no dG/ds) before it falls
 #: back to Newton, and the residual reduction each must achieve (linear convergence at a rate
@@ -54,7 +58,8 @@ class NewtonResult:
     iterations : Jacobian evaluations used.
     converged : residual <= tolerance.
     reason : "converged", "max-iterations", "undefined" (map not defined at the
-        start), "stalled" (the trust radius fell below MIN_RADIUS).
+        start), "stalled" (the trust radius fell below MIN_RADIUS), "slow" (``slow_limit``
+        slow iterations in a row, :data:`SLOW_FACTOR`).
     """
 
     x: np.ndarray
@@ -103,19 +108,22 @@ def _bounded_step(a: np.ndarray, g: np.ndarray, radius: float) -> np.ndarray:
 
 
 def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: float = 1e-10,
-                      max_iterations: int = 40, radius: float = 0.1, admissible=_always) -> NewtonResult:
+                      max_iterations: int = 40, radius: float = 0.1, admissible=_always,
+                      slow_limit: int | None = None) -> NewtonResult:
     """Solve f^period(x) = x at parameter ``s`` from ``x0`` with a trust-region Newton.
 
     ``radius`` is the initial trust radius (2-norm of a step in x); each
     iteration evaluates the Jacobian once, each rejected trial costs one map
-    evaluation without it.
+    evaluation without it. ``slow_limit``: give up (reason "slow") after that many
+    iterations in a row each left the residual above SLOW_FACTOR times the one before;
+    None: only ``max_iterations`` bounds the solve.
     """
     x = np.array(x0, dtype=np.float64)
     out = evaluate(x, s, period, True) if admissible(x) else None
     if out is None:
         return NewtonResult(x, None, math.inf, 0, False, "undefined")
     fx, jac = out
-    iterations = 1
+    iterations, slow, last = 1, 0, math.inf
     while True:
         g = fx - x
         res = float(np.max(np.abs(g)))
@@ -123,6 +131,10 @@ def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: flo
             return NewtonResult(x, jac, res, iterations, True, "converged")
         if iterations >= max_iterations:
             return NewtonResult(x, jac, res, iterations, False, "max-iterations")
+        slow = slow + 1 if res > SLOW_FACTOR * last else 0
+        if slow_limit is not None and slow >= slow_limit:
+            return NewtonResult(x, jac, res, iterations, False, "slow")
+        last = res
         a = jac - np.eye(x.size)
         while True:
             if radius < MIN_RADIUS:

@@ -28,7 +28,7 @@ from .branches import OrbitBranch, continue_orbit
 from .newton import solve_fixed_point
 from .orbits import ORBIT_TOLERANCE, lower_period, outside_wall
 from .params import N_STATE, ModelParams
-from .shooting import RotorMap, to_solver, to_state
+from .shooting import RotorMap, differences_for, to_solver, to_state
 
 #: A seed lies on a branch when one of its points is within this max-norm distance (solver
 #: coordinates, clearance units and their tau-derivatives) of the branch interpolated at its s.
@@ -47,6 +47,16 @@ SEED_UNSTABLE_SPAN = 0.25
 #: of the orbit, where Newton needs 3 to 5; the near-wall "period-2" labels of the paper study
 #: (eps ~ 0.98, s 0.55 to 0.95), which end on the wall with residual 1.4e-5, used all 40.
 SEED_NEWTON_ITERATIONS = 12
+#: ... and a seed's solve gives up after this many slow iterations in a row
+#: (:data:`rotorkernel.newton.SLOW_FACTOR`). In the paper study the one seed off every branch that
+#: solves is a converged orbit of the sweep, whose record repeats to 1e-10 and better, and it takes
+#: one iteration; the 496 that do not (all period-2 labels: the near-wall ones above, and those of
+#: p >= 1 between s 2.35 and 4.55, whose records repeat only to 1e-6 to 5e-3 and barely contract
+#: along the record) crept through all 12 iterations, their residual falling by 0.5 to 0.9 per
+#: iteration or not at all: 13.9 s of the stage's tasks, 14 % to 23 % of the time of each p >= 1
+#: cell with 50-odd of them; with this limit they stop after 3 to 8 Jacobians (one after 11), 4.8 s,
+#: the same branches (docs/orbits.md, "Seeds that do not solve").
+SEED_SLOW_ITERATIONS = 2
 
 
 @dataclass(frozen=True)
@@ -191,9 +201,11 @@ def seed_branches(seeds, followed, zeta0: float, p: float, params: ModelParams =
         if _covered(z, seed.s, seed.period, tracks):
             on += 1
             continue
-        rotor = RotorMap(float(zeta0), float(p), params, max(int(seed.steps_per_rev), int(steps_per_rev)))
+        rotor = RotorMap(float(zeta0), float(p), params, max(int(seed.steps_per_rev), int(steps_per_rev)),
+                         differences_for(p))
         sol = solve_fixed_point(rotor.evaluate, z[-1], seed.s, period=seed.period, tolerance=ORBIT_TOLERANCE,
-                                admissible=outside_wall, max_iterations=SEED_NEWTON_ITERATIONS)
+                                admissible=outside_wall, max_iterations=SEED_NEWTON_ITERATIONS,
+                                slow_limit=SEED_SLOW_ITERATIONS)
         if not sol.converged:
             failed += 1
             continue

@@ -8,10 +8,12 @@ period-k orbit is a root of ``P^k(z) - z`` whatever phi advanced by. The bearing
 wall is the circle ``xi^2 + eta^2 = 1``.
 
 The map ``P^k`` is fixed-step RK4 over k revolutions from tau = 0 (the sweep's
-numerics). Its Jacobian is the central difference of 2 x 10 perturbed
-trajectories, integrated beside the centre trajectory as one batch of 21
-lanes of :mod:`rotorkernel.lanes` (docs/model.md, "Periodic orbits", says why
-this and not variational equations).
+numerics). Its Jacobian is a finite difference of perturbed trajectories,
+integrated beside the centre trajectory as one batch of lanes of
+:mod:`rotorkernel.lanes`: central (2 x 10 perturbed, 21 lanes), or forward
+(10 perturbed, 11 lanes) where the map is smooth and half the lanes are enough
+(:func:`differences_for`; docs/model.md, "Periodic orbits", says why this and
+not variational equations).
 """
 
 from __future__ import annotations
@@ -32,8 +34,18 @@ from .ensemble import forcing_arrays
 #: truncation error is ~DELTA^2 |P'''| and the rounding error ~1e-16 |P| / DELTA,
 #: both about 1e-10 at this value (measured in tests/rotorkernel/test_orbits.py).
 DELTA = 1e-5
-#: Lanes of one Jacobian: the centre and a +/- perturbation of each coordinate.
+#: Lanes of one central-difference Jacobian: the centre and a +/- perturbation of each coordinate.
 N_LANES = 2 * N_STATE + 1
+#: Perturbation of the forward differences: the truncation error is ~FORWARD_DELTA |P''| / 2 and the
+#: rounding error ~1e-15 / FORWARD_DELTA (the centre's rounding: DELTA's 1e-10 times DELTA), about
+#: 5e-8 and 1e-8 at this value, near the optimum sqrt(2e-15 / |P''|) for |P''| of order 1. Measured
+#: against the central differences on the paper's branches at p >= 1 (docs/model.md, "The monodromy
+#: matrix").
+FORWARD_DELTA = 1e-7
+#: Lanes of one forward-difference Jacobian: the centre and a + perturbation of each coordinate.
+N_FORWARD_LANES = N_STATE + 1
+#: The finite-difference schemes of :class:`RotorMap`.
+CENTRAL, FORWARD = "central", "forward"
 
 
 @lru_cache(maxsize=16)
@@ -46,6 +58,14 @@ def _forcing(b: float, steps_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
 #: The Jacobian's perturbed starts in a batch: row 1 + j has coordinate j plus DELTA, row 1 + N_STATE + j minus.
 _AXES = np.arange(N_STATE)
 _PLUS, _MINUS = 1 + _AXES, 1 + N_STATE + _AXES
+
+
+def differences_for(p: float) -> str:
+    """The Jacobian's scheme on the branches of exponent ``p``: FORWARD where the map is smooth in the
+    state (p >= 1: half the lanes of CENTRAL, errors ~5e-8 against the n/2n multiplier tolerance
+    3e-4), CENTRAL below (sgn(v)|v|^p has no derivative at v = 0, and the central difference over
+    +/- DELTA averages over the RK4 map's smooth pieces: docs/model.md, "p = 0.5")."""
+    return FORWARD if float(p) >= 1.0 else CENTRAL
 
 
 @lru_cache(maxsize=64)
@@ -92,16 +112,23 @@ class RotorMap:
     zeta0, p : suspension damping coefficient and power-law exponent.
     params : the other dimensionless groups.
     steps_per_rev : RK4 steps per revolution.
+    differences : the Jacobian's finite differences: CENTRAL (2 x 10 perturbed trajectories, DELTA)
+        or FORWARD (10, FORWARD_DELTA).
     """
 
     zeta0: float
     p: float
     params: ModelParams
     steps_per_rev: int
+    differences: str = CENTRAL
+
+    def __post_init__(self):
+        if self.differences not in (CENTRAL, FORWARD):
+            raise ValueError(f"differences = {self.differences!r}: must be {CENTRAL!r} or {FORWARD!r}")
 
     def with_steps(self, steps_per_rev: int) -> "RotorMap":
-        """The same map at another step count."""
-        return RotorMap(self.zeta0, self.p, self.params, int(steps_per_rev))
+        """The same map, its differences too, at another step count."""
+        return RotorMap(self.zeta0, self.p, self.params, int(steps_per_rev), self.differences)
 
     def evaluate(self, z: np.ndarray, s: float, period: int = 1, jacobian: bool = True):
         """``P^period(z)`` at speed ratio ``s`` and (with ``jacobian``) its Jacobian in z.
@@ -113,15 +140,19 @@ class RotorMap:
         z = np.asarray(z, dtype=np.float64)
         if not (np.isfinite(z).all() and 0.0 < journal_eps(z) < 1.0):
             return None
-        starts = np.repeat(z[None, :], N_LANES if jacobian else 1, axis=0)
+        forward = self.differences == FORWARD
+        starts = np.repeat(z[None, :], (N_FORWARD_LANES if forward else N_LANES) if jacobian else 1, axis=0)
         if jacobian:
-            starts[_PLUS, _AXES] += DELTA
-            starts[_MINUS, _AXES] -= DELTA
+            starts[_PLUS, _AXES] += FORWARD_DELTA if forward else DELTA
+            if not forward:
+                starts[_MINUS, _AXES] -= DELTA
         ends = self._advance(starts, s, period)
         if ends is None:
             return None
         if not jacobian:
             return ends[0], None
+        if forward:
+            return ends[0], (ends[1:] - ends[0]).T / FORWARD_DELTA
         jac = (ends[1:1 + N_STATE] - ends[1 + N_STATE:]).T / (2.0 * DELTA)
         return ends[0], jac
 

@@ -83,12 +83,13 @@ class CensusSeeds:
 class CellOrbits:
     """A cell's branches (low-s, doublings, sweep seeds', census seeds', in that order) and what the
     seeds gave: branches from the sweep's seeds, sweep seeds left for want of slots, the census's
-    (None without a census)."""
+    (None without a census), sweep seeds off every branch that Newton did not solve."""
 
     branches: list
     seed_branches: int
     seeds_left: int
     census: CensusSeeds | None = None
+    seeds_not_solved: int = 0
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,7 @@ class OrbitsResult:
     n_seed_branches: int
     n_seeds_left: int
     census: CensusSeeds | None = None
+    n_seeds_not_solved: int = 0
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,7 @@ class OrbitsStats:
     seed_branches: int
     seeds_left: int
     census: CensusSeeds | None = None
+    seeds_not_solved: int = 0
 
 
 def orbits_context(study) -> OrbitsContext:
@@ -162,10 +165,11 @@ def compute_cell(ctx: OrbitsContext, zeta0: float, p: float, seeds: tuple[Seed, 
     sweep = seeded(seeds, branches, "seed")
     branches = branches + list(sweep.branches)
     if census is None:
-        return CellOrbits(branches, len(sweep.branches), sweep.left)
+        return CellOrbits(branches, len(sweep.branches), sweep.left, seeds_not_solved=sweep.not_solved)
     got = seeded(census, branches, "census")
     return CellOrbits(branches + list(got.branches), len(sweep.branches), sweep.left,
-                      CensusSeeds(len(census), len(got.branches), got.on_branch, got.not_solved, got.left))
+                      CensusSeeds(len(census), len(got.branches), got.on_branch, got.not_solved, got.left),
+                      sweep.not_solved)
 
 
 def first_orbit_indices(ctx: OrbitsContext) -> list[int] | None:
@@ -271,7 +275,7 @@ def run_orbit_cell(store: str, ctx: OrbitsContext, cell: Cell) -> OrbitsResult:
     write_cell(store, cell.iz, cell.ip, got.branches, seconds, shapes)
     return OrbitsResult(cell_name(cell), seconds, len(got.branches),
                         sum(len(b.branch.bifurcations) for b in got.branches), got.seed_branches, got.seeds_left,
-                        got.census)
+                        got.census, got.seeds_not_solved)
 
 
 class OrbitsStage:
@@ -313,7 +317,7 @@ class OrbitsStage:
             if censused else None
         return OrbitsStats(len(results), sum(r.n_branches for r in results), sum(r.n_bifurcations for r in results),
                            wall_seconds, sum(r.kernel_seconds for r in results), sum(r.n_seed_branches for r in results),
-                           sum(r.n_seeds_left for r in results), census)
+                           sum(r.n_seeds_left for r in results), census, sum(r.n_seeds_not_solved for r in results))
 
     def plan_rows(self, study, ns_per_step: float, workers: int) -> PlanRows:
         """Its tasks (one per cell) and its wall time at :data:`SECONDS_PER_CELL_PER_S`."""

@@ -13,8 +13,9 @@ import yaml
 
 from pipeline.plan.sweep import cells, plan
 from pipeline.report.orbits import stable_orbit_layer, write_orbits_report
-from pipeline.stages.orbits import (OrbitsStage, cell_seeds, cell_sweep_states, compute_cell, first_orbit_indices,
-                                   first_orbit_states, longest_first, orbits_context, run_orbit_cell)
+from pipeline.stages.orbits import (OrbitsResult, OrbitsStage, cell_seeds, cell_sweep_states, compute_cell,
+                                   first_orbit_indices, first_orbit_states, longest_first, orbits_context,
+                                   run_orbit_cell)
 from pipeline.stages.sweep import SweepStage
 from pipeline.stages.registry import segment_flags, study_stages
 from pipeline.store.layout import open_store, prepare_store, store_path
@@ -67,6 +68,33 @@ def test_the_demo_and_the_paper_get_the_orbits_stage_after_the_sweep():
     assert OrbitsStage.needs == ("sweep",) and OrbitsStage.uses == ("census",)
     assert [s.name for s in study_stages(load_study(DEMO))] == ["sweep", "detail", "orbits"]
     assert [s.name for s in study_stages(load_study(JOBS / "paper.yaml"))] == ["sweep", "detail", "orbits", "chart"]
+
+
+def test_seed_solves_that_give_up_early_lose_no_orbit_and_are_counted(serial, monkeypatch):
+    """The demo's sweep seeds off every branch that Newton does not solve (its p = 1 cell sits on
+    period-2 motions from s = 0.45 that are no orbit): the solves that stop after
+    SEED_SLOW_ITERATIONS slow iterations give the cell the same branches and the same count as
+    solves that use all SEED_NEWTON_ITERATIONS, and the stage's stats sum the counts."""
+    import rotorkernel.seeds as seeds
+
+    study, path, _, _ = serial
+    ctx = orbits_context(study)
+
+    def cell_results():
+        return [compute_cell(ctx, c.zeta0, c.p, cell_seeds(str(path), ctx, c), None,
+                             cell_sweep_states(str(path), ctx, c)) for c in cells(study)]
+
+    limited = cell_results()
+    monkeypatch.setattr(seeds, "SEED_SLOW_ITERATIONS", None)
+    full = cell_results()
+    assert sum(r.seeds_not_solved for r in limited) > 0
+    for a, b in zip(limited, full):
+        assert a.seeds_not_solved == b.seeds_not_solved and a.seed_branches == b.seed_branches
+        assert bifurcation_rows(a.branches) == bifurcation_rows(b.branches)
+    results = [OrbitsResult("cell", 0.0, len(r.branches), 0, r.seed_branches, r.seeds_left, None, r.seeds_not_solved)
+               for r in limited]
+    stats = OrbitsStage().stats(results, 1.0, 2, 2)
+    assert stats.seeds_not_solved == sum(r.seeds_not_solved for r in limited)
 
 
 def test_the_paper_cells_are_submitted_costliest_first():

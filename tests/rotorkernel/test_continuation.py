@@ -205,3 +205,29 @@ def test_chord_solve_from_a_nearby_jacobian_finds_the_newton_root_with_one_jacob
     assert fallback.converged and newton.iterations > 1  # the chord's root would count 1
     np.testing.assert_array_equal(fallback.x, newton.x)
     assert fallback.iterations == newton.iterations
+
+
+def _creeping(x, s, period, jacobian):
+    """x -> x + x^-1/2 (x > 0): no fixed point; Newton's step triples x, the residual creeps down by 3^-1/2."""
+    y = x.copy()
+    for _ in range(period):
+        y = y + y ** -0.5
+    return y, (np.array([[1.0 - 0.5 * x[0] ** -1.5]]) if jacobian else None)
+
+
+def test_a_solve_that_creeps_gives_up_after_its_slow_iterations_and_a_root_is_unchanged():
+    """With ``slow_limit`` the solve stops ("slow") once that many iterations in a row left the
+    residual above SLOW_FACTOR of the one before; without it, it creeps to max_iterations. A regular
+    root is found bit for bit as without the limit."""
+    from rotorkernel.newton import SLOW_FACTOR
+
+    positive = lambda x: x[0] > 0  # noqa: E731
+    creep = solve_fixed_point(_creeping, np.array([1.0]), 0.0, admissible=positive, max_iterations=12)
+    assert (creep.reason, creep.iterations) == ("max-iterations", 12)
+    slow = solve_fixed_point(_creeping, np.array([1.0]), 0.0, admissible=positive, max_iterations=12, slow_limit=2)
+    assert slow.reason == "slow" and not slow.converged and slow.iterations == 3  # residuals 1, then 2 slow
+    assert slow.residual > SLOW_FACTOR ** 2 * 1.0
+    f = iterated(fold_map)
+    plain, limited = (solve_fixed_point(f, np.array([0.9]), 0.25, slow_limit=k) for k in (None, 2))
+    assert limited.converged and limited.iterations == plain.iterations
+    np.testing.assert_array_equal(limited.x, plain.x)

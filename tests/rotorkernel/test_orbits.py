@@ -153,3 +153,32 @@ def test_rotor_map_pickles_and_is_deterministic(orbit_p3):
     copy = pickle.loads(pickle.dumps(rotor.evaluate))
     a, b = rotor.evaluate(z, 0.3, 1, True), copy(z, 0.3, 1, True)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+@pytest.mark.parametrize("p", [1.0, 3.0])
+def test_forward_differences_give_the_central_multipliers_and_liouvilles_determinant(p):
+    """The branches' Jacobian at p >= 1 (forward differences, shooting.differences_for): its centre is
+    the central scheme's P bit for bit, its multipliers agree with the central ones to 1e-6 relative
+    (their error ~6e-8, the n/2n tolerance 3e-4), and so does its log det (the central one's is
+    Liouville's integral, test_liouville_determinant)."""
+    from rotorkernel.shooting import CENTRAL, FORWARD, RotorMap, differences_for, to_solver
+
+    s = 0.3
+    orbit = periodic_orbit(_sweep_to(s, p).final_state[-1], s, ZETA0, p, PARAMS)
+    assert orbit.converged and differences_for(p) == FORWARD
+    z = to_solver(orbit.state)
+    central = RotorMap(ZETA0, p, PARAMS, orbit.steps_per_rev, CENTRAL).evaluate(z, s)
+    forward = RotorMap(ZETA0, p, PARAMS, orbit.steps_per_rev, FORWARD).evaluate(z, s)
+    assert np.array_equal(central[0], forward[0])
+    assert not np.array_equal(central[1], forward[1])
+    mu = np.linalg.eigvals(forward[1])
+    assert multiplier_distance(orbit.multipliers, mu[np.argsort(-np.abs(mu))]) <= 1e-6
+    assert float(np.sum(np.log(mu)).real) == pytest.approx(float(np.sum(np.log(orbit.multipliers)).real), abs=1e-6)
+
+
+def test_differences_below_p_one_stay_central_and_a_bad_scheme_is_refused():
+    from rotorkernel.shooting import CENTRAL, RotorMap, differences_for
+
+    assert [differences_for(p) for p in (0.5, 0.99)] == [CENTRAL, CENTRAL]
+    with pytest.raises(ValueError, match="differences = 'backward'"):
+        RotorMap(ZETA0, 3.0, PARAMS, 600, "backward")
