@@ -9,6 +9,7 @@ returns what it wrote so that the manifest and the report page list it.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import html
 import io
 import json
@@ -30,6 +31,7 @@ from .compare import PublishedTable, compare_cell, compare_json, compare_markdow
 from .figures.style import param_title
 from .census_reach import reach_json, reach_markdown, reach_rows
 from .layers import LAYERS, cell_evidence, layer_masks
+from .record_drift import cell_drifts
 from .orbit_evidence import OrbitInputs, point_evidence
 from .multistability import count_columns, multistability_json, multistability_markdown, multistability_rows
 from .table import Table1, grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown, window_text
@@ -55,6 +57,8 @@ class CensusData:
     attractor_orbit_period: np.ndarray | None = None
     attractor_reached: np.ndarray | None = None
     attractor_starts: np.ndarray | None = None
+    #: The upward labels' periods (0 where not periodic); None where the caller has no labels' periods.
+    up_period: np.ndarray | None = None
 
     @property
     def kinds(self) -> np.ndarray | None:
@@ -105,6 +109,10 @@ def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_
     A point counts as refined where the store's ``refined`` says the upward sweep refined it.
     The census parts are None for a store without a census group.
     """
+    return dataclasses.replace(_census_data(group, labels, classify), up_period=np.asarray(labels.period))
+
+
+def _census_data(group: zarr.Group, labels, classify: ClassifySettings) -> CensusData:
     up_section = np.asarray(group["section"][...])
     up_code, k, w = labels.code, labels.band_k, labels.band_width
     refined = np.asarray(group["refined"][...]).astype(bool)
@@ -184,7 +192,9 @@ def comparison(study, tables, data: CensusData, published: PublishedTable, orbit
                                None if labels is None else labels[iz, ip],
                                share, data.refined[iz, ip])
         orb = None if ref is None else _orbit_evidence(orbits, iz, ip, s, inside, data)
-        rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev, orb))
+        drifts = () if orb is None or data.up_period is None else cell_drifts(
+            s[inside], np.where(ev.strict, data.up_period[iz, ip][inside], 0), orb, data.up_section[iz, ip][inside])
+        rows.append(compare_cell(z, p, ref, s, published.s_window, layers, ev, orb, drifts))
     return rows
 
 

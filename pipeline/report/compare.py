@@ -22,7 +22,9 @@ explained from the data at that point, by the first rule that holds, in this ord
 
 *Orbit evidence.* With the store's periodic orbits (an ``orbits`` section), every disagreeing
 point also names what the orbits say there, and the published onsets are read against the
-attractor's size relative to its orbit (:mod:`pipeline.report.orbit_evidence`).
+attractor's size relative to its orbit (:mod:`pipeline.report.orbit_evidence`); every point the
+strict layer calls periodic without a stable orbit there gets how closely its record repeats
+(:mod:`pipeline.report.record_drift`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from ..study.grid import EDGE_RTOL
 from ..study.published import PublishedTable, load_published  # noqa: F401  (the comparison reads it)
 from .orbit_evidence import (Onset, OrbitEvidence, best_threshold, cell_onsets, evidence_markdown,
                              small_torus_markdown)
+from .record_drift import RecordDrift, drift_markdown
 from .table import Interval, format_intervals, grid_decimals, window_text
 
 #: The explanation kinds, in the order they are tried.
@@ -191,6 +194,7 @@ class CellComparison:
     explanations: tuple[Explanation, ...]
     orbit_evidence: tuple[OrbitEvidence, ...] | None = None
     onsets: tuple[Onset, ...] = ()
+    drifts: tuple[RecordDrift, ...] = ()
 
     def as_json(self) -> dict:
         doc = {
@@ -203,16 +207,19 @@ class CellComparison:
         if self.orbit_evidence is not None:
             doc["orbit_evidence"] = [e.as_json() for e in self.orbit_evidence]
             doc["onsets"] = [o.as_json() for o in self.onsets]
+            doc["periodic_without_orbit"] = [d.as_json() for d in self.drifts]
         return doc
 
 
 def compare_cell(zeta0: float, p: float, published: tuple[Interval, ...] | None, s: np.ndarray,
                  window: tuple[float, float], layers: dict[str, tuple[tuple[Interval, ...], np.ndarray]],
-                 evidence: CellEvidence | None, orbits: list[OrbitEvidence] | None = None) -> CellComparison:
+                 evidence: CellEvidence | None, orbits: list[OrbitEvidence] | None = None,
+                 drifts: tuple[RecordDrift, ...] = ()) -> CellComparison:
     """Compare one cell: ``layers`` maps a layer name to (its intervals, its periodic mask on ``s``).
 
     ``evidence`` (on the grid points inside ``window``) is needed for a readable cell; ``orbits``,
-    the orbit evidence at those points where the store holds the cell's orbits.
+    the orbit evidence at those points where the store holds the cell's orbits; ``drifts``, the
+    records of its periodic points without a stable orbit (:func:`pipeline.report.record_drift.cell_drifts`).
     """
     if published is None:
         rows = tuple(LayerAgreement(name, iv, None) for name, (iv, _) in layers.items())
@@ -229,7 +236,7 @@ def compare_cell(zeta0: float, p: float, published: tuple[Interval, ...] | None,
     eps = EDGE_RTOL * max(1.0, float(np.max(np.abs(s), initial=0.0)))
     onsets = cell_onsets(zeta0, p, published, np.asarray(evidence.s), window, orbits, eps)
     return CellComparison(zeta0, p, tuple(published), rows, explain_cell(evidence),
-                          tuple(orbits[i] for i in np.flatnonzero(disagree)), tuple(onsets))
+                          tuple(orbits[i] for i in np.flatnonzero(disagree)), tuple(onsets), tuple(drifts))
 
 
 def all_onsets(rows: list[CellComparison]) -> list[Onset]:
@@ -300,4 +307,5 @@ def compare_markdown(rows: list[CellComparison], published: PublishedTable, grid
         lines.append("| " + " | ".join([f"{r.zeta0:g}", f"{r.p:g}", pub] + cells + [why]) + " |")
     if _with_orbits(rows):
         lines += evidence_markdown(rows, d) + small_torus_markdown(all_onsets(rows), best_threshold(all_onsets(rows)))
+        lines += drift_markdown(rows, lambda points: _point_runs(points, grid, d))
     return "\n".join(lines) + "\n"

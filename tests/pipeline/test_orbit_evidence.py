@@ -108,6 +108,37 @@ def test_every_differing_point_names_its_orbit_evidence(run):
     assert p1[0.65]["case"] == "no orbit"
 
 
+def test_periodic_points_without_a_stable_orbit_say_how_their_record_repeats(run):
+    """Every point of the window the strict layer calls periodic where no stored branch speaks for a
+    stable orbit, with its record's repeat distances at its label's period, recomputed here from the
+    store's section in (xi, eta) = (eps sin phi, -eps cos phi)."""
+    from pipeline.report.record_drift import DRIFT_REVS
+
+    out, doc, md = run
+    g, o = _store(out)
+    grid = np.asarray(g["s"][...])
+    labels, periods = np.asarray(g["label"][...]), np.asarray(g["period"][...])
+    listed = 0
+    for ip, cell in enumerate(doc["cells"]):
+        expected = [float(x) for i, x in enumerate(grid) if labels[0, ip, i] == 1
+                    and not any(r[1] for r in _nearest(o, ip, float(x)) if r[0] <= NEAREST_DS)]
+        got = cell["periodic_without_orbit"]
+        assert [d["s"] for d in got] == expected
+        for d in got:
+            i = int(np.argmin(np.abs(grid - d["s"])))
+            sec = np.asarray(g["section"][0, ip, i])
+            z = sec.copy()
+            z[:, 8], z[:, 9] = sec[:, 8] * np.sin(sec[:, 9]), -sec[:, 8] * np.cos(sec[:, 9])
+            k = int(periods[0, ip, i])
+            dist = np.max(np.abs(z[k:] - z[:-k]), axis=1)
+            assert d["period"] == k
+            assert d["first"] == pytest.approx(np.mean(dist[:DRIFT_REVS]), rel=1e-12)
+            assert d["last"] == pytest.approx(np.mean(dist[-DRIFT_REVS:]), rel=1e-12)
+        listed += len(got)
+    assert listed > 0  # the branches end at 0.52: the periodic points above have none
+    assert "## Periodic in the strict layer, without a stable orbit" in md
+
+
 def test_the_onsets_are_read_against_the_ratio(run):
     out, doc, md = run
     onsets = [o for cell in doc["cells"] for o in cell["onsets"]]
