@@ -24,10 +24,10 @@ from .defaults import BRANCH_MAX_STEPS_PER_REV
 from .stretches import LOCAL_POINTS, refine_stretches
 from .switching import switch_period_doubling, without_parent_doublings
 from .integrate import sweep
-from .orbits import SMOOTH_P, multiplier_tolerance_for, outside_wall, periodic_orbit
+from .orbits import multiplier_tolerance_for, outside_wall, periodic_orbit
 from .params import ModelParams, static_state
 from .refine import MAX_STEPS_PER_REV, TOLERANCE
-from .shooting import RotorMap, differences_for, to_solver, to_state
+from .shooting import SMOOTH_P, RotorMap, differences_for, to_solver, to_state
 from .status import DIVERGED
 
 #: Revolutions of the sweep that finds the first orbit of a cell from the static state.

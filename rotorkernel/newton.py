@@ -26,9 +26,11 @@ SHRINK_RATIO = 0.25
 DS_DIFF = 1e-6
 #: Smallest trust radius before the solve gives up (below it the step is noise).
 MIN_RADIUS = 1e-13
-#: A Newton iteration is slow when its residual falls by less than this factor: from a start within
-#: reach of a regular root the residual falls by orders of magnitude per iteration (quadratically),
-#: near no root it creeps (:func:`solve_fixed_point`'s ``slow_limit``).
+#: A Newton iteration is slow when its residual falls by less than this factor and its step did not
+#: grow the trust radius: from a start within reach of a regular root the residual falls by orders of
+#: magnitude per iteration (quadratically); on the way to a root farther than the radius the steps
+#: are clipped but the model is good, so the radius grows; near no root the residual creeps
+#: (:func:`solve_fixed_point`'s ``slow_limit``).
 SLOW_FACTOR = 0.5
 #: Chord iterations of the corrector (a nearby point's Jacobian reused, one map evaluation
 #: without Jacobian each: a third of the lanes of one with it, and no dG/ds) before it falls
@@ -115,15 +117,18 @@ def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: flo
     ``radius`` is the initial trust radius (2-norm of a step in x); each
     iteration evaluates the Jacobian once, each rejected trial costs one map
     evaluation without it. ``slow_limit``: give up (reason "slow") after that many
-    iterations in a row each left the residual above SLOW_FACTOR times the one before;
-    None: only ``max_iterations`` bounds the solve.
+    iterations in a row each left the residual above SLOW_FACTOR times the one before
+    without growing the trust radius; None: only ``max_iterations`` bounds the solve.
     """
+    if slow_limit is not None and (int(slow_limit) != slow_limit or slow_limit < 1):
+        raise ValueError(f"slow_limit = {slow_limit!r}: must be an integer >= 1 (slow iterations in a row "
+                         "before the solve gives up), or None for no limit")
     x = np.array(x0, dtype=np.float64)
     out = evaluate(x, s, period, True) if admissible(x) else None
     if out is None:
         return NewtonResult(x, None, math.inf, 0, False, "undefined")
     fx, jac = out
-    iterations, slow, last = 1, 0, math.inf
+    iterations, slow, last, grew = 1, 0, math.inf, False
     while True:
         g = fx - x
         res = float(np.max(np.abs(g)))
@@ -131,10 +136,10 @@ def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: flo
             return NewtonResult(x, jac, res, iterations, True, "converged")
         if iterations >= max_iterations:
             return NewtonResult(x, jac, res, iterations, False, "max-iterations")
-        slow = slow + 1 if res > SLOW_FACTOR * last else 0
+        slow = slow + 1 if res > SLOW_FACTOR * last and not grew else 0
         if slow_limit is not None and slow >= slow_limit:
             return NewtonResult(x, jac, res, iterations, False, "slow")
-        last = res
+        last, start_radius = res, radius
         a = jac - np.eye(x.size)
         while True:
             if radius < MIN_RADIUS:
@@ -157,7 +162,7 @@ def solve_fixed_point(evaluate, x0, s: float, *, period: int = 1, tolerance: flo
                 if full is not None:
                     break
                 radius = 0.25 * np.linalg.norm(d)
-        x = trial
+        x, grew = trial, radius > start_radius
         fx, jac = full
         iterations += 1
 

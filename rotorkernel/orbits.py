@@ -24,7 +24,7 @@ from .ensemble import check_scalars, checked_int
 from .newton import least_period, solve_fixed_point
 from .params import IEPS, N_STATE, ModelParams
 from .refine import ERROR_VARS, MAX_STEPS_PER_REV, TOLERANCE, step_levels
-from .shooting import RotorMap, journal_eps, to_solver, to_state
+from .shooting import SMOOTH_P, RotorMap, journal_eps, to_solver, to_state
 
 #: Largest eccentricity ratio a solver iterate may have at the section. The
 #: oil-film model is singular at eps = 1, and near it eps' ~ (1 - eps^2)^(5/2)
@@ -52,8 +52,7 @@ MULTIPLIER_TOLERANCE = 3e-4
 #: decides stability: a branch point must also give the same stability and the same signs of the
 #: three test functions at n and 2n (rotorkernel.branches).
 FLOOR_MULTIPLIER_TOLERANCE = 1e-3
-#: Exponents below this have the floor (|v|^p is not differentiable at v = 0 for p < 1).
-SMOOTH_P = 1.0
+# Exponents below SMOOTH_P (rotorkernel.shooting, which chooses the Jacobian's differences by it) have the floor.
 
 
 @dataclass(frozen=True)

@@ -47,15 +47,15 @@ SEED_UNSTABLE_SPAN = 0.25
 #: of the orbit, where Newton needs 3 to 5; the near-wall "period-2" labels of the paper study
 #: (eps ~ 0.98, s 0.55 to 0.95), which end on the wall with residual 1.4e-5, used all 40.
 SEED_NEWTON_ITERATIONS = 12
-#: ... and a seed's solve gives up after this many slow iterations in a row
-#: (:data:`rotorkernel.newton.SLOW_FACTOR`). In the paper study the one seed off every branch that
-#: solves is a converged orbit of the sweep, whose record repeats to 1e-10 and better, and it takes
-#: one iteration; the 496 that do not (all period-2 labels: the near-wall ones above, and those of
-#: p >= 1 between s 2.35 and 4.55, whose records repeat only to 1e-6 to 5e-3 and barely contract
-#: along the record) crept through all 12 iterations, their residual falling by 0.5 to 0.9 per
-#: iteration or not at all: 13.9 s of the stage's tasks, 14 % to 23 % of the time of each p >= 1
-#: cell with 50-odd of them; with this limit they stop after 3 to 8 Jacobians (one after 11), 4.8 s,
-#: the same branches (docs/orbits.md, "Seeds that do not solve").
+#: Slow Newton iterations in a row (:data:`rotorkernel.newton.SLOW_FACTOR`) after which a seed's solve
+#: gives up. In the paper study the one seed off every branch that solves is a converged orbit of the
+#: sweep, whose record repeats to 1e-10 and better, and it takes one iteration. Of the 496 that do not
+#: (all period-2 labels: the near-wall ones above, and those of p >= 1 between s 2.35 and 4.55, whose
+#: records repeat only to 1e-6 to 5e-3 and barely contract along the record), 15 start where the map
+#: is not defined and 481 crept through all 12 iterations, their residual falling by 0.5 to 0.9 per
+#: iteration or not at all. With this limit 480 stop "slow" after 3 to 12 Jacobians (467 after at
+#: most 8) and one at the 12: their solves took 3.7 s against 18.4 s, one pass in one process, and
+#: no seed's outcome changed (docs/orbits.md, "Seeds that do not solve").
 SEED_SLOW_ITERATIONS = 2
 
 

@@ -38,14 +38,18 @@ DELTA = 1e-5
 N_LANES = 2 * N_STATE + 1
 #: Perturbation of the forward differences: the truncation error is ~FORWARD_DELTA |P''| / 2 and the
 #: rounding error ~1e-15 / FORWARD_DELTA (the centre's rounding: DELTA's 1e-10 times DELTA), about
-#: 5e-8 and 1e-8 at this value, near the optimum sqrt(2e-15 / |P''|) for |P''| of order 1. Measured
-#: against the central differences on the paper's branches at p >= 1 (docs/model.md, "The monodromy
-#: matrix").
+#: 5e-8 and 1e-8 at this value (~6e-8 together), near the optimum sqrt(2e-15 / |P''|) for |P''| of
+#: order 1. Measured against the central differences on the paper's branches at p >= 1
+#: (docs/model.md, "The monodromy matrix").
 FORWARD_DELTA = 1e-7
 #: Lanes of one forward-difference Jacobian: the centre and a + perturbation of each coordinate.
 N_FORWARD_LANES = N_STATE + 1
 #: The finite-difference schemes of :class:`RotorMap`.
 CENTRAL, FORWARD = "central", "forward"
+#: Exponents from this up make the map smooth in the state; below it sgn(v)|v|^p has no derivative at
+#: v = 0 (p < 1), the map is only piecewise smooth and its multipliers have a floor
+#: (rotorkernel.orbits.FLOOR_MULTIPLIER_TOLERANCE).
+SMOOTH_P = 1.0
 
 
 @lru_cache(maxsize=16)
@@ -62,10 +66,10 @@ _PLUS, _MINUS = 1 + _AXES, 1 + N_STATE + _AXES
 
 def differences_for(p: float) -> str:
     """The Jacobian's scheme on the branches of exponent ``p``: FORWARD where the map is smooth in the
-    state (p >= 1: half the lanes of CENTRAL, errors ~5e-8 against the n/2n multiplier tolerance
-    3e-4), CENTRAL below (sgn(v)|v|^p has no derivative at v = 0, and the central difference over
-    +/- DELTA averages over the RK4 map's smooth pieces: docs/model.md, "p = 0.5")."""
-    return FORWARD if float(p) >= 1.0 else CENTRAL
+    state (p >= SMOOTH_P: half the lanes of CENTRAL, errors ~6e-8 against the n/2n multiplier
+    tolerance 3e-4), CENTRAL below (the central difference over +/- DELTA averages over the RK4
+    map's smooth pieces: docs/model.md, "p = 0.5")."""
+    return FORWARD if float(p) >= SMOOTH_P else CENTRAL
 
 
 @lru_cache(maxsize=64)

@@ -9,7 +9,6 @@ returns what it wrote so that the manifest and the report page list it.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import html
 import io
 import json
@@ -109,15 +108,11 @@ def census_data(group: zarr.Group, labels, classify: ClassifySettings = DEFAULT_
     A point counts as refined where the store's ``refined`` says the upward sweep refined it.
     The census parts are None for a store without a census group.
     """
-    return dataclasses.replace(_census_data(group, labels, classify), up_period=np.asarray(labels.period))
-
-
-def _census_data(group: zarr.Group, labels, classify: ClassifySettings) -> CensusData:
     up_section = np.asarray(group["section"][...])
-    up_code, k, w = labels.code, labels.band_k, labels.band_width
+    up_code, k, w, period = labels.code, labels.band_k, labels.band_width, np.asarray(labels.period)
     refined = np.asarray(group["refined"][...]).astype(bool)
     if GROUP not in group:
-        return CensusData(up_code, up_section, k, w, None, None, None, None, None, refined)
+        return CensusData(up_code, up_section, k, w, None, None, None, None, None, refined, up_period=period)
     g = group[GROUP]
     down_code, down_section = _down_codes(g, classify)
     n = np.asarray(g["n_attractors"][...])
@@ -125,12 +120,13 @@ def _census_data(group: zarr.Group, labels, classify: ClassifySettings) -> Censu
         raise StoreError(f"the census group of {group.store_path} has attractors without kinds: it was computed "
                          "before the identification by orbits; remove the store and run the study again")
     if not np.any(n >= 0):
-        return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined)
+        return CensusData(up_code, up_section, k, w, down_code, down_section, None, None, None, refined,
+                          up_period=period)
     return CensusData(up_code, up_section, k, w, down_code, down_section, n,
                       np.asarray(g["attractor_label"][...]), np.asarray(g["attractor_share"][...]), refined,
                       np.asarray(g["n_diverged"][...]), np.asarray(g["attractor_size"][...]),
                       np.asarray(g["attractor_kind"][...]), np.asarray(g["attractor_orbit_period"][...]),
-                      np.asarray(g["attractor_reached"][...]), np.asarray(g["attractor_starts"][...]))
+                      np.asarray(g["attractor_reached"][...]), np.asarray(g["attractor_starts"][...]), period)
 
 
 def layer_tables(study, data: CensusData) -> list[tuple[str, Table1, np.ndarray]]:

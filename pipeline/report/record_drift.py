@@ -41,36 +41,35 @@ class RecordDrift:
         return self.last / self.first if self.first > 0 else math.nan
 
     def as_json(self) -> dict:
-        return {"s": self.s, "period": self.period, "first": self.first, "last": self.last}
+        def num(x):
+            return float(x) if math.isfinite(x) else None
+        return {"s": self.s, "period": self.period, "first": num(self.first), "last": num(self.last)}
 
 
-def record_drift(section: np.ndarray, s: float, period: int) -> RecordDrift | None:
-    """The drift of the record ``section`` (R, 10), model layout, at ``period``; None if it has fewer
-    than DRIFT_REVS + period finite revolutions."""
-    sec = np.asarray(section, dtype=np.float64)
-    z = to_solver(sec[np.all(np.isfinite(sec), axis=1)])
+def record_drift(section: np.ndarray, s: float, period: int) -> RecordDrift:
+    """The drift of the record ``section`` (R, 10), model layout, at ``period`` (>= 1). A revolution
+    that is not finite leaves out the distances it takes part in; an end of the record without a
+    finite distance (a record shorter than DRIFT_REVS + period revolutions, say) gives NaN there."""
+    z = to_solver(np.asarray(section, dtype=np.float64))
     k = int(period)
-    if k < 1 or len(z) < DRIFT_REVS + k:
-        return None
-    d = np.max(np.abs(z[k:] - z[:-k]), axis=1)
-    return RecordDrift(float(s), k, float(np.mean(d[:DRIFT_REVS])), float(np.mean(d[-DRIFT_REVS:])))
+    d = np.max(np.abs(z[k:] - z[:-k]), axis=1) if len(z) > k else np.empty(0)
+    ends = [d[:DRIFT_REVS], d[-DRIFT_REVS:]] if len(d) >= DRIFT_REVS else [d[:0], d[:0]]
+    first, last = (float(np.nanmean(e)) if np.isfinite(e).any() else math.nan for e in ends)
+    return RecordDrift(float(s), k, first, last)
 
 
 def cell_drifts(s: np.ndarray, period: np.ndarray, evidence, sections: np.ndarray) -> tuple[RecordDrift, ...]:
     """The drifts of a cell's periodic points (``period`` > 0, the labels' periods) whose evidence is
     not a stable orbit; ``s``, ``period``, ``evidence`` and ``sections`` (n, R, 10) over the window's
     points."""
-    out = []
-    for i in np.flatnonzero(np.asarray(period) > 0):
-        if evidence[i].case == "stable orbit":
-            continue
-        d = record_drift(sections[i], float(s[i]), int(period[i]))
-        if d is not None:
-            out.append(d)
-    return tuple(out)
+    return tuple(record_drift(sections[i], float(s[i]), int(period[i]))
+                 for i in np.flatnonzero(np.asarray(period) > 0) if evidence[i].case != "stable orbit")
 
 
 def _range(values: list[float]) -> str:
+    values = [v for v in values if math.isfinite(v)]
+    if not values:
+        return "–"
     lo, hi = f"{min(values):.1e}", f"{max(values):.1e}"
     return lo if lo == hi else f"{lo} to {hi}"
 
@@ -94,7 +93,8 @@ def drift_markdown(rows, runs) -> list[str]:
     for r in with_drifts:
         d = r.drifts
         ratios = [x.ratio for x in d if math.isfinite(x.ratio)]
-        ratio = (f"{min(ratios):.2f} to {max(ratios):.2f} ({float(np.median(ratios)):.2f})" if ratios else "–")
+        ratio = ("–" if not ratios else f"{ratios[0]:.2f}" if len(ratios) == 1 else
+                 f"{min(ratios):.2f} to {max(ratios):.2f} ({float(np.median(ratios)):.2f})")
         periods = ", ".join(str(k) for k in sorted({x.period for x in d}))
         lines.append(f"| {r.zeta0:g} | {r.p:g} | {runs(tuple(x.s for x in d))} | {len(d)} | {periods} | "
                      f"{_range([x.first for x in d])} | {_range([x.last for x in d])} | {ratio} |")

@@ -27,7 +27,7 @@ from rotorkernel.branches import START_STEP, START_TRIES, cell_branches, continu
 from rotorkernel.orbit_shape import branch_shapes
 from rotorkernel.classify import ClassifySettings, Label, classify_cell
 from rotorkernel.kinds import KIND_ORBIT
-from rotorkernel.orbits import SMOOTH_P
+from rotorkernel.shooting import SMOOTH_P
 from rotorkernel.seeds import Seed, orbit_seed, seed_branches
 
 from ..plan.sweep import Cell, cells

@@ -72,21 +72,33 @@ def test_the_demo_and_the_paper_get_the_orbits_stage_after_the_sweep():
 
 def test_seed_solves_that_give_up_early_lose_no_orbit_and_are_counted(serial, monkeypatch):
     """The demo's sweep seeds off every branch that Newton does not solve (its p = 1 cell sits on
-    period-2 motions from s = 0.45 that are no orbit): the solves that stop after
-    SEED_SLOW_ITERATIONS slow iterations give the cell the same branches and the same count as
-    solves that use all SEED_NEWTON_ITERATIONS, and the stage's stats sum the counts."""
+    period-2 motions from s = 0.45 that are no orbit): with SEED_SLOW_ITERATIONS some solves stop
+    "slow" before SEED_NEWTON_ITERATIONS, and the cells get the same branches and the same counts as
+    with solves that run to the end; the stage's stats sum the counts."""
     import rotorkernel.seeds as seeds
 
     study, path, _, _ = serial
     ctx = orbits_context(study)
+    solve, reasons = seeds.solve_fixed_point, []
+
+    def recording(*args, **kwargs):
+        out = solve(*args, **kwargs)
+        reasons.append((out.reason, out.iterations))
+        return out
+
+    monkeypatch.setattr(seeds, "solve_fixed_point", recording)
 
     def cell_results():
-        return [compute_cell(ctx, c.zeta0, c.p, cell_seeds(str(path), ctx, c), None,
-                             cell_sweep_states(str(path), ctx, c)) for c in cells(study)]
+        reasons.clear()
+        got = [compute_cell(ctx, c.zeta0, c.p, cell_seeds(str(path), ctx, c), None,
+                            cell_sweep_states(str(path), ctx, c)) for c in cells(study)]
+        return got, list(reasons)
 
-    limited = cell_results()
+    limited, limited_reasons = cell_results()
     monkeypatch.setattr(seeds, "SEED_SLOW_ITERATIONS", None)
-    full = cell_results()
+    full, full_reasons = cell_results()
+    assert any(r == "slow" and k < seeds.SEED_NEWTON_ITERATIONS for r, k in limited_reasons), limited_reasons
+    assert all(r != "slow" for r, _ in full_reasons) and len(full_reasons) == len(limited_reasons)
     assert sum(r.seeds_not_solved for r in limited) > 0
     for a, b in zip(limited, full):
         assert a.seeds_not_solved == b.seeds_not_solved and a.seed_branches == b.seed_branches

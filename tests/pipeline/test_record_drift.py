@@ -46,11 +46,14 @@ def test_phi_turns_do_not_count_and_positions_of_the_journal_do():
     assert record_drift(rec, 1.0, 2).last == pytest.approx(expected, rel=1e-6)
 
 
-def test_short_or_unfinite_records_give_none_and_cells_keep_only_periodic_points_without_a_stable_orbit():
-    assert record_drift(_record(DRIFT_REVS + 1, lambda j: 0.0), 1.0, 2) is None
-    rec = _record(DRIFT_REVS + 2, lambda j: 0.0)
-    rec[0, IY0] = np.nan  # the unfinite revolution is dropped, leaving one too few
-    assert record_drift(rec, 1.0, 2) is None
+def test_short_or_unfinite_records_give_nan_ends_and_cells_keep_only_periodic_points_without_a_stable_orbit():
+    short = record_drift(_record(DRIFT_REVS + 1, lambda j: 0.0), 1.0, 2)  # 9 distances: no end of 10
+    assert math.isnan(short.first) and math.isnan(short.last) and math.isnan(short.ratio)
+    assert short.as_json() == {"s": 1.0, "period": 2, "first": None, "last": None}
+    rec = _record(30, lambda j: 1e-5 * j)
+    rec[25, IY0] = np.nan  # leaves out the distances 23 -> 25 and 25 -> 27, not their neighbours'
+    d = record_drift(rec, 1.0, 2)
+    assert d.last == pytest.approx(2e-5, rel=1e-9) and d.first == pytest.approx(2e-5, rel=1e-9)
 
     class Evidence:
         def __init__(self, case):

@@ -65,11 +65,13 @@ def test_results_come_in_task_order_each_chain_receiving_its_predecessor(client)
 
 
 def test_every_chain_starts_before_any_chain_takes_its_second_step(client):
-    """Three chains of two on two workers: the third chain's first task (2 tasks left) goes before
-    the second task (1 left) of the chains that started."""
-    results, _ = run_tasks(client, chains({"a": [0.2, 0.2], "b": [0.2, 0.2], "c": [0.2, 0.2]}), lambda r: None)
-    start = {r["name"]: r["start"] for r in results}
-    assert start["c0"] < min(start["a1"], start["b1"]), start
+    """Three chains of two on two workers, a0 and b0 first: a0 ends first and frees one thread while
+    b0 runs on for 1.3 s more, with c0 (2 tasks left in its chain) and a1 (1 left) both ready. c0
+    takes the thread, and a1 the one c0 frees 0.2 s later. (With a0 and b0 ending at once, c0 and a1
+    would be handed out together and could start in either order.)"""
+    results, _ = run_tasks(client, chains({"a": [0.2, 0.2], "b": [1.5, 0.2], "c": [0.2, 0.2]}), lambda r: None)
+    by = {r["name"]: r for r in results}
+    assert by["a0"]["end"] <= by["c0"]["start"] < by["a1"]["start"], by
 
 
 def test_a_task_goes_to_a_worker_only_when_a_thread_is_free_there(client):

@@ -207,27 +207,29 @@ def test_chord_solve_from_a_nearby_jacobian_finds_the_newton_root_with_one_jacob
     assert fallback.iterations == newton.iterations
 
 
-def _creeping(x, s, period, jacobian):
-    """x -> x + x^-1/2 (x > 0): no fixed point; Newton's step triples x, the residual creeps down by 3^-1/2."""
-    y = x.copy()
-    for _ in range(period):
-        y = y + y ** -0.5
-    return y, (np.array([[1.0 - 0.5 * x[0] ** -1.5]]) if jacobian else None)
+def _far(x, s, period, jacobian):
+    """x -> x/2 + 1/2: its root 1 lies ten trust radii from 0, reached by clipped steps the model predicts well."""
+    return 0.5 * x + 0.5, (np.array([[0.5]]) if jacobian else None)
 
 
 def test_a_solve_that_creeps_gives_up_after_its_slow_iterations_and_a_root_is_unchanged():
-    """With ``slow_limit`` the solve stops ("slow") once that many iterations in a row left the
-    residual above SLOW_FACTOR of the one before; without it, it creeps to max_iterations. A regular
-    root is found bit for bit as without the limit."""
+    """Past a fold (x -> x + s - x^2 at s = -1e-3) there is no root, only the fold's ghost: the
+    residual creeps down to |s| while the trust radius shrinks. With ``slow_limit`` the solve stops
+    ("slow") once that many iterations in a row left the residual above SLOW_FACTOR of the one
+    before without growing the radius; without it, it runs on until the radius vanishes. A root ten
+    radii away (steps clipped, the radius growing) and a regular root near the start are found bit
+    for bit as without the limit; a limit below 1 is refused."""
     from rotorkernel.newton import SLOW_FACTOR
 
-    positive = lambda x: x[0] > 0  # noqa: E731
-    creep = solve_fixed_point(_creeping, np.array([1.0]), 0.0, admissible=positive, max_iterations=12)
-    assert (creep.reason, creep.iterations) == ("max-iterations", 12)
-    slow = solve_fixed_point(_creeping, np.array([1.0]), 0.0, admissible=positive, max_iterations=12, slow_limit=2)
-    assert slow.reason == "slow" and not slow.converged and slow.iterations == 3  # residuals 1, then 2 slow
-    assert slow.residual > SLOW_FACTOR ** 2 * 1.0
     f = iterated(fold_map)
-    plain, limited = (solve_fixed_point(f, np.array([0.9]), 0.25, slow_limit=k) for k in (None, 2))
-    assert limited.converged and limited.iterations == plain.iterations
-    np.testing.assert_array_equal(limited.x, plain.x)
+    plain = solve_fixed_point(f, np.array([0.05]), -1e-3)
+    slow = solve_fixed_point(f, np.array([0.05]), -1e-3, slow_limit=2)
+    assert not plain.converged and plain.reason == "stalled"
+    assert slow.reason == "slow" and not slow.converged and slow.iterations < plain.iterations
+    assert slow.residual > SLOW_FACTOR * 1e-3 and slow.residual == pytest.approx(1e-3, rel=0.01)
+    for evaluate, x0, s in ((_far, [0.0], 0.0), (f, [0.9], 0.25)):
+        a, b = (solve_fixed_point(evaluate, np.array(x0), s, slow_limit=k) for k in (None, 2))
+        assert a.converged and b.converged and a.iterations == b.iterations
+        np.testing.assert_array_equal(a.x, b.x)
+    with pytest.raises(ValueError, match="slow_limit = 0"):
+        solve_fixed_point(f, np.array([0.9]), 0.25, slow_limit=0)

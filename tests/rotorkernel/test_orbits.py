@@ -182,3 +182,28 @@ def test_differences_below_p_one_stay_central_and_a_bad_scheme_is_refused():
     assert [differences_for(p) for p in (0.5, 0.99)] == [CENTRAL, CENTRAL]
     with pytest.raises(ValueError, match="differences = 'backward'"):
         RotorMap(ZETA0, 3.0, PARAMS, 600, "backward")
+    assert RotorMap(ZETA0, 3.0, PARAMS, 600, "forward").with_steps(1200).differences == "forward"
+
+
+@pytest.mark.parametrize("p, s", [(3.0, 0.3), (0.5, 0.5)])
+def test_a_branch_uses_its_exponents_differences_at_every_step_count(p, s, monkeypatch):
+    """Every Jacobian of a continued branch, its n/2n checks included, has differences_for(p)'s scheme."""
+    from rotorkernel.branch_data import ContinuationSettings
+    from rotorkernel.branches import continue_orbit
+    from rotorkernel.shooting import RotorMap, differences_for
+
+    orbit = periodic_orbit(_sweep_to(s, p).final_state[-1], s, ZETA0, p, PARAMS)
+    assert orbit.converged
+    seen, evaluate = set(), RotorMap.evaluate
+
+    def recording(self, z, s_, period=1, jacobian=True):
+        if jacobian:
+            seen.add((self.differences, self.steps_per_rev))
+        return evaluate(self, z, s_, period, jacobian)
+
+    monkeypatch.setattr(RotorMap, "evaluate", recording)
+    n = orbit.steps_per_rev
+    branch = continue_orbit(orbit.state, s, +1, ZETA0, p, PARAMS, settings=ContinuationSettings(s_min=s, s_max=s + 0.01),
+                            steps_per_rev=n, max_steps_per_rev=2 * n)
+    assert branch is not None and len(branch.branch.points) > 1
+    assert {scheme for scheme, _ in seen} == {differences_for(p)} and {k for _, k in seen} >= {n, 2 * n}
