@@ -53,8 +53,8 @@ SEED_NEWTON_ITERATIONS = 12
 #: (all period-2 labels: the near-wall ones above, and those of p >= 1 between s 2.35 and 4.55, whose
 #: records repeat only to 1e-6 to 5e-3 and barely contract along the record), 15 start where the map
 #: is not defined and 481 crept through all 12 iterations, their residual falling by 0.5 to 0.9 per
-#: iteration or not at all. With this limit 480 stop "slow" after 3 to 12 Jacobians (467 after at
-#: most 8) and one at the 12: their solves took 3.7 s against 18.4 s, one pass in one process, and
+#: iteration or not at all. With this limit 480 stop "slow" after 3 to 11 Jacobians (467 after at
+#: most 8) and one runs to the 12: their solves took 3.7 s against 18.4 s, one pass in one process, and
 #: no seed's outcome changed (docs/orbits.md, "Seeds that do not solve").
 SEED_SLOW_ITERATIONS = 2
 
