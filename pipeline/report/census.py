@@ -30,9 +30,9 @@ from .compare import PublishedTable, compare_cell, compare_json, compare_markdow
 from .figures.style import param_title
 from .census_reach import reach_json, reach_markdown, reach_rows
 from .layers import LAYERS, cell_evidence, layer_masks
-from .record_drift import cell_drifts
 from .orbit_evidence import OrbitInputs, point_evidence
 from .multistability import count_columns, multistability_json, multistability_markdown, multistability_rows
+from .record_drift import cell_drifts
 from .table import Table1, grid_decimals, table1, table1_csv, table1_json, table1_latex, table1_markdown, window_text
 
 

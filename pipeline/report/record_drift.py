@@ -53,8 +53,10 @@ def record_drift(section: np.ndarray, s: float, period: int) -> RecordDrift:
     z = to_solver(np.asarray(section, dtype=np.float64))
     k = int(period)
     d = np.max(np.abs(z[k:] - z[:-k]), axis=1) if len(z) > k else np.empty(0)
-    ends = [d[:DRIFT_REVS], d[-DRIFT_REVS:]] if len(d) >= DRIFT_REVS else [d[:0], d[:0]]
-    first, last = (float(np.nanmean(e)) if np.isfinite(e).any() else math.nan for e in ends)
+    if len(d) < DRIFT_REVS:
+        return RecordDrift(float(s), k, math.nan, math.nan)
+    first, last = (float(np.nanmean(e)) if np.isfinite(e).any() else math.nan
+                   for e in (d[:DRIFT_REVS], d[-DRIFT_REVS:]))
     return RecordDrift(float(s), k, first, last)
 
 
