@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit
 
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
+from .refine import CHECK_EVERY, CHECK_FIRST
 from .revolution import forcing_table
 from .lanes import advance_lanes, named_for_mode, padded_width
 from .model import C_DAMP, N_COEF, POWER_MIXED, coefficients, model_array, power_mode
@@ -46,27 +47,78 @@ from .vecmath import KERNEL_FLAGS
 #: Components compared by the error estimate: positions and eps (clearance units).
 ERROR_COMPONENTS = np.array([IX0, IY0, IX2, IY2, IEPS])
 @njit(**KERNEL_FLAGS)
-def attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
-                   fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err, mode):
+def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
+                   fc2, fs2, coef, damp, p, comps, tolerance, last, section, final, status, lyap, err, check,
+                   stop_rev, mode):
     """One refinement level for the K = section.shape[0] lanes loaded in ``u`` (10, L).
 
     ``mode`` is the power-law mode, a compile-time constant (called through
     :func:`attempt_for`), so the lane kernel of that mode alone is linked
-    (``lanes.advance_lanes``); ``v`` (10, L) holds the companions; ``coef`` (N_COEF,)
+    (``lanes.advance_lanes``); ``v`` (10, L) holds the companions, ``w`` (10, L) is scratch
+    for the checkpoints' 2n revolution; ``coef`` (N_COEF,)
     the lanes' shared coefficients and ``damp`` (L,) each lane's damping coefficient
     (its companion's too); ``alive`` is True for the K real lanes, False for padding. Fills the NaN-initialised outputs (section,
-    final, lyap, err) and ``status``; returns the number of diverged lanes.
+    final, lyap, err) and ``status``; ``check`` (K,), zero-initialised, receives each lane's
+    largest checkpoint estimate above ``tolerance``
+    (:mod:`rotorkernel.refine`); unless ``last``, a lane that misses the tolerance at a checkpoint
+    stops there (status OK, err its check, no section; ``stop_rev`` (K,) receives the revolution), and
+    the attempt ends when every lane has stopped. Returns the number of diverged lanes.
     """
     n_lanes = section.shape[0]
     lok = lyap_d0 > 0.0
     warm = min(warmup, transient) if lok else 0
-    advance_lanes(u, alive, transient - warm, n, fc, fs, coef, damp, p, mode)
+    alone = transient - warm
+    stopped = 0  # lanes that missed a checkpoint (not last): frozen, not diverged
+    done = 0
+    for r in range(CHECK_FIRST, alone, CHECK_EVERY):
+        advance_lanes(u, alive, r - done, n, fc, fs, coef, damp, p, mode)
+        done = r
+        for m in range(u.shape[1]):
+            valive[m] = alive[m]
+            walive[m] = alive[m]
+            for i in range(10):
+                v[i, m] = u[i, m]
+                w[i, m] = u[i, m]
+        advance_lanes(v, valive, 1, n, fc, fs, coef, damp, p, mode)
+        advance_lanes(w, walive, 1, 2 * n, fc2, fs2, coef, damp, p, mode)
+        running = 0
+        for m in range(n_lanes):
+            if not alive[m]:
+                continue
+            e = np.inf
+            if valive[m] and walive[m]:
+                e = 0.0
+                for i in comps:
+                    e = max(e, abs(v[i, m] - w[i, m]))
+            if not e <= tolerance:
+                check[m] = max(check[m], e)
+                if not last:
+                    alive[m] = False
+                    status[m] = OK
+                    err[m] = check[m]
+                    stop_rev[m] = r
+                    stopped += 1
+                    continue
+            running += 1
+        if running == 0:
+            break
+    n_div = 0
+    if stopped == n_lanes:
+        return n_div
+    if stopped > 0 and not _any(alive, n_lanes):  # the others diverged before a checkpoint: nothing to run
+        for m in range(n_lanes):
+            if check[m] == 0.0:
+                status[m] = DIVERGED
+                n_div += 1
+        return n_div
+    advance_lanes(u, alive, alone - done, n, fc, fs, coef, damp, p, mode)
     for m in range(u.shape[1]):
         valive[m] = alive[m] and lok
         for i in range(10):
             v[i, m] = u[i, m] + lyap_d0 * direction[i]
     for m in range(n_lanes):
-        lyap[m] = 0.0
+        if check[m] == 0.0 or last:
+            lyap[m] = 0.0
     for r in range(warm + record):
         advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
         if lok:
@@ -92,8 +144,9 @@ def attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, d
             g = lyap_d0 / d
             for i in range(10):
                 v[i, m] = u[i, m] + g * (v[i, m] - u[i, m])
-    n_div = 0
     for m in range(n_lanes):
+        if check[m] > 0.0 and not last:
+            continue  # stopped at a checkpoint
         if alive[m]:
             status[m] = OK
             for i in range(10):
@@ -112,7 +165,7 @@ def attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, d
     advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
     advance_lanes(v, valive, 1, 2 * n, fc2, fs2, coef, damp, p, mode)
     for m in range(n_lanes):
-        if status[m] != OK:
+        if status[m] != OK or (check[m] > 0.0 and not last):
             continue
         if not (alive[m] and valive[m]):
             err[m] = np.inf
@@ -120,8 +173,17 @@ def attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, d
         e = 0.0
         for i in comps:
             e = max(e, abs(u[i, m] - v[i, m]))
-        err[m] = e
+        err[m] = max(e, check[m])
     return n_div
+
+
+@njit(**KERNEL_FLAGS)
+def _any(alive, n_lanes):
+    """Whether any of the first ``n_lanes`` lanes is alive."""
+    for m in range(n_lanes):
+        if alive[m]:
+            return True
+    return False
 
 
 def _make_attempt(mode):
@@ -129,10 +191,12 @@ def _make_attempt(mode):
 
     @njit(**KERNEL_FLAGS)
     @named_for_mode(mode)
-    def attempt(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
-                fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err):
-        return attempt_kernel(u, v, alive, valive, n, transient, record, lyap_d0, warmup, direction,
-                              fc, fs, fc2, fs2, coef, damp, p, comps, section, final, status, lyap, err, mode)
+    def attempt(u, v, w, alive, valive, walive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
+                fc2, fs2, coef, damp, p, comps, tolerance, last, section, final, status, lyap, err, check,
+                stop_rev):
+        return attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0, warmup, direction,
+                              fc, fs, fc2, fs2, coef, damp, p, comps, tolerance, last, section, final, status,
+                              lyap, err, check, stop_rev, mode)
 
     return attempt
 
@@ -235,10 +299,12 @@ def lane_exponents(p, mode: int, width: int):
     return out, mode
 
 
-def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b):
+def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b, tolerance, last):
     """One refinement level for the starts ``u0s`` (K, 10) sharing the coefficients ``coef``, lane k
     with the damping coefficient ``damps[k]`` and the exponent ``p`` (``p[k]`` with ``POWER_MIXED``):
-    (section, final, status, lyap, err), each with K rows."""
+    (section, final, status, lyap, err, steps), each but ``steps`` with K rows; a lane that misses
+    ``tolerance`` at a transient checkpoint stops there unless ``last`` (:mod:`rotorkernel.refine`).
+    ``steps``: the trajectory-steps the K lanes integrated (companions and error checks included)."""
     k = u0s.shape[0]
     width = padded_width(k)
     p, mode = lane_exponents(p, mode, width)
@@ -255,23 +321,36 @@ def run_level(u0s, coef, damps, n, transient, record, lyapunov, p, mode, b):
     status = np.full(k, DIVERGED, dtype=np.int8)
     lyap = np.full(k, np.nan)
     err = np.full(k, np.nan)
+    check = np.zeros(k)
+    stop_rev = np.zeros(k, dtype=np.int64)
     fc, fs = forcing_arrays(b, n)
     fc2, fs2 = forcing_arrays(b, 2 * n)
-    attempt_for(mode)(u, np.empty_like(u), alive, np.zeros(width, dtype=np.bool_), n, transient, record,
+    attempt_for(mode)(u, np.empty_like(u), np.empty_like(u), alive, np.zeros(width, dtype=np.bool_),
+                      np.zeros(width, dtype=np.bool_), n, transient, record,
                       LYAPUNOV_D0 if lyapunov else 0.0, LYAPUNOV_WARMUP_REVS, LYAPUNOV_DIRECTION, fc, fs,
-                      fc2, fs2, coef, damp, p, ERROR_COMPONENTS, section, final, status, lyap, err)
-    return section, final, status, lyap, err
+                      fc2, fs2, coef, damp, p, ERROR_COMPONENTS, float(tolerance), bool(last), section, final,
+                      status, lyap, err, check, stop_rev)
+    steps = _level_steps(stop_rev, n, transient, record, lyapunov)
+    return section, final, status, lyap, err, steps
 
 
-def _level_steps(k: int, n: int, transient: int, record: int, lyapunov: bool) -> int:
-    companion = min(LYAPUNOV_WARMUP_REVS, transient) + record if lyapunov else 0
-    return k * n * (transient + record + companion + 3)
+def _level_steps(stop_rev: np.ndarray, n: int, transient: int, record: int, lyapunov: bool) -> int:
+    """Trajectory-steps of one level's lanes: a lane that ran to the end integrated its transient, record,
+    companion and every checkpoint's and the end's error check (3n steps each); one that stopped at
+    revolution r (``stop_rev``, 0: did not stop), r revolutions and the checks up to r."""
+    warm = min(LYAPUNOV_WARMUP_REVS, transient) if lyapunov else 0
+    companion = warm + record if lyapunov else 0
+    checks = len(range(CHECK_FIRST, transient - warm, CHECK_EVERY))
+    full = transient + record + companion + 3 * (checks + 1)
+    stopped = stop_rev + 3 * ((stop_rev - CHECK_FIRST) // CHECK_EVERY + 1)
+    return int(n * np.where(stop_rev > 0, stopped, full).sum())
 
 
 def refined_point(starts, coef, damps, n0: int, n_max: int, transient: int, record: int, lyapunov: bool,
                   p: float, mode: int, b: float, tolerance: float):
     """Per-lane step refinement of one point: every lane runs level ``n0``; the lanes whose attempt
-    diverged or missed ``tolerance`` run the next level (2n) as a batch of their own, up to ``n_max``.
+    diverged or missed ``tolerance`` (at a transient checkpoint or at the end) run the next level (2n)
+    as a batch of their own, up to ``n_max``.
     ``p``: the exponent, or with ``mode`` ``POWER_MIXED`` one per lane (K,).
 
     Returns (section, final, status, lyap, err, steps_per_rev, steps): each lane's last attempt, the
@@ -289,10 +368,11 @@ def refined_point(starts, coef, damps, n0: int, n_max: int, transient: int, reco
     n = n0
     while todo.size and n <= n_max:
         lane_p = p[todo] if mode == POWER_MIXED else p
-        out = run_level(starts[todo], coef, damps[todo], n, transient, record, lyapunov, lane_p, mode, b)
+        *out, level_steps = run_level(starts[todo], coef, damps[todo], n, transient, record, lyapunov, lane_p,
+                                      mode, b, tolerance, 2 * n > n_max)
         section[todo], final[todo], status[todo], lyap[todo], err[todo] = out
         spr[todo] = n
-        steps += _level_steps(todo.size, n, transient, record, lyapunov)
+        steps += level_steps
         todo = todo[~((out[2] == OK) & (out[4] <= tolerance))]
         n *= 2
     return section, final, status, lyap, err, spr, steps

@@ -9,10 +9,16 @@ The rule (one rule for every kernel that integrates a point):
   (end of the record, forcing phase tau = 0) integrate one revolution with n
   steps and one with 2n steps; err = max over x0, y0, x2, y2, eps of the
   absolute difference (clearance units), inf if either revolution diverged;
-* an attempt passes if it did not diverge and err <= tolerance; the first
-  passing level is kept;
+* the same estimate is taken at the transient's checkpoints, revolution
+  CHECK_FIRST and every CHECK_EVERY after it, before the Lyapunov companion
+  starts (revolutions 100, 500 and 900 of the default 1000); an attempt that misses
+  the tolerance at a checkpoint stops there, unless it is the last level;
+* an attempt passes if it did not diverge and its estimate met the tolerance
+  at every checkpoint and at the end; the first passing level is kept;
 * if no level passes: the point is DIVERGED if the last attempt diverged,
-  otherwise the last attempt is kept with its err > tolerance (unconverged).
+  otherwise the last attempt is kept with its err > tolerance (unconverged);
+* the error recorded is the end's estimate, or the largest checkpoint's where
+  one missed the tolerance (so err <= tolerance exactly when the attempt passed).
 
 The outcome depends only on the start state, s and the numerics, so a sweep
 stays bitwise independent of how it is segmented. docs/model.md says why the
@@ -35,6 +41,16 @@ from .status import DIVERGED, OK
 #: State components the error estimate compares (positions and eps; velocities
 #: and phi are left out: phi is unbounded and carries no physical error scale).
 ERROR_VARS = (IX0, IY0, IX2, IY2, IEPS)
+
+#: The transient's checkpoints: at revolution CHECK_FIRST and every CHECK_EVERY after it, before the
+#: Lyapunov companion starts (100, 500 and 900 of the default 1000). A checkpoint costs 3 revolutions
+#: (one at n, one at 2n steps), 0.8 % of a default point for its three. On the paper study
+#: (scripts/measure_checkpoints.py, results/numerics/checkpoints_paper.txt) no point's outcome changes,
+#: and stopping failing attempts at these three saves 73 % of their steps, against 73 % with a
+#: checkpoint every 100 revolutions (2.4 % per point) and 45 % with the first alone: most failing
+#: attempts, and the costliest (near the wall at low s), miss the tolerance by revolution 100.
+CHECK_FIRST = 100
+CHECK_EVERY = 400
 
 #: Benettin's method on the stroboscopic map (one RK4 revolution per iteration).
 benettin_revolution = benettin_for(revolution)
@@ -65,23 +81,43 @@ def step_error(u, n, fc, fs, fc2, fs2, c, p, mode):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def attempt(u0, n, fc, fs, c, p, mode, transient, record, d0, warmup, direction, orbit, work):
-    """Integrate one point at ``n`` steps per revolution from ``u0``; returns (status, final state, exponent).
+def attempt(u0, n, fc, fs, fc2, fs2, c, p, mode, transient, record, d0, warmup, direction, tolerance, last,
+            orbit, work):
+    """Integrate one point at ``n`` steps per revolution from ``u0``; returns (status, state, exponent, check).
 
-    The first ``transient - warm`` revolutions run alone; over the last ``warm =
-    min(warmup, transient)`` and the ``record`` recorded revolutions Benettin's
-    companion runs alongside (``d0 <= 0``: none, and ``warm = 0``). ``orbit``
-    (record, 10) receives the section; ``work`` is (4, 10) scratch.
+    The first ``transient - warm`` revolutions run alone, with the error check
+    (:func:`step_error`, forcing tables ``fc2``/``fs2`` for 2n) at the
+    checkpoints (module docstring); over the last ``warm = min(warmup, transient)`` and
+    the ``record`` recorded revolutions Benettin's companion runs alongside
+    (``d0 <= 0``: none, and ``warm = 0``). ``check``: the largest checkpoint
+    estimate above ``tolerance``, 0.0 if none missed it. One that missed it
+    stops the attempt there (``state`` is the checkpoint's, nothing is
+    recorded) unless ``last``. ``orbit`` (record, 10) receives the section;
+    ``work`` is (4, 10) scratch.
     """
     warm = min(warmup, transient) if d0 > 0.0 else 0
-    u, st = advance(u0, transient - warm, n, fc, fs, c, p, mode)
+    alone = transient - warm
+    u = u0
+    done = 0
+    check = 0.0
+    for r in range(CHECK_FIRST, alone, CHECK_EVERY):
+        u, st = advance(u, r - done, n, fc, fs, c, p, mode)
+        done = r
+        if st != OK:
+            return st, u, np.nan, check
+        e = step_error(u, n, fc, fs, fc2, fs2, c, p, mode)
+        if not e <= tolerance:
+            check = max(check, e)
+            if not last:
+                return OK, u, np.nan, check
+    u, st = advance(u, alone - done, n, fc, fs, c, p, mode)
     if st != OK:
-        return st, u, np.nan
+        return st, u, np.nan, check
     x = work[0]
     store_state(u, x)
     st, lyap = benettin_revolution((n, fc, fs, c, p, mode), x, warm, record, d0, direction, orbit,
                                      work[1], work[2], work[3])
-    return st, load_state(x), lyap
+    return st, load_state(x), lyap, check
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -98,15 +134,17 @@ def refined_point(u0, n0, levels, fc_all, fs_all, offsets, c, p, mode, transient
     for k in range(levels):
         fc = fc_all[offsets[k]:offsets[k + 1]]
         fs = fs_all[offsets[k]:offsets[k + 1]]
-        st, u, lyap = attempt(u0, n, fc, fs, c, p, mode, transient, record, d0, warmup, direction,
-                              orbit, work)
+        fc2 = fc_all[offsets[k + 1]:offsets[k + 2]]
+        fs2 = fs_all[offsets[k + 1]:offsets[k + 2]]
+        last = k == levels - 1
+        st, u, lyap, check = attempt(u0, n, fc, fs, fc2, fs2, c, p, mode, transient, record, d0, warmup,
+                                     direction, tolerance, last, orbit, work)
         err = np.nan
-        if st == OK:
-            err = step_error(u, n, fc, fs, fc_all[offsets[k + 1]:offsets[k + 2]],
-                             fs_all[offsets[k + 1]:offsets[k + 2]], c, p, mode)
+        if st == OK and (last or check == 0.0):
+            err = max(step_error(u, n, fc, fs, fc2, fs2, c, p, mode), check)
             if err <= tolerance:
                 return st, u, lyap, n, err
-        if k == levels - 1:
+        if last:
             return st, u, lyap, n, err
         n *= 2
     return DIVERGED, u0, np.nan, n, np.nan
