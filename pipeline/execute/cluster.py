@@ -21,7 +21,7 @@ from pathlib import Path
 from .dask_logs import keep_out_of_batch_jobs
 from ..errors import UserError
 from .faults import debug_requested
-from .interrupts import DeferredInterrupts
+from .interrupts import DeferredInterrupts, sigint_ignored
 from ..study.study import Study
 
 #: Seconds to wait for a scheduler to answer before giving up with a clear error.
@@ -34,6 +34,8 @@ WORKER_POLL_S = 0.2
 #: through their futures and are reported there; below CRITICAL, an interrupted
 #: run's shutdown races (heartbeats to a closing scheduler) print tracebacks.
 WORKER_LOG_LEVEL = logging.CRITICAL
+#: The local cluster's worker processes ignore Ctrl-C, which the client handles (the module says why).
+WORKER_SETUP = "pipeline.execute.worker_setup"
 #: Where the event loop logs exceptions of background callbacks (a batch cluster's job submissions).
 EVENT_LOOP_LOG = logging.getLogger("tornado.application")
 #: Log level of this process's dask client: its errors (a lost scheduler, reconnection attempts)
@@ -106,7 +108,8 @@ def connect(study: Study, *, workers: int | None = None, scheduler: str | None =
         return
     n = workers or study.execution.workers or os.cpu_count() or 1
     with _started(lambda: LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=WORKER_LOG_LEVEL)) as client:
+                                       dashboard_address=":0", silence_logs=WORKER_LOG_LEVEL,
+                                       preload=[WORKER_SETUP])) as client:
         yield Connection(client, n, client.dashboard_link, f"local cluster, {n} worker processes", n)
 
 
@@ -120,7 +123,8 @@ def _started(make_cluster, jobs: int | None = None) -> Iterator[object]:
     from distributed import Client
 
     with DeferredInterrupts() as starting:
-        cluster = make_cluster()
+        with sigint_ignored():  # the worker processes must never take Ctrl-C (sigint_ignored says why)
+            cluster = make_cluster()
         client = None
         try:
             client = Client(cluster)

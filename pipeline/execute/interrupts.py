@@ -9,9 +9,10 @@ stops, or while a store is replaced.
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import NoReturn
 
 import typer
@@ -68,6 +69,27 @@ def guarded(console: Console, fn: Callable[[], None], interrupted: Callable[[], 
             console.print_exception()
         console.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
         raise typer.Exit(EXIT_FAULT) from None
+
+
+@contextlib.contextmanager
+def sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT in this process for the block (main thread only; elsewhere it does nothing).
+
+    Processes started inside inherit the disposition, and Python keeps a SIGINT that its parent
+    ignored ignored: the embedded cluster's worker processes, started here, never take the
+    terminal's Ctrl-C (whose SIGINT goes to the whole process group), not even while they import.
+    The client handles it and stops them. The price: a Ctrl-C during the block (the cluster's
+    start-up, a few seconds) is lost, where one just after it works; before, it made the starting
+    workers fail with a traceback each.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class DeferredInterrupts:

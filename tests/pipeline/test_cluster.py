@@ -66,3 +66,22 @@ def test_progress_prints_nothing_until_it_is_entered():
     with progress:
         pass
     assert "2 of 4 segments to compute (2 already stored); estimated about 1.0 s" in console.file.getvalue()
+
+
+
+def test_local_workers_ignore_ctrl_c_from_their_start_and_after_a_restart():
+    """Ctrl-C reaches the whole process group; the client handles it, the workers must not
+    (tests/pipeline/test_faults.py checks a terminal's Ctrl-C end to end). A restarted worker
+    process is started outside the cluster's start-up, so only the preload covers it."""
+    import os
+    import signal
+
+    handler = signal.getsignal(signal.SIGINT)
+    with connect(study_from_data(TINY), workers=2) as conn:
+        assert signal.getsignal(signal.SIGINT) is handler  # the client's own handling is back
+        # functions of real modules: a function of this test module would be imported by the workers
+        assert set(conn.client.run(signal.getsignal, signal.SIGINT).values()) == {signal.SIG_IGN}
+        before = set(conn.client.run(os.getpid).values())
+        conn.client.restart()
+        assert not before & set(conn.client.run(os.getpid).values())  # new processes
+        assert set(conn.client.run(signal.getsignal, signal.SIGINT).values()) == {signal.SIG_IGN}

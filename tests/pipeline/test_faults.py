@@ -95,12 +95,14 @@ def test_client_interrupted_or_killed_at_random_moments_then_resumed(faults_setu
     Run k is stopped at a random moment (up to STOP_JITTER_S) after the store holds
     TARGETS[k] done segments, so every stop lands while segments remain, however
     fast or loaded the machine; a stop that still comes too late fails the test
-    instead of being skipped.
+    instead of being skipped. The last SIGINT goes to the whole process group, as a
+    terminal's Ctrl-C does: the workers must leave it to the client (no traceback of theirs).
     """
     yml, reference = faults_setup
     out = tmp_path / "out"
     rng = np.random.default_rng(SEED)
-    for k, sig in enumerate((signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGINT)):
+    stops = ((signal.SIGINT, False), (signal.SIGTERM, False), (signal.SIGKILL, True), (signal.SIGINT, True))
+    for k, (sig, to_group) in enumerate(stops):
         log = tmp_path / f"run{k}.log"
         proc = _start(yml, out, log, "--workers", "2")
         try:
@@ -108,7 +110,7 @@ def test_client_interrupted_or_killed_at_random_moments_then_resumed(faults_setu
                   f"{TARGETS[k]} segments done", log)
             time.sleep(float(rng.uniform(0.0, STOP_JITTER_S)))
             assert proc.poll() is None, f"run {k} finished before the {sig.name} landed\n{log.read_text()}"
-            if sig == signal.SIGKILL:
+            if to_group:
                 os.killpg(proc.pid, sig)  # the client and its local cluster's workers
             else:
                 proc.send_signal(sig)  # only the client: it must shut its cluster down itself
@@ -117,7 +119,7 @@ def test_client_interrupted_or_killed_at_random_moments_then_resumed(faults_setu
             _kill_group(proc)
         text = log.read_text()
         assert group_gone(proc.pid), f"processes outlived {sig.name}\n{text}"
-        assert "Traceback" not in text, text
+        assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
         done = done_count(out / "store.zarr")
         assert done is not None and TARGETS[k] <= done < N_TASKS, (k, done, text)  # stopped mid-run
         if sig == signal.SIGKILL:
