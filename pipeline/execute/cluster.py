@@ -107,10 +107,23 @@ def connect(study: Study, *, workers: int | None = None, scheduler: str | None =
             yield conn
         return
     n = workers or study.execution.workers or os.cpu_count() or 1
-    with _started(lambda: LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=WORKER_LOG_LEVEL,
-                                       preload=[WORKER_SETUP])) as client:
+    with _started(lambda: _local_cluster(LocalCluster, n)) as client:
         yield Connection(client, n, client.dashboard_link, f"local cluster, {n} worker processes", n)
+
+
+def _local_cluster(make, n: int):
+    """The embedded cluster of ``n`` one-thread worker processes (``make``: distributed's LocalCluster).
+
+    Its workers ignore Ctrl-C, which the client handles: started with SIGINT ignored, which they
+    inherit, and with :data:`WORKER_SETUP` among the preloads the dask configuration names.
+    """
+    import dask
+
+    configured = dask.config.get("distributed.worker.preload", [])
+    preload = [*([configured] if isinstance(configured, str) else configured), WORKER_SETUP]
+    with sigint_ignored():  # sigint_ignored says why, and what it costs
+        return make(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                    silence_logs=WORKER_LOG_LEVEL, preload=preload)
 
 
 @contextlib.contextmanager
@@ -123,8 +136,7 @@ def _started(make_cluster, jobs: int | None = None) -> Iterator[object]:
     from distributed import Client
 
     with DeferredInterrupts() as starting:
-        with sigint_ignored():  # the worker processes must never take Ctrl-C (sigint_ignored says why)
-            cluster = make_cluster()
+        cluster = make_cluster()
         client = None
         try:
             client = Client(cluster)

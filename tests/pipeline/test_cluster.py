@@ -69,7 +69,25 @@ def test_progress_prints_nothing_until_it_is_entered():
 
 
 
-def test_local_workers_ignore_ctrl_c_from_their_start_and_after_a_restart():
+def test_a_process_started_while_sigint_is_ignored_ignores_it_from_its_start():
+    """The worker processes the cluster starts inherit the ignore, so a Ctrl-C while they import
+    (before any preload runs) does not reach them either."""
+    import signal
+    import subprocess
+    import sys
+
+    from pipeline.execute.interrupts import sigint_ignored
+
+    probe = [sys.executable, "-c", "import signal; print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN)"]
+    handler = signal.getsignal(signal.SIGINT)
+    with sigint_ignored():
+        inside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout.strip()
+    assert signal.getsignal(signal.SIGINT) is handler
+    outside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout.strip()
+    assert (inside, outside) == ("True", "False")
+
+
+def test_local_workers_ignore_ctrl_c_and_so_does_a_restarted_one():
     """Ctrl-C reaches the whole process group; the client handles it, the workers must not
     (tests/pipeline/test_faults.py checks a terminal's Ctrl-C end to end). A restarted worker
     process is started outside the cluster's start-up, so only the preload covers it."""

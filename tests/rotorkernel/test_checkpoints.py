@@ -90,3 +90,23 @@ def test_an_ensemble_lane_stopped_at_a_checkpoint_counts_only_the_steps_it_ran()
     # revolutions, the companion's 20 + 5, two checkpoints and the end's check
     full = 600 + 5 + (20 + 5) + 3 * 3
     assert res.steps == 2 * (600 * (CHECK_FIRST + 3) + 1200 * full)
+
+
+#: Far too few steps per revolution for zeta0 0.01 .. 0.3 from the static state (measured, one lane at a
+#: time, runs chained by hand): at the first level three lanes diverge before revolution 100 and three
+#: stop there; one diverges and five stop; all six stop. So every first level ends early, on both of
+#: the lane kernel's early exits; at the next levels lanes pass beside lanes that stop.
+TOO_FEW_STEPS = [(10, 0.5, 1e-3), (20, 0.25, 1e-4), (24, 0.25, 1e-4)]
+
+
+@pytest.mark.parametrize("n0, s, tolerance", TOO_FEW_STEPS)
+def test_lanes_that_stop_beside_lanes_that_diverge_equal_the_scalar_kernel(n0, s, tolerance):
+    zetas = [0.01, 0.02, 0.05, 0.1, 0.2, 0.3]
+    starts = np.array([static_state()] * len(zetas))
+    kw = dict(steps_per_rev=n0, transient_revs=1200, record_revs=5, max_steps_per_rev=8 * n0, tolerance=tolerance)
+    lanes = sweep_lanes(starts, [s], zetas, POINT["p"], PARAMS, **kw)
+    for z, lane in zip(zetas, lanes):
+        alone = sweep(static_state(), [s], z, POINT["p"], PARAMS, **kw)
+        for field in ("section", "final_state", "lyapunov", "steps_per_rev", "error_estimate", "status"):
+            assert getattr(lane, field).tobytes() == getattr(alone, field).tobytes(), (z, field)
+    assert len({int(lane.steps_per_rev[0]) for lane in lanes}) > 1  # the lanes took different levels
