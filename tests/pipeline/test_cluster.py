@@ -79,11 +79,16 @@ def test_a_process_started_while_sigint_is_ignored_ignores_it_from_its_start():
     from pipeline.execute.interrupts import sigint_ignored
 
     probe = [sys.executable, "-c", "import signal; print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN)"]
-    handler = signal.getsignal(signal.SIGINT)
-    with sigint_ignored():
-        inside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout.strip()
-    assert signal.getsignal(signal.SIGINT) is handler
-    outside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout.strip()
+    # as a command sets it (pipeline.execute.interrupts.guarded), whatever this process inherited: a
+    # process started in the background by a non-interactive shell starts with SIGINT ignored
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with sigint_ignored():
+            inside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout.strip()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        outside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout.strip()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert (inside, outside) == ("True", "False")
 
 
