@@ -24,189 +24,29 @@ data (the scalar copy of the loop that LLVM runs for leftover lanes rounds as
 the vector code does), batches of two or more lanes are padded to whole vectors
 with frozen copies (:func:`rotorkernel.lanes.padded_width`), and the lanes that go
 on to the next level run as a batch of their own.
+
+The compiled level itself (transient with its checkpoints, companions, record, error check) is
+:mod:`rotorkernel.lane_attempt`'s; this module pads, runs the levels and collects the results.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
 from .integrate import LYAPUNOV_D0, LYAPUNOV_DIRECTION, LYAPUNOV_WARMUP_REVS
+from .lane_attempt import attempt_for
 from .refine import CHECK_EVERY, CHECK_FIRST
 from .revolution import forcing_table
-from .lanes import advance_lanes, named_for_mode, padded_width
+from .lanes import padded_width
 from .model import C_DAMP, N_COEF, POWER_MIXED, coefficients, model_array, power_mode
 from .params import IEPS, IX0, IX2, IY0, IY2, N_STATE, ModelParams
 from .status import DIVERGED, OK
-from .vecmath import KERNEL_FLAGS
 
 #: Components compared by the error estimate: positions and eps (clearance units).
 ERROR_COMPONENTS = np.array([IX0, IY0, IX2, IY2, IEPS])
-@njit(**KERNEL_FLAGS)
-def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
-                   fc2, fs2, coef, damp, p, comps, tolerance, last, section, final, status, lyap, err, check,
-                   stop_rev, mode):
-    """One refinement level for the K = section.shape[0] lanes loaded in ``u`` (10, L).
-
-    ``mode`` is the power-law mode, a compile-time constant (called through
-    :func:`attempt_for`), so the lane kernel of that mode alone is linked
-    (``lanes.advance_lanes``); ``v`` (10, L) holds the companions, ``w`` (10, L) is scratch
-    for the checkpoints' 2n revolution; ``coef`` (N_COEF,)
-    the lanes' shared coefficients and ``damp`` (L,) each lane's damping coefficient
-    (its companion's too); ``alive`` is True for the K real lanes, False for padding. Fills the NaN-initialised outputs (section,
-    final, lyap, err) and ``status``; ``check`` (K,), zero-initialised, receives each lane's
-    largest checkpoint estimate above ``tolerance``
-    (:mod:`rotorkernel.refine`); unless ``last``, a lane that misses the tolerance at a checkpoint
-    stops there (status OK, err its check, no section; ``stop_rev`` (K,) receives the revolution), and
-    the attempt ends when every lane has stopped. Returns the number of diverged lanes.
-    """
-    n_lanes = section.shape[0]
-    lok = lyap_d0 > 0.0
-    warm = min(warmup, transient) if lok else 0
-    alone = transient - warm
-    stopped = 0  # lanes that missed a checkpoint (not last): frozen, not diverged
-    done = 0
-    for r in range(CHECK_FIRST, alone, CHECK_EVERY):
-        advance_lanes(u, alive, r - done, n, fc, fs, coef, damp, p, mode)
-        done = r
-        for m in range(u.shape[1]):
-            valive[m] = alive[m]
-            walive[m] = alive[m]
-            for i in range(10):
-                v[i, m] = u[i, m]
-                w[i, m] = u[i, m]
-        advance_lanes(v, valive, 1, n, fc, fs, coef, damp, p, mode)
-        advance_lanes(w, walive, 1, 2 * n, fc2, fs2, coef, damp, p, mode)
-        running = 0
-        for m in range(n_lanes):
-            if not alive[m]:
-                continue
-            e = np.inf
-            if valive[m] and walive[m]:
-                e = 0.0
-                for i in comps:
-                    e = max(e, abs(v[i, m] - w[i, m]))
-            if not e <= tolerance:
-                check[m] = max(check[m], e)
-                if not last:
-                    alive[m] = False
-                    status[m] = OK
-                    err[m] = check[m]
-                    stop_rev[m] = r
-                    stopped += 1
-                    continue
-            running += 1
-        if running == 0:
-            break
-    n_div = 0
-    if stopped == n_lanes:
-        return n_div
-    if stopped > 0 and not _any(alive, n_lanes):  # the others diverged before a checkpoint: nothing to run
-        for m in range(n_lanes):
-            if check[m] == 0.0:
-                status[m] = DIVERGED
-                n_div += 1
-        return n_div
-    advance_lanes(u, alive, alone - done, n, fc, fs, coef, damp, p, mode)
-    for m in range(u.shape[1]):
-        valive[m] = alive[m] and lok
-        for i in range(10):
-            v[i, m] = u[i, m] + lyap_d0 * direction[i]
-    for m in range(n_lanes):
-        if check[m] == 0.0 or last:
-            lyap[m] = 0.0
-    for r in range(warm + record):
-        advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
-        if lok:
-            advance_lanes(v, valive, 1, n, fc, fs, coef, damp, p, mode)
-        for m in range(n_lanes):
-            if not alive[m]:
-                valive[m] = False
-                continue
-            if r >= warm:
-                for i in range(10):
-                    section[m, r - warm, i] = u[i, m]
-            if not valive[m]:
-                continue
-            d2 = 0.0
-            for i in range(10):
-                d2 += (v[i, m] - u[i, m]) ** 2
-            d = math.sqrt(d2)
-            if not (d > 0.0 and math.isfinite(d)):
-                valive[m] = False
-                continue
-            if r >= warm:
-                lyap[m] += math.log(d / lyap_d0)
-            g = lyap_d0 / d
-            for i in range(10):
-                v[i, m] = u[i, m] + g * (v[i, m] - u[i, m])
-    for m in range(n_lanes):
-        if check[m] > 0.0 and not last:
-            continue  # stopped at a checkpoint
-        if alive[m]:
-            status[m] = OK
-            for i in range(10):
-                final[m, i] = u[i, m]
-            lyap[m] = lyap[m] / record if valive[m] else np.nan
-        else:
-            status[m] = DIVERGED
-            n_div += 1
-            lyap[m] = np.nan
-            section[m, :, :] = np.nan
-    # error estimate: one revolution from the final state with n and with 2n steps
-    for m in range(u.shape[1]):
-        valive[m] = alive[m]
-        for i in range(10):
-            v[i, m] = u[i, m]
-    advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
-    advance_lanes(v, valive, 1, 2 * n, fc2, fs2, coef, damp, p, mode)
-    for m in range(n_lanes):
-        if status[m] != OK or (check[m] > 0.0 and not last):
-            continue
-        if not (alive[m] and valive[m]):
-            err[m] = np.inf
-            continue
-        e = 0.0
-        for i in comps:
-            e = max(e, abs(u[i, m] - v[i, m]))
-        err[m] = max(e, check[m])
-    return n_div
-
-
-@njit(**KERNEL_FLAGS)
-def _any(alive, n_lanes):
-    """Whether any of the first ``n_lanes`` lanes is alive."""
-    for m in range(n_lanes):
-        if alive[m]:
-            return True
-    return False
-
-
-def _make_attempt(mode):
-    """:func:`attempt_kernel` with the power-law ``mode`` a free variable (a constant to numba)."""
-
-    @njit(**KERNEL_FLAGS)
-    @named_for_mode(mode)
-    def attempt(u, v, w, alive, valive, walive, n, transient, record, lyap_d0, warmup, direction, fc, fs,
-                fc2, fs2, coef, damp, p, comps, tolerance, last, section, final, status, lyap, err, check,
-                stop_rev):
-        return attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0, warmup, direction,
-                              fc, fs, fc2, fs2, coef, damp, p, comps, tolerance, last, section, final, status,
-                              lyap, err, check, stop_rev, mode)
-
-    return attempt
-
-
-@lru_cache(maxsize=None)
-def attempt_for(mode: int):
-    """The attempt kernel of power-law ``mode``: ``attempt(u, v, ..., err)``, the arguments of
-    :func:`attempt_kernel` but ``mode``. It is in numba's cache (its closure holds an int, its
-    signature plain arrays) and links the lane kernel of ``mode`` alone."""
-    return _make_attempt(mode)
 
 
 @dataclass(frozen=True)

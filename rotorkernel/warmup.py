@@ -60,7 +60,7 @@ class KernelGroup:
             from .revolution import trajectory_kernel
 
             return sweep_kernel, trajectory_kernel, within_kernel, gap_kernel
-        from .ensemble import attempt_for
+        from .lane_attempt import attempt_for
         from .lanes import _KERNELS
 
         mode = POWER_MIXED if self.kind == "mixed" else power_mode(self.p)
