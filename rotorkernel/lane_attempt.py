@@ -43,8 +43,8 @@ def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0
     lok = lyap_d0 > 0.0
     warm = min(warmup, transient) if lok else 0
     alone = transient - warm
-    stopped = 0  # lanes that missed a checkpoint (not last): frozen, not diverged
     done = 0
+    running = n_lanes  # lanes still integrating after the last checkpoint (stopped: stop_rev > 0)
     for r in range(CHECK_FIRST, alone, CHECK_EVERY):
         advance_lanes(u, alive, r - done, n, fc, fs, coef, damp, p, mode)
         done = r
@@ -72,17 +72,14 @@ def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0
                     status[m] = OK
                     err[m] = check[m]
                     stop_rev[m] = r
-                    stopped += 1
                     continue
             running += 1
         if running == 0:
             break
     n_div = 0
-    if stopped == n_lanes:
-        return n_div
-    if stopped > 0 and not _any(alive, n_lanes):  # the others diverged before a checkpoint: nothing to run
+    if running == 0:  # every lane stopped at a checkpoint or diverged before one: nothing left to run
         for m in range(n_lanes):
-            if check[m] == 0.0:
+            if stop_rev[m] == 0:
                 status[m] = DIVERGED
                 n_div += 1
         return n_div
@@ -92,7 +89,7 @@ def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0
         for i in range(10):
             v[i, m] = u[i, m] + lyap_d0 * direction[i]
     for m in range(n_lanes):
-        if check[m] == 0.0 or last:
+        if stop_rev[m] == 0:
             lyap[m] = 0.0
     for r in range(warm + record):
         advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
@@ -120,7 +117,7 @@ def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0
             for i in range(10):
                 v[i, m] = u[i, m] + g * (v[i, m] - u[i, m])
     for m in range(n_lanes):
-        if check[m] > 0.0 and not last:
+        if stop_rev[m] > 0:
             continue  # stopped at a checkpoint
         if alive[m]:
             status[m] = OK
@@ -140,7 +137,7 @@ def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0
     advance_lanes(u, alive, 1, n, fc, fs, coef, damp, p, mode)
     advance_lanes(v, valive, 1, 2 * n, fc2, fs2, coef, damp, p, mode)
     for m in range(n_lanes):
-        if status[m] != OK or (check[m] > 0.0 and not last):
+        if status[m] != OK or stop_rev[m] > 0:
             continue
         if not (alive[m] and valive[m]):
             err[m] = np.inf
@@ -150,15 +147,6 @@ def attempt_kernel(u, v, w, alive, valive, walive, n, transient, record, lyap_d0
             e = max(e, abs(u[i, m] - v[i, m]))
         err[m] = max(e, check[m])
     return n_div
-
-
-@njit(**KERNEL_FLAGS)
-def _any(alive, n_lanes):
-    """Whether any of the first ``n_lanes`` lanes is alive."""
-    for m in range(n_lanes):
-        if alive[m]:
-            return True
-    return False
 
 
 def _make_attempt(mode):
